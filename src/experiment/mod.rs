@@ -1,0 +1,4 @@
+//! One sample: the twist protocol, onset refinement, branch switching, observables.
+
+pub mod params;
+pub use params::SampleParams;

@@ -1,0 +1,35 @@
+//! Element kernels (stretching, bending) with analytic gradients and Hessians, and their assembly.
+
+use serde::{Deserialize, Serialize};
+
+/// In-plane (stretching) model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StretchModel {
+    /// Edge springs with Van Gelder stiffness (the published model).
+    Springs,
+    /// Constant-strain triangles, plane-stress Saint Venant–Kirchhoff.
+    Cst,
+}
+
+impl std::fmt::Display for StretchModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            StretchModel::Springs => "springs",
+            StretchModel::Cst => "cst",
+        })
+    }
+}
+
+impl std::str::FromStr for StretchModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "springs" => Ok(StretchModel::Springs),
+            "cst" => Ok(StretchModel::Cst),
+            _ => Err(format!(
+                "unknown stretch model `{s}` (expected `springs` or `cst`)"
+            )),
+        }
+    }
+}
