@@ -1,4 +1,13 @@
 //! Element kernels (stretching, bending) with analytic gradients and Hessians, and their assembly.
+//!
+//! Each kernel is a pure function of its stencil's current positions and
+//! rest data (libshell / ipc-toolkit style); assembly into the global sparse
+//! system lives in `assembly`.
+
+pub mod cst;
+pub mod hinge;
+pub mod kernel;
+pub mod spring;
 
 use serde::{Deserialize, Serialize};
 
