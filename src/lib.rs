@@ -4,7 +4,10 @@
 //! mechanics -> mesh`. The simulation core (`mesh`, `mechanics`, `solver`,
 //! `experiment`) does no I/O.
 
+pub mod cli;
 pub mod experiment;
 pub mod mechanics;
 pub mod mesh;
+pub mod solver;
 pub mod units;
+pub mod validate;

@@ -1,4 +1,7 @@
 //! One sample: the twist protocol, onset refinement, branch switching, observables.
 
+pub mod calibration;
+pub mod observables;
 pub mod params;
+pub mod protocol;
 pub use params::SampleParams;

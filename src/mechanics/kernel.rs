@@ -41,8 +41,7 @@ pub fn cross_matrix(v: &Vector3<f64>) -> nalgebra::Matrix3<f64> {
     nalgebra::Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
-#[cfg(test)]
-pub(crate) mod fd {
+pub mod fd {
     //! Central finite-difference checks shared by the kernel tests.
     use nalgebra::{SMatrix, SVector};
 

@@ -4,9 +4,11 @@
 //! rest data (libshell / ipc-toolkit style); assembly into the global sparse
 //! system lives in `assembly`.
 
+pub mod assembly;
 pub mod cst;
 pub mod hinge;
 pub mod kernel;
+pub mod ribbon;
 pub mod spring;
 
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,376 @@
+//! Local-to-global assembly: degrees-of-freedom map, the sparsity pattern
+//! (computed once per mesh), and refilling energy, gradient and Hessian
+//! values for a configuration.
+//!
+//! Every coordinate of every node is either an unknown, fixed, or driven by
+//! a rigid rod (`base + weight * q[rod]`). Clamped nodes of the ribbon are
+//! fixed across the width and out of plane and follow their rod along `y`;
+//! the calibration strips use the same machinery with other choices.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+use rayon::prelude::*;
+
+use super::cst::{self, PlaneStress, TriangleRest};
+use super::kernel::LocalDerivatives;
+use super::{hinge, spring};
+
+/// How one coordinate of one node is determined.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Dof {
+    /// The unknown with this index.
+    Free(usize),
+    /// Held at the base position.
+    Fixed,
+    /// `base + weight * q[index]`: a coordinate carried by a rigid rod.
+    Rod {
+        /// Index of the rod's unknown.
+        index: usize,
+        /// How far this coordinate moves per unit of the rod unknown.
+        weight: f64,
+    },
+}
+
+/// A spring element.
+#[derive(Debug, Clone, Copy)]
+pub struct SpringElement {
+    /// End nodes.
+    pub nodes: [usize; 2],
+    /// Rest length.
+    pub rest: f64,
+    /// Stiffness.
+    pub k: f64,
+}
+
+/// A constant-strain triangle.
+#[derive(Debug, Clone, Copy)]
+pub struct CstElement {
+    /// Corner nodes, counter-clockwise in the reference.
+    pub nodes: [usize; 3],
+    /// Rest data.
+    pub rest: TriangleRest,
+}
+
+/// A bending hinge `[a, b, c, d]` (see `hinge`).
+#[derive(Debug, Clone, Copy)]
+pub struct HingeElement {
+    /// Stencil nodes.
+    pub nodes: [usize; 4],
+    /// Stiffness `k` of `k theta^2`.
+    pub k: f64,
+}
+
+/// The parts of the total energy.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EnergyParts {
+    /// Stretching energy.
+    pub stretch: f64,
+    /// Bending energy.
+    pub bend: f64,
+    /// Potential of the applied loads (minus their work).
+    pub load: f64,
+}
+
+impl EnergyParts {
+    /// Total potential energy.
+    pub fn total(&self) -> f64 {
+        self.stretch + self.bend + self.load
+    }
+}
+
+/// Lower-triangular compressed-column sparsity pattern of the Hessian.
+#[derive(Debug, Clone)]
+pub struct Pattern {
+    /// Column pointers (length `n + 1`).
+    pub col_ptr: Vec<usize>,
+    /// Row indices, sorted within each column; the diagonal comes first.
+    pub row_idx: Vec<usize>,
+    /// Slot of each diagonal entry.
+    pub diag: Vec<usize>,
+}
+
+impl Pattern {
+    /// Number of rows and columns.
+    pub fn n(&self) -> usize {
+        self.col_ptr.len() - 1
+    }
+
+    /// Number of stored (lower-triangle) entries.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    fn slot(&self, row: usize, col: usize) -> usize {
+        let range = self.col_ptr[col]..self.col_ptr[col + 1];
+        let rows = &self.row_idx[range.clone()];
+        range.start + rows.binary_search(&row).expect("entry outside the sparsity pattern")
+    }
+
+    /// `y = H x` for the symmetric matrix whose lower triangle is `values`.
+    pub fn sym_mul(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for col in 0..self.n() {
+            for s in self.col_ptr[col]..self.col_ptr[col + 1] {
+                let row = self.row_idx[s];
+                y[row] += values[s] * x[col];
+                if row != col {
+                    y[col] += values[s] * x[row];
+                }
+            }
+        }
+    }
+}
+
+/// Where each local coordinate of an element goes: global unknown and
+/// weight, and for each local pair the Hessian slot (or `NONE`).
+#[derive(Debug, Clone)]
+struct Scatter {
+    dofs: Vec<(u32, f64)>,
+    slots: Vec<u32>,
+}
+
+const NONE: u32 = u32::MAX;
+
+/// A discretised elastic sheet with its boundary conditions: everything
+/// needed to evaluate energy, gradient and Hessian for a vector of unknowns.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// How each node's coordinates are determined.
+    pub dofs: Vec<[Dof; 3]>,
+    /// Number of unknowns.
+    pub n_unknowns: usize,
+    /// Base positions: the value of fixed coordinates and the origin of rod-driven ones.
+    pub base: Vec<Vector3<f64>>,
+    /// Springs (empty for the CST model).
+    pub springs: Vec<SpringElement>,
+    /// Constant-strain triangles (empty for the spring model).
+    pub triangles: Vec<CstElement>,
+    /// Material of the triangles.
+    pub material: PlaneStress,
+    /// Bending hinges.
+    pub hinges: Vec<HingeElement>,
+    /// Generalised forces on unknowns: the load potential is `-sum f q`.
+    pub loads: Vec<(usize, f64)>,
+    pattern: Pattern,
+    spring_scatter: Vec<Scatter>,
+    triangle_scatter: Vec<Scatter>,
+    hinge_scatter: Vec<Scatter>,
+}
+
+impl Model {
+    /// Build the model and its sparsity pattern.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        dofs: Vec<[Dof; 3]>,
+        n_unknowns: usize,
+        base: Vec<Vector3<f64>>,
+        springs: Vec<SpringElement>,
+        triangles: Vec<CstElement>,
+        material: PlaneStress,
+        hinges: Vec<HingeElement>,
+        loads: Vec<(usize, f64)>,
+    ) -> Model {
+        let local = |nodes: &[usize]| -> Vec<(u32, f64)> {
+            let mut out = Vec::with_capacity(3 * nodes.len());
+            for &n in nodes {
+                for c in 0..3 {
+                    out.push(match dofs[n][c] {
+                        Dof::Free(i) => (i as u32, 1.0),
+                        Dof::Rod { index, weight } => (index as u32, weight),
+                        Dof::Fixed => (NONE, 0.0),
+                    });
+                }
+            }
+            out
+        };
+        let spring_dofs: Vec<_> = springs.iter().map(|e| local(&e.nodes)).collect();
+        let triangle_dofs: Vec<_> = triangles.iter().map(|e| local(&e.nodes)).collect();
+        let hinge_dofs: Vec<_> = hinges.iter().map(|e| local(&e.nodes)).collect();
+
+        // Pattern: every (row >= col) pair coupled by some element, plus the diagonal.
+        let mut columns: Vec<Vec<usize>> = (0..n_unknowns).map(|i| vec![i]).collect();
+        for d in spring_dofs.iter().chain(&triangle_dofs).chain(&hinge_dofs) {
+            for &(r, _) in d {
+                for &(c, _) in d {
+                    if r != NONE && c != NONE && r >= c {
+                        columns[c as usize].push(r as usize);
+                    }
+                }
+            }
+        }
+        let mut col_ptr = Vec::with_capacity(n_unknowns + 1);
+        let mut row_idx = Vec::new();
+        let mut diag = Vec::with_capacity(n_unknowns);
+        col_ptr.push(0);
+        for (c, rows) in columns.iter_mut().enumerate() {
+            rows.sort_unstable();
+            rows.dedup();
+            diag.push(row_idx.len());
+            debug_assert_eq!(rows[0], c);
+            row_idx.extend_from_slice(rows);
+            col_ptr.push(row_idx.len());
+        }
+        let pattern = Pattern { col_ptr, row_idx, diag };
+        let scatter = |d: Vec<(u32, f64)>| -> Scatter {
+            let mut slots = Vec::with_capacity(d.len() * d.len());
+            for &(r, _) in &d {
+                for &(c, _) in &d {
+                    slots.push(if r != NONE && c != NONE && r >= c {
+                        pattern.slot(r as usize, c as usize) as u32
+                    } else {
+                        NONE
+                    });
+                }
+            }
+            Scatter { dofs: d, slots }
+        };
+        let spring_scatter = spring_dofs.into_iter().map(scatter).collect();
+        let triangle_scatter = triangle_dofs.into_iter().map(scatter).collect();
+        let hinge_scatter = hinge_dofs.into_iter().map(scatter).collect();
+        Model {
+            dofs,
+            n_unknowns,
+            base,
+            springs,
+            triangles,
+            material,
+            hinges,
+            loads,
+            pattern,
+            spring_scatter,
+            triangle_scatter,
+            hinge_scatter,
+        }
+    }
+
+    /// The Hessian's sparsity pattern.
+    pub fn pattern(&self) -> &Pattern {
+        &self.pattern
+    }
+
+    /// Current node positions for the unknowns `q`.
+    pub fn positions(&self, q: &[f64]) -> Vec<Vector3<f64>> {
+        self.dofs
+            .iter()
+            .zip(&self.base)
+            .map(|(d, b)| {
+                Vector3::from_fn(|c, _| match d[c] {
+                    Dof::Free(i) => q[i],
+                    Dof::Fixed => b[c],
+                    Dof::Rod { index, weight } => b[c] + weight * q[index],
+                })
+            })
+            .collect()
+    }
+
+    /// Unknowns that reproduce the given positions (rods keep `rods`).
+    pub fn unknowns_from_positions(&self, x: &[Vector3<f64>], rods: &[(usize, f64)]) -> Vec<f64> {
+        let mut q = vec![0.0; self.n_unknowns];
+        for (d, p) in self.dofs.iter().zip(x) {
+            for c in 0..3 {
+                if let Dof::Free(i) = d[c] {
+                    q[i] = p[c];
+                }
+            }
+        }
+        for &(i, v) in rods {
+            q[i] = v;
+        }
+        q
+    }
+
+    fn load_potential(&self, q: &[f64]) -> f64 {
+        -self.loads.iter().map(|&(i, f)| f * q[i]).sum::<f64>()
+    }
+
+    /// Energy parts at `q` (no derivatives; used by line searches).
+    pub fn energy(&self, q: &[f64]) -> EnergyParts {
+        let x = self.positions(q);
+        let stretch: f64 = self.springs.par_iter().map(|e| spring::energy(&x[e.nodes[0]], &x[e.nodes[1]], e.rest, e.k)).sum::<f64>()
+            + self
+                .triangles
+                .par_iter()
+                .map(|e| cst::energy([&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]]], &e.rest, &self.material))
+                .sum::<f64>();
+        let bend: f64 = self
+            .hinges
+            .par_iter()
+            .map(|e| hinge::energy([&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]], &x[e.nodes[3]]], e.k))
+            .sum();
+        EnergyParts { stretch, bend, load: self.load_potential(q) }
+    }
+
+    /// Energy, gradient (into `grad`) and Hessian values (lower triangle in
+    /// the pattern's order, into `hess`) at `q`. With `project`, element
+    /// Hessians are replaced by positive semi-definite approximations.
+    pub fn assemble(&self, q: &[f64], project: bool, grad: &mut [f64], hess: &mut [f64]) -> EnergyParts {
+        let x = self.positions(q);
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        hess.iter_mut().for_each(|h| *h = 0.0);
+        let mut parts = EnergyParts { load: self.load_potential(q), ..Default::default() };
+        for &(i, f) in &self.loads {
+            grad[i] -= f;
+        }
+        parts.stretch += assemble_kind(&self.springs, &self.spring_scatter, grad, hess, |e| {
+            spring::derivatives(&x[e.nodes[0]], &x[e.nodes[1]], e.rest, e.k, project)
+        });
+        parts.stretch += assemble_kind(&self.triangles, &self.triangle_scatter, grad, hess, |e| {
+            cst::derivatives([&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]]], &e.rest, &self.material)
+        });
+        parts.bend += assemble_kind(&self.hinges, &self.hinge_scatter, grad, hess, |e| {
+            hinge::derivatives([&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]], &x[e.nodes[3]]], e.k, project)
+        });
+        parts
+    }
+
+    /// Gradient alone (allocates a throw-away Hessian; for tests and checks).
+    pub fn gradient(&self, q: &[f64]) -> Vec<f64> {
+        let mut g = vec![0.0; self.n_unknowns];
+        let mut h = vec![0.0; self.pattern.nnz()];
+        self.assemble(q, false, &mut g, &mut h);
+        g
+    }
+}
+
+/// Elements per parallel chunk: large enough to amortise the hand-off,
+/// small enough to keep the local buffers in cache.
+const CHUNK: usize = 1024;
+
+/// Evaluate one kind of element in parallel chunks and scatter serially
+/// (deterministic summation order, no atomics).
+fn assemble_kind<E: Sync, const N: usize>(
+    elements: &[E],
+    scatter: &[Scatter],
+    grad: &mut [f64],
+    hess: &mut [f64],
+    kernel: impl Fn(&E) -> LocalDerivatives<N> + Sync,
+) -> f64 {
+    let mut energy = 0.0;
+    let mut buffer: Vec<LocalDerivatives<N>> = Vec::with_capacity(CHUNK);
+    for (chunk, sc) in elements.chunks(CHUNK).zip(scatter.chunks(CHUNK)) {
+        buffer.clear();
+        chunk.par_iter().map(&kernel).collect_into_vec(&mut buffer);
+        for (local, s) in buffer.iter().zip(sc) {
+            energy += local.energy;
+            scatter_one::<N>(&local.gradient, &local.hessian, s, grad, hess);
+        }
+    }
+    energy
+}
+
+#[inline]
+fn scatter_one<const N: usize>(g: &SVector<f64, N>, h: &SMatrix<f64, N, N>, s: &Scatter, grad: &mut [f64], hess: &mut [f64]) {
+    for (l, &(i, w)) in s.dofs.iter().enumerate() {
+        if i != NONE {
+            grad[i as usize] += w * g[l];
+        }
+    }
+    for l1 in 0..N {
+        let (_, w1) = s.dofs[l1];
+        for l2 in 0..N {
+            let slot = s.slots[l1 * N + l2];
+            if slot != NONE {
+                hess[slot as usize] += w1 * s.dofs[l2].1 * h[(l1, l2)];
+            }
+        }
+    }
+}

@@ -1,0 +1,224 @@
+//! The clamped, tensioned, twisted ribbon as a `Model`.
+//!
+//! Scaled units: lengths in `W`, forces in `E h W` (so the 2D modulus is 1).
+//! Each rod grips the clamp strip of its end (see `mesh`): gripped nodes
+//! turn rigidly by `+-theta/2` about the long axis and move along `y` with
+//! their rod. Rigid translation along `y` is removed by moving the rods
+//! symmetrically: the single rod unknown `u` is the end-to-end extension,
+//! the top rod moves by `+u/2` and the bottom rod by `-u/2`, and the
+//! tension `F = T` (scaled) does work `F u`.
+
+use nalgebra::Vector3;
+
+use super::assembly::{CstElement, Dof, HingeElement, Model, SpringElement};
+use super::cst::{PlaneStress, TriangleRest};
+use super::{hinge, spring, StretchModel};
+use crate::mesh::Mesh;
+
+/// Constants of the elastic model in scaled units.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Elasticity {
+    /// Poisson's ratio of the continuum (CST law and stress measurement).
+    pub poisson: f64,
+    /// Bending modulus `(h/W)^2 / (12 (1 - nu^2))`.
+    pub bending_modulus: f64,
+    /// Multiplier on Van Gelder spring stiffnesses (1 = uncalibrated).
+    pub spring_scale: f64,
+    /// Hinge calibration constant `c` in `k = c B |e|^2 / (A_1 + A_2)`.
+    pub hinge_calibration: f64,
+}
+
+/// Which ends are gripped and how.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Grip {
+    /// Clamped rods: fixed across the width and out of plane, free along `y` with the rod.
+    Clamped,
+    /// Rollers for calibration: only `y` follows the rod; `x` free (one node pinned), `z` held flat.
+    Rollers,
+}
+
+/// Build a model of the mesh with a stretching model, hinges and rods at both ends.
+pub fn build(mesh: &Mesh, stretch: StretchModel, el: &Elasticity, grip: Grip, tension: f64, planar: bool) -> Model {
+    let n = mesh.nodes.len();
+    let clamped = mesh.is_clamped();
+    let mut top = vec![false; n];
+    for &i in &mesh.clamp_top {
+        top[i] = true;
+    }
+    let mut dofs = Vec::with_capacity(n);
+    let mut next = 0;
+    let free = |next: &mut usize| {
+        let d = Dof::Free(*next);
+        *next += 1;
+        d
+    };
+    // Node whose x is pinned under rollers: the one closest to the centre.
+    let pin = (0..n)
+        .min_by(|&a, &b| {
+            let ra = mesh.nodes[a][0].powi(2) + mesh.nodes[a][1].powi(2);
+            let rb = mesh.nodes[b][0].powi(2) + mesh.nodes[b][1].powi(2);
+            ra.total_cmp(&rb)
+        })
+        .unwrap_or(0);
+    let mut rod_nodes = Vec::new();
+    for i in 0..n {
+        let z = |next: &mut usize| if planar { Dof::Fixed } else { free(next) };
+        if clamped[i] {
+            rod_nodes.push(i);
+            let x = match grip {
+                Grip::Clamped => Dof::Fixed,
+                Grip::Rollers => free(&mut next),
+            };
+            let zd = match grip {
+                Grip::Clamped => Dof::Fixed,
+                Grip::Rollers => z(&mut next),
+            };
+            dofs.push([x, Dof::Fixed, zd]);
+        } else {
+            let x = if grip == Grip::Rollers && i == pin { Dof::Fixed } else { free(&mut next) };
+            let y = free(&mut next);
+            dofs.push([x, y, z(&mut next)]);
+        }
+    }
+    let rod = next;
+    let n_unknowns = next + 1;
+    for &i in &rod_nodes {
+        dofs[i][1] = Dof::Rod { index: rod, weight: if top[i] { 0.5 } else { -0.5 } };
+    }
+    let base: Vec<Vector3<f64>> = mesh.nodes.iter().map(|p| Vector3::new(p[0], p[1], 0.0)).collect();
+
+    let areas: Vec<f64> = (0..mesh.triangles.len()).map(|t| mesh.triangle_area(t)).collect();
+    let edge_area = |e: usize| -> f64 { mesh.edge_triangles[e].iter().flatten().map(|&t| areas[t]).sum() };
+    let dist = |a: usize, b: usize| {
+        let (p, q) = (mesh.nodes[a], mesh.nodes[b]);
+        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
+    };
+    let springs = match stretch {
+        StretchModel::Springs => mesh
+            .edges
+            .iter()
+            .enumerate()
+            .map(|(e, &[a, b])| {
+                let rest = dist(a, b);
+                SpringElement { nodes: [a, b], rest, k: el.spring_scale * spring::van_gelder_stiffness(1.0, edge_area(e), rest) }
+            })
+            .collect(),
+        StretchModel::Cst => Vec::new(),
+    };
+    let triangles = match stretch {
+        StretchModel::Cst => mesh
+            .triangles
+            .iter()
+            .map(|&t| CstElement { nodes: t, rest: TriangleRest::new([mesh.nodes[t[0]], mesh.nodes[t[1]], mesh.nodes[t[2]]]) })
+            .collect(),
+        StretchModel::Springs => Vec::new(),
+    };
+    // Hinge stiffness from the rest edge length and the two adjacent triangle areas.
+    let tri_area = |a: usize, b: usize, c: usize| {
+        let (p, q, r) = (mesh.nodes[a], mesh.nodes[b], mesh.nodes[c]);
+        0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1])).abs()
+    };
+    let hinges = mesh
+        .hinges
+        .iter()
+        .map(|h| {
+            let [a, b] = h.edge;
+            let [c, d] = h.wings;
+            let area_sum = tri_area(a, b, c) + tri_area(b, a, d);
+            HingeElement {
+                nodes: [a, b, c, d],
+                k: hinge::stiffness(el.hinge_calibration, el.bending_modulus, dist(a, b), area_sum),
+            }
+        })
+        .collect();
+    Model::new(dofs, n_unknowns, base, springs, triangles, PlaneStress::new(1.0, el.poisson), hinges, vec![(rod, tension)])
+}
+
+/// Free length between the rods: from the innermost gripped node of the
+/// bottom clamp to the innermost gripped node of the top clamp.
+pub fn free_length(mesh: &Mesh) -> f64 {
+    let top = mesh.clamp_top.iter().map(|&i| mesh.nodes[i][1]).fold(f64::INFINITY, f64::min);
+    let bottom = mesh.clamp_bottom.iter().map(|&i| mesh.nodes[i][1]).fold(f64::NEG_INFINITY, f64::max);
+    top - bottom
+}
+
+/// The ribbon problem: model plus the bookkeeping of the twist.
+#[derive(Debug, Clone)]
+pub struct Ribbon {
+    /// The mesh (scaled units, `W = 1`).
+    pub mesh: Mesh,
+    /// The model.
+    pub model: Model,
+    /// Index of the rod unknown (end-to-end extension).
+    pub rod: usize,
+    /// Tension `T`.
+    pub tension: f64,
+    /// Current total twist angle `theta`.
+    pub theta: f64,
+    /// Elastic constants.
+    pub elasticity: Elasticity,
+}
+
+impl Ribbon {
+    /// A clamped ribbon at zero twist.
+    pub fn new(mesh: Mesh, stretch: StretchModel, elasticity: Elasticity, tension: f64) -> Ribbon {
+        let model = build(&mesh, stretch, &elasticity, Grip::Clamped, tension, false);
+        let rod = model.n_unknowns - 1;
+        Ribbon { mesh, model, rod, tension, theta: 0.0, elasticity }
+    }
+
+    /// Free length `L / W` between the clamps (the `L` of every dimensionless group).
+    pub fn length(&self) -> f64 {
+        free_length(&self.mesh)
+    }
+
+    /// Turn the rods to total twist `theta` (top `+theta/2`, bottom `-theta/2`).
+    pub fn set_twist(&mut self, theta: f64) {
+        self.theta = theta;
+        for &i in self.mesh.clamp_top.iter() {
+            let x = self.mesh.nodes[i][0];
+            self.model.base[i] = Vector3::new(x * (0.5 * theta).cos(), self.mesh.nodes[i][1], x * (0.5 * theta).sin());
+        }
+        for &i in self.mesh.clamp_bottom.iter() {
+            let x = self.mesh.nodes[i][0];
+            self.model.base[i] = Vector3::new(x * (0.5 * theta).cos(), self.mesh.nodes[i][1], -x * (0.5 * theta).sin());
+        }
+    }
+
+    /// The analytic helicoid at the current twist, as unknowns: the map
+    /// `X = (x' cos(tau y), (1 + e0) y, x' sin(tau y))` with `tau = theta / L`,
+    /// `e0 = T - eta^2 / 24` and the Poisson contraction `x' = x (1 - nu T)`.
+    pub fn helicoid(&self) -> Vec<f64> {
+        let l = self.length();
+        let tau = self.theta / l;
+        let e0 = self.tension - tau * tau / 24.0;
+        let contract = 1.0 - self.elasticity.poisson * self.tension;
+        let x: Vec<Vector3<f64>> = self
+            .mesh
+            .nodes
+            .iter()
+            .map(|p| {
+                let xs = p[0] * contract;
+                Vector3::new(xs * (tau * p[1]).cos(), (1.0 + e0) * p[1], xs * (tau * p[1]).sin())
+            })
+            .collect();
+        self.model.unknowns_from_positions(&x, &[(self.rod, e0 * l)])
+    }
+
+    /// Predictor for a twist increment: turn every cross-section of the
+    /// state `q` about the long axis by `dtheta * y / L`.
+    pub fn rotate_by(&self, q: &[f64], dtheta: f64) -> Vec<f64> {
+        let l = self.length();
+        let x: Vec<Vector3<f64>> = self
+            .model
+            .positions(q)
+            .iter()
+            .map(|p| {
+                let phi = dtheta * p.y / l;
+                let (s, c) = phi.sin_cos();
+                Vector3::new(c * p.x - s * p.z, p.y, s * p.x + c * p.z)
+            })
+            .collect();
+        self.model.unknowns_from_positions(&x, &[(self.rod, q[self.rod])])
+    }
+}

@@ -1,0 +1,4 @@
+//! Solvers: sparse linear algebra, Newton with a line search, stability.
+
+pub mod linear;
+pub mod newton;

@@ -1,0 +1,41 @@
+//! Check 3: a strip bent into a cylinder gives `B/2 kappa^2` per unit area.
+//! The hinge constant `c` is measured on the mesh (cylinders with curvature
+//! across and along the ribbon, mean of the two); the check then bends the
+//! mesh into cylinders of another curvature and three orientations
+//! (0, 45 and 90 degrees) and requires the calibrated energy within 3 %.
+
+use serde_json::json;
+
+use super::CheckReport;
+use crate::experiment::calibration::{cylinder_ratio, interior_hinges, measure_bending};
+use crate::mesh::MeshKind;
+
+/// Run the check.
+pub fn run(nodes: usize) -> Result<CheckReport, String> {
+    let mut figures = serde_json::Map::new();
+    let mut pass = true;
+    for kind in [MeshKind::Random, MeshKind::Structured] {
+        let mesh = super::reference_mesh(nodes, kind, 1)?;
+        let cal = measure_bending(&mesh);
+        let hinges = interior_hinges(&mesh);
+        let kappa = 0.2;
+        let mut tests = Vec::new();
+        for deg in [0.0f64, 45.0, 90.0] {
+            // ratio of exact to calibrated energy: 1 when the calibration holds.
+            let ratio = cylinder_ratio(&mesh, &hinges, kappa, deg.to_radians(), cal.c);
+            let error = 1.0 / ratio - 1.0;
+            pass &= error.abs() < 0.03;
+            tests.push(json!({ "angle_deg": deg, "kappa_w": kappa, "energy_over_exact": 1.0 / ratio, "error": error }));
+        }
+        figures.insert(
+            kind.to_string(),
+            json!({ "nodes": mesh.nodes.len(), "calibration": cal, "cylinders": tests }),
+        );
+    }
+    Ok(CheckReport {
+        name: "bend".into(),
+        pass,
+        criteria: "calibrated hinge energy of cylinders (kappa W = 0.2; 0, 45, 90 degrees) within 3 % of B/2 kappa^2 A".into(),
+        figures: serde_json::Value::Object(figures),
+    })
+}
