@@ -5,6 +5,21 @@
 //! sets. Everything is deterministic: the same spec gives the same mesh bit
 //! for bit (seeded ChaCha8, no hash-map iteration, no threads).
 //!
+//! ```
+//! use ribbon::mesh::{Mesh, MeshKind, MeshSpec};
+//! let spec = MeshSpec { width: 1.0, length: 6.0, target_nodes: 500,
+//!                       kind: MeshKind::Random, seed: 1, mirror: true };
+//! let mesh = Mesh::generate(&spec).unwrap();
+//! let q = mesh.quality();
+//! assert!((q.total_area - 6.0).abs() < 1e-9);
+//! assert!(mesh.mirror_map().is_some());
+//! for h in &mesh.hinges {
+//!     let ([a, b], [c, d]) = (h.edge, h.wings);
+//!     // (a, b, c) and (b, a, d) are counter-clockwise triangles of the mesh.
+//!     # let _ = (a, b, c, d);
+//! }
+//! ```
+//!
 //! # Clamps
 //!
 //! A rigid rod grips a strip at each short end, clamping the slope as well as

@@ -12,9 +12,10 @@ use super::{lin, sym, MeshError, MeshSpec, RawMesh, TAG_BOTTOM, TAG_FREE, TAG_TO
 /// from the centreline of a mirrored mesh), in units of the spacing.
 const MARGIN: f64 = 0.5;
 
-/// First guess of the packing density `n r^2` of Bridson sampling (measured
-/// about 0.68-0.70 for 30 attempts); the radius is then corrected.
-const DENSITY_GUESS: f64 = 0.69;
+/// First guess of the packing density `n r^2` of the samples over the
+/// sampling domain (Bridson, 30 attempts, with the exclusion around the fixed
+/// rows: measured 0.61-0.62); the radius is then corrected, usually once.
+const DENSITY_GUESS: f64 = 0.615;
 
 /// Node count tolerance (relative) at which the radius search stops.
 const COUNT_TOL: f64 = 0.01;

@@ -307,3 +307,33 @@ fn mesh_kind_round_trips() {
     }
     assert!("hex".parse::<MeshKind>().is_err());
 }
+
+#[test]
+fn random_interior_nodes_keep_off_the_rows() {
+    for mirror in [false, true] {
+        let m = Mesh::generate(&spec(MeshKind::Random, 3000, 1.0, 6.0, 11, mirror)).unwrap();
+        let (w2, l2) = (m.width / 2.0, m.length / 2.0);
+        let clamped = m.is_clamped();
+        let row_y = |set: &[usize]| {
+            set.iter()
+                .map(|&i| m.nodes[i][1])
+                .find(|y| y.abs() != l2)
+                .unwrap()
+        };
+        let (yb, yt) = (row_y(&m.clamp_bottom), row_y(&m.clamp_top));
+        let mut n_free = 0;
+        for (i, p) in m.nodes.iter().enumerate() {
+            let on_column = p[0].abs() == w2 || (mirror && p[0] == 0.0);
+            if clamped[i] || on_column {
+                continue;
+            }
+            n_free += 1;
+            let d = (w2 - p[0].abs()).min(p[1] - yb).min(yt - p[1]);
+            assert!(d >= 0.5 * m.spacing, "node {i} {p:?} at {d} from a row");
+            if mirror {
+                assert!(p[0].abs() >= 0.5 * m.spacing);
+            }
+        }
+        assert!(n_free > 2000);
+    }
+}
