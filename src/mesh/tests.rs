@@ -337,3 +337,21 @@ fn random_interior_nodes_keep_off_the_rows() {
         assert!(n_free > 2000);
     }
 }
+
+#[test]
+fn random_quality_over_seeds() {
+    // Measured over seeds 0..20: worst min angle 25.1-27.4 degrees, edge cv
+    // 0.195-0.200, node counts within 1.5% (targets 500..11250).
+    for mirror in [false, true] {
+        for seed in 0..6 {
+            let m = Mesh::generate(&spec(MeshKind::Random, 2000, 1.0, 18.0, seed, mirror)).unwrap();
+            let q = m.quality();
+            assert!(q.min_angle_deg > 20.0, "seed {seed}: {q:?}");
+            assert!(q.edge_cv < 0.25, "seed {seed}: {q:?}");
+            assert!(
+                (q.nodes as f64 / 2000.0 - 1.0).abs() < 0.03,
+                "seed {seed}: {q:?}"
+            );
+        }
+    }
+}
