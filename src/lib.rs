@@ -4,6 +4,9 @@
 //! mechanics -> mesh`. The simulation core (`mesh`, `mechanics`, `solver`,
 //! `experiment`) does no I/O.
 
+// Numerical kernels index several arrays with one loop variable; iterators would hide the maths.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cli;
 pub mod experiment;
 pub mod mechanics;

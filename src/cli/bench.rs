@@ -5,9 +5,10 @@ use std::time::Instant;
 
 use clap::{Args, Subcommand};
 
-use crate::experiment::protocol::{calibrated_ribbon, sample_mesh};
+use crate::experiment::protocol::{calibrated_ribbon, newton_settings, sample_mesh};
 use crate::experiment::SampleParams;
 use crate::solver::linear::SparseCholesky;
+use crate::solver::newton::{minimize, NewtonWorkspace};
 use crate::units;
 
 /// `ribbon bench` arguments.
@@ -58,18 +59,36 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn newton(a: &NewtonBenchArgs) -> anyhow::Result<ExitCode> {
-    let p = SampleParams { nodes: a.nodes, stretch: a.stretch, ..Default::default() };
+    let p = SampleParams {
+        nodes: a.nodes,
+        stretch: a.stretch,
+        ..Default::default()
+    };
     p.validate().map_err(super::flag_error)?;
     if a.threads == 0 || a.repeat == 0 {
         return Err(super::UsageError("--threads and --repeat must be at least 1".into()).into());
     }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(a.threads).build()?;
-    let par = if a.threads == 1 { faer::Par::Seq } else { faer::Par::rayon(a.threads) };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()?;
+    let par = if a.threads == 1 {
+        faer::Par::Seq
+    } else {
+        faer::Par::rayon(a.threads)
+    };
     let mesh = sample_mesh(&p)?;
     let (mut ribbon, _) = calibrated_ribbon(&p, mesh)?;
+    // Time the iteration at the equilibrium of alpha = 12 (a positive definite Hessian).
     let theta = units::theta_for_alpha(12.0, p.tension, 1.0, ribbon.length());
     ribbon.set_twist(theta);
-    let q = ribbon.helicoid();
+    let mut q = ribbon.helicoid();
+    let mut ws = NewtonWorkspace::new(&ribbon.model, par)?;
+    let report = minimize(&ribbon.model, &mut q, &newton_settings(&ribbon), &mut ws);
+    anyhow::ensure!(
+        report.converged(),
+        "equilibrium at alpha = 12 did not converge: {:?}",
+        report.termination
+    );
     let model = &ribbon.model;
     let n = model.n_unknowns;
     let (mut asm, mut fac, mut sol, mut ls, mut it) = (vec![], vec![], vec![], vec![], vec![]);

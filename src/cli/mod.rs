@@ -33,5 +33,10 @@ pub struct UsageError(pub String);
 
 /// Map a parameter error onto the flag that carries it.
 pub fn flag_error(e: crate::experiment::params::ParamError) -> anyhow::Error {
-    UsageError(format!("invalid value for --{}: {}", e.name.replace('_', "-"), e.message)).into()
+    UsageError(format!(
+        "invalid value for --{}: {}",
+        e.name.replace('_', "-"),
+        e.message
+    ))
+    .into()
 }

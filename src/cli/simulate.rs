@@ -83,7 +83,9 @@ impl SampleArgs {
 
 /// `ribbon simulate` arguments.
 #[derive(Debug, Clone, Args)]
-#[command(after_help = "Examples:\n  ribbon simulate --nodes 3000\n  ribbon simulate --h-over-w 0.005 --tension 0.01 --stretch cst --json > sample.json")]
+#[command(
+    after_help = "Examples:\n  ribbon simulate --nodes 3000\n  ribbon simulate --h-over-w 0.005 --tension 0.01 --stretch cst --json > sample.json"
+)]
 pub struct SimulateArgs {
     /// The sample.
     #[command(flatten)]
@@ -97,7 +99,14 @@ fn print_row(out: &mut impl Write, s: &StepRecord) {
     let _ = writeln!(
         out,
         "{:>4} {:>9.5} {:>8.3} {:>12.5e} {:>12.5e} {:>6} {:>10.4} {:>8.3}",
-        s.step, s.eta, s.alpha, s.energy_stretch, s.energy_bend, s.newton_iterations, s.sigma0_over_t, s.wall_s
+        s.step,
+        s.eta,
+        s.alpha,
+        s.energy_stretch,
+        s.energy_bend,
+        s.newton_iterations,
+        s.sigma0_over_t,
+        s.wall_s
     );
 }
 
@@ -147,12 +156,19 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
             p.nodes,
             p.stretch
         )?;
-        writeln!(lock, "step       eta    alpha     E_stretch       E_bend newton  sigma0/T   wall_s")?;
+        writeln!(
+            lock,
+            "step       eta    alpha     E_stretch       E_bend newton  sigma0/T   wall_s"
+        )?;
         drop(lock);
         let run = run_twist(&p, |s| print_row(&mut std::io::stdout().lock(), s))?;
         println!(
             "{} nodes, {} unknowns; springs scale {:.4}, hinge c = {:.4}; {:.2} s",
-            run.nodes, run.unknowns, run.calibration.spring_scale, run.calibration.bend.c, run.wall_s
+            run.nodes,
+            run.unknowns,
+            run.calibration.spring_scale,
+            run.calibration.bend.c,
+            run.wall_s
         );
     }
     Ok(())

@@ -8,7 +8,9 @@ use crate::validate::{self, CHECKS};
 
 /// `ribbon validate` arguments.
 #[derive(Debug, Clone, Args)]
-#[command(after_help = "Checks:\n  derivatives  kernel and assembled gradients/Hessians against central differences\n  stretch      uniaxial tension: effective E and nu of the mesh (cst exact, springs calibrated)\n  bend         cylinders: calibrated hinge energy against B/2 kappa^2\n  helicoid     stress profile below alpha = 24 against the analytic helicoid\n  all          every check; exit status 1 if any fails\n\nExamples:\n  ribbon validate helicoid --nodes 11250 --json\n  ribbon validate all")]
+#[command(
+    after_help = "Checks:\n  derivatives  kernel and assembled gradients/Hessians against central differences\n  stretch      uniaxial tension: effective E and nu of the mesh (cst exact, springs calibrated)\n  bend         cylinders: calibrated hinge energy against B/2 kappa^2\n  helicoid     stress profile below alpha = 24 against the analytic helicoid\n  all          every check; exit status 1 if any fails\n\nExamples:\n  ribbon validate helicoid --nodes 11250 --json\n  ribbon validate all"
+)]
 pub struct ValidateArgs {
     /// Which check to run.
     #[arg(value_name = "NAME")]
@@ -28,29 +30,48 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
     } else if CHECKS.contains(&args.name.as_str()) {
         vec![args.name.as_str()]
     } else {
-        return Err(super::UsageError(format!("unknown check `{}` (expected one of: {}, all)", args.name, CHECKS.join(", "))).into());
+        return Err(super::UsageError(format!(
+            "unknown check `{}` (expected one of: {}, all)",
+            args.name,
+            CHECKS.join(", ")
+        ))
+        .into());
     };
     if let Some(n) = args.nodes {
         if !(50..=2_000_000).contains(&n) {
-            return Err(super::UsageError(format!("invalid value for --nodes: must be between 50 and 2000000, got {n}")).into());
+            return Err(super::UsageError(format!(
+                "invalid value for --nodes: must be between 50 and 2000000, got {n}"
+            ))
+            .into());
         }
     }
     let mut all_pass = true;
     for name in names {
-        let report = validate::run(name, args.nodes).map_err(|e| anyhow::anyhow!("check {name}: {e}"))?;
+        let report =
+            validate::run(name, args.nodes).map_err(|e| anyhow::anyhow!("check {name}: {e}"))?;
         all_pass &= report.pass;
         if args.json {
             let mut obj = serde_json::json!({ "name": report.name, "pass": report.pass, "criteria": report.criteria });
-            if let (Some(o), serde_json::Value::Object(f)) = (obj.as_object_mut(), &report.figures) {
+            if let (Some(o), serde_json::Value::Object(f)) = (obj.as_object_mut(), &report.figures)
+            {
                 for (k, v) in f {
                     o.insert(k.clone(), v.clone());
                 }
             }
             println!("{obj}");
         } else {
-            println!("{:<12} {}  ({})", report.name, if report.pass { "PASS" } else { "FAIL" }, report.criteria);
+            println!(
+                "{:<12} {}  ({})",
+                report.name,
+                if report.pass { "PASS" } else { "FAIL" },
+                report.criteria
+            );
             println!("{}", serde_json::to_string_pretty(&report.figures)?);
         }
     }
-    Ok(if all_pass { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if all_pass {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

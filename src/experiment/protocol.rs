@@ -90,7 +90,14 @@ pub enum SampleError {
 /// length between the clamps is the sample's `L` (to a fraction of a
 /// spacing, as the strip depth follows the spacing the generator picks).
 pub fn sample_mesh(p: &SampleParams) -> Result<Mesh, MeshError> {
-    let spec = |length: f64| MeshSpec { width: 1.0, length, target_nodes: p.nodes, kind: p.mesh, seed: p.seed, mirror: p.mirror };
+    let spec = |length: f64| MeshSpec {
+        width: 1.0,
+        length,
+        target_nodes: p.nodes,
+        kind: p.mesh,
+        seed: p.seed,
+        mirror: p.mirror,
+    };
     let target = p.aspect();
     let mut length = target;
     let mut mesh = Mesh::generate(&spec(length))?;
@@ -102,8 +109,12 @@ pub fn sample_mesh(p: &SampleParams) -> Result<Mesh, MeshError> {
 }
 
 /// Calibrate the discrete model on the mesh and build the ribbon at zero twist.
-pub fn calibrated_ribbon(p: &SampleParams, mesh: Mesh) -> Result<(Ribbon, Calibration), SampleError> {
-    let stretch_raw = measure_stretch(&mesh, p.stretch, p.poisson, 1.0).map_err(SampleError::Calibration)?;
+pub fn calibrated_ribbon(
+    p: &SampleParams,
+    mesh: Mesh,
+) -> Result<(Ribbon, Calibration), SampleError> {
+    let stretch_raw =
+        measure_stretch(&mesh, p.stretch, p.poisson, 1.0).map_err(SampleError::Calibration)?;
     let spring_scale = match p.stretch {
         StretchModel::Springs => 1.0 / stretch_raw.modulus,
         StretchModel::Cst => 1.0,
@@ -115,13 +126,23 @@ pub fn calibrated_ribbon(p: &SampleParams, mesh: Mesh) -> Result<(Ribbon, Calibr
         spring_scale,
         hinge_calibration: bend.c,
     };
-    Ok((Ribbon::new(mesh, p.stretch, elasticity, p.tension), Calibration { stretch_raw, spring_scale, bend }))
+    Ok((
+        Ribbon::new(mesh, p.stretch, elasticity, p.tension),
+        Calibration {
+            stretch_raw,
+            spring_scale,
+            bend,
+        },
+    ))
 }
 
 /// Newton settings for a ribbon: the gradient tolerance is relative to the
 /// nodal force of the tension field, `T * spacing` (see `calibration::gradient_tolerance`).
 pub fn newton_settings(ribbon: &Ribbon) -> NewtonSettings {
-    NewtonSettings::default().gradient_tolerance(super::calibration::gradient_tolerance(ribbon.tension, ribbon.mesh.spacing))
+    NewtonSettings::default().gradient_tolerance(super::calibration::gradient_tolerance(
+        ribbon.tension,
+        ribbon.mesh.spacing,
+    ))
 }
 
 /// The finished twist protocol.
@@ -141,13 +162,17 @@ pub struct TwistRun {
 
 /// Twist the ribbon from 0 to `alpha_max` in increments of `alpha_step`,
 /// calling `on_step` after each converged step.
-pub fn run_twist(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Result<TwistRun, SampleError> {
+pub fn run_twist(
+    p: &SampleParams,
+    mut on_step: impl FnMut(&StepRecord),
+) -> Result<TwistRun, SampleError> {
     p.validate()?;
     let start = Instant::now();
     let mesh = sample_mesh(p)?;
     let (mut ribbon, calibration) = calibrated_ribbon(p, mesh)?;
     let settings = newton_settings(&ribbon);
-    let mut ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq).map_err(|e| SampleError::Calibration(e.to_string()))?;
+    let mut ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq)
+        .map_err(|e| SampleError::Calibration(e.to_string()))?;
     let l = ribbon.length();
     let n_steps = (p.alpha_max / p.alpha_step).ceil() as usize;
     let mut q = ribbon.helicoid();

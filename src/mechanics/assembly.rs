@@ -102,7 +102,10 @@ impl Pattern {
     fn slot(&self, row: usize, col: usize) -> usize {
         let range = self.col_ptr[col]..self.col_ptr[col + 1];
         let rows = &self.row_idx[range.clone()];
-        range.start + rows.binary_search(&row).expect("entry outside the sparsity pattern")
+        range.start
+            + rows
+                .binary_search(&row)
+                .expect("entry outside the sparsity pattern")
     }
 
     /// `y = H x` for the symmetric matrix whose lower triangle is `values`.
@@ -209,7 +212,11 @@ impl Model {
             row_idx.extend_from_slice(rows);
             col_ptr.push(row_idx.len());
         }
-        let pattern = Pattern { col_ptr, row_idx, diag };
+        let pattern = Pattern {
+            col_ptr,
+            row_idx,
+            diag,
+        };
         let scatter = |d: Vec<(u32, f64)>| -> Scatter {
             let mut slots = Vec::with_capacity(d.len() * d.len());
             for &(r, _) in &d {
@@ -285,28 +292,61 @@ impl Model {
     /// Energy parts at `q` (no derivatives; used by line searches).
     pub fn energy(&self, q: &[f64]) -> EnergyParts {
         let x = self.positions(q);
-        let stretch: f64 = self.springs.par_iter().map(|e| spring::energy(&x[e.nodes[0]], &x[e.nodes[1]], e.rest, e.k)).sum::<f64>()
+        let stretch: f64 = self
+            .springs
+            .par_iter()
+            .map(|e| spring::energy(&x[e.nodes[0]], &x[e.nodes[1]], e.rest, e.k))
+            .sum::<f64>()
             + self
                 .triangles
                 .par_iter()
-                .map(|e| cst::energy([&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]]], &e.rest, &self.material))
+                .map(|e| {
+                    cst::energy(
+                        [&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]]],
+                        &e.rest,
+                        &self.material,
+                    )
+                })
                 .sum::<f64>();
         let bend: f64 = self
             .hinges
             .par_iter()
-            .map(|e| hinge::energy([&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]], &x[e.nodes[3]]], e.k))
+            .map(|e| {
+                hinge::energy(
+                    [
+                        &x[e.nodes[0]],
+                        &x[e.nodes[1]],
+                        &x[e.nodes[2]],
+                        &x[e.nodes[3]],
+                    ],
+                    e.k,
+                )
+            })
             .sum();
-        EnergyParts { stretch, bend, load: self.load_potential(q) }
+        EnergyParts {
+            stretch,
+            bend,
+            load: self.load_potential(q),
+        }
     }
 
     /// Energy, gradient (into `grad`) and Hessian values (lower triangle in
     /// the pattern's order, into `hess`) at `q`. With `project`, element
     /// Hessians are replaced by positive semi-definite approximations.
-    pub fn assemble(&self, q: &[f64], project: bool, grad: &mut [f64], hess: &mut [f64]) -> EnergyParts {
+    pub fn assemble(
+        &self,
+        q: &[f64],
+        project: bool,
+        grad: &mut [f64],
+        hess: &mut [f64],
+    ) -> EnergyParts {
         let x = self.positions(q);
         grad.iter_mut().for_each(|g| *g = 0.0);
         hess.iter_mut().for_each(|h| *h = 0.0);
-        let mut parts = EnergyParts { load: self.load_potential(q), ..Default::default() };
+        let mut parts = EnergyParts {
+            load: self.load_potential(q),
+            ..Default::default()
+        };
         for &(i, f) in &self.loads {
             grad[i] -= f;
         }
@@ -314,10 +354,23 @@ impl Model {
             spring::derivatives(&x[e.nodes[0]], &x[e.nodes[1]], e.rest, e.k, project)
         });
         parts.stretch += assemble_kind(&self.triangles, &self.triangle_scatter, grad, hess, |e| {
-            cst::derivatives([&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]]], &e.rest, &self.material)
+            cst::derivatives(
+                [&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]]],
+                &e.rest,
+                &self.material,
+            )
         });
         parts.bend += assemble_kind(&self.hinges, &self.hinge_scatter, grad, hess, |e| {
-            hinge::derivatives([&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]], &x[e.nodes[3]]], e.k, project)
+            hinge::derivatives(
+                [
+                    &x[e.nodes[0]],
+                    &x[e.nodes[1]],
+                    &x[e.nodes[2]],
+                    &x[e.nodes[3]],
+                ],
+                e.k,
+                project,
+            )
         });
         parts
     }
@@ -358,7 +411,13 @@ fn assemble_kind<E: Sync, const N: usize>(
 }
 
 #[inline]
-fn scatter_one<const N: usize>(g: &SVector<f64, N>, h: &SMatrix<f64, N, N>, s: &Scatter, grad: &mut [f64], hess: &mut [f64]) {
+fn scatter_one<const N: usize>(
+    g: &SVector<f64, N>,
+    h: &SMatrix<f64, N, N>,
+    s: &Scatter,
+    grad: &mut [f64],
+    hess: &mut [f64],
+) {
     for (l, &(i, w)) in s.dofs.iter().enumerate() {
         if i != NONE {
             grad[i as usize] += w * g[l];

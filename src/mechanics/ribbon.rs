@@ -38,7 +38,14 @@ pub enum Grip {
 }
 
 /// Build a model of the mesh with a stretching model, hinges and rods at both ends.
-pub fn build(mesh: &Mesh, stretch: StretchModel, el: &Elasticity, grip: Grip, tension: f64, planar: bool) -> Model {
+pub fn build(
+    mesh: &Mesh,
+    stretch: StretchModel,
+    el: &Elasticity,
+    grip: Grip,
+    tension: f64,
+    planar: bool,
+) -> Model {
     let n = mesh.nodes.len();
     let clamped = mesh.is_clamped();
     let mut top = vec![false; n];
@@ -75,7 +82,11 @@ pub fn build(mesh: &Mesh, stretch: StretchModel, el: &Elasticity, grip: Grip, te
             };
             dofs.push([x, Dof::Fixed, zd]);
         } else {
-            let x = if grip == Grip::Rollers && i == pin { Dof::Fixed } else { free(&mut next) };
+            let x = if grip == Grip::Rollers && i == pin {
+                Dof::Fixed
+            } else {
+                free(&mut next)
+            };
             let y = free(&mut next);
             dofs.push([x, y, z(&mut next)]);
         }
@@ -83,12 +94,27 @@ pub fn build(mesh: &Mesh, stretch: StretchModel, el: &Elasticity, grip: Grip, te
     let rod = next;
     let n_unknowns = next + 1;
     for &i in &rod_nodes {
-        dofs[i][1] = Dof::Rod { index: rod, weight: if top[i] { 0.5 } else { -0.5 } };
+        dofs[i][1] = Dof::Rod {
+            index: rod,
+            weight: if top[i] { 0.5 } else { -0.5 },
+        };
     }
-    let base: Vec<Vector3<f64>> = mesh.nodes.iter().map(|p| Vector3::new(p[0], p[1], 0.0)).collect();
+    let base: Vec<Vector3<f64>> = mesh
+        .nodes
+        .iter()
+        .map(|p| Vector3::new(p[0], p[1], 0.0))
+        .collect();
 
-    let areas: Vec<f64> = (0..mesh.triangles.len()).map(|t| mesh.triangle_area(t)).collect();
-    let edge_area = |e: usize| -> f64 { mesh.edge_triangles[e].iter().flatten().map(|&t| areas[t]).sum() };
+    let areas: Vec<f64> = (0..mesh.triangles.len())
+        .map(|t| mesh.triangle_area(t))
+        .collect();
+    let edge_area = |e: usize| -> f64 {
+        mesh.edge_triangles[e]
+            .iter()
+            .flatten()
+            .map(|&t| areas[t])
+            .sum()
+    };
     let dist = |a: usize, b: usize| {
         let (p, q) = (mesh.nodes[a], mesh.nodes[b]);
         ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
@@ -100,7 +126,11 @@ pub fn build(mesh: &Mesh, stretch: StretchModel, el: &Elasticity, grip: Grip, te
             .enumerate()
             .map(|(e, &[a, b])| {
                 let rest = dist(a, b);
-                SpringElement { nodes: [a, b], rest, k: el.spring_scale * spring::van_gelder_stiffness(1.0, edge_area(e), rest) }
+                SpringElement {
+                    nodes: [a, b],
+                    rest,
+                    k: el.spring_scale * spring::van_gelder_stiffness(1.0, edge_area(e), rest),
+                }
             })
             .collect(),
         StretchModel::Cst => Vec::new(),
@@ -109,7 +139,10 @@ pub fn build(mesh: &Mesh, stretch: StretchModel, el: &Elasticity, grip: Grip, te
         StretchModel::Cst => mesh
             .triangles
             .iter()
-            .map(|&t| CstElement { nodes: t, rest: TriangleRest::new([mesh.nodes[t[0]], mesh.nodes[t[1]], mesh.nodes[t[2]]]) })
+            .map(|&t| CstElement {
+                nodes: t,
+                rest: TriangleRest::new([mesh.nodes[t[0]], mesh.nodes[t[1]], mesh.nodes[t[2]]]),
+            })
             .collect(),
         StretchModel::Springs => Vec::new(),
     };
@@ -127,18 +160,40 @@ pub fn build(mesh: &Mesh, stretch: StretchModel, el: &Elasticity, grip: Grip, te
             let area_sum = tri_area(a, b, c) + tri_area(b, a, d);
             HingeElement {
                 nodes: [a, b, c, d],
-                k: hinge::stiffness(el.hinge_calibration, el.bending_modulus, dist(a, b), area_sum),
+                k: hinge::stiffness(
+                    el.hinge_calibration,
+                    el.bending_modulus,
+                    dist(a, b),
+                    area_sum,
+                ),
             }
         })
         .collect();
-    Model::new(dofs, n_unknowns, base, springs, triangles, PlaneStress::new(1.0, el.poisson), hinges, vec![(rod, tension)])
+    Model::new(
+        dofs,
+        n_unknowns,
+        base,
+        springs,
+        triangles,
+        PlaneStress::new(1.0, el.poisson),
+        hinges,
+        vec![(rod, tension)],
+    )
 }
 
 /// Free length between the rods: from the innermost gripped node of the
 /// bottom clamp to the innermost gripped node of the top clamp.
 pub fn free_length(mesh: &Mesh) -> f64 {
-    let top = mesh.clamp_top.iter().map(|&i| mesh.nodes[i][1]).fold(f64::INFINITY, f64::min);
-    let bottom = mesh.clamp_bottom.iter().map(|&i| mesh.nodes[i][1]).fold(f64::NEG_INFINITY, f64::max);
+    let top = mesh
+        .clamp_top
+        .iter()
+        .map(|&i| mesh.nodes[i][1])
+        .fold(f64::INFINITY, f64::min);
+    let bottom = mesh
+        .clamp_bottom
+        .iter()
+        .map(|&i| mesh.nodes[i][1])
+        .fold(f64::NEG_INFINITY, f64::max);
     top - bottom
 }
 
@@ -164,7 +219,14 @@ impl Ribbon {
     pub fn new(mesh: Mesh, stretch: StretchModel, elasticity: Elasticity, tension: f64) -> Ribbon {
         let model = build(&mesh, stretch, &elasticity, Grip::Clamped, tension, false);
         let rod = model.n_unknowns - 1;
-        Ribbon { mesh, model, rod, tension, theta: 0.0, elasticity }
+        Ribbon {
+            mesh,
+            model,
+            rod,
+            tension,
+            theta: 0.0,
+            elasticity,
+        }
     }
 
     /// Free length `L / W` between the clamps (the `L` of every dimensionless group).
@@ -177,11 +239,19 @@ impl Ribbon {
         self.theta = theta;
         for &i in self.mesh.clamp_top.iter() {
             let x = self.mesh.nodes[i][0];
-            self.model.base[i] = Vector3::new(x * (0.5 * theta).cos(), self.mesh.nodes[i][1], x * (0.5 * theta).sin());
+            self.model.base[i] = Vector3::new(
+                x * (0.5 * theta).cos(),
+                self.mesh.nodes[i][1],
+                x * (0.5 * theta).sin(),
+            );
         }
         for &i in self.mesh.clamp_bottom.iter() {
             let x = self.mesh.nodes[i][0];
-            self.model.base[i] = Vector3::new(x * (0.5 * theta).cos(), self.mesh.nodes[i][1], -x * (0.5 * theta).sin());
+            self.model.base[i] = Vector3::new(
+                x * (0.5 * theta).cos(),
+                self.mesh.nodes[i][1],
+                -x * (0.5 * theta).sin(),
+            );
         }
     }
 
@@ -199,10 +269,15 @@ impl Ribbon {
             .iter()
             .map(|p| {
                 let xs = p[0] * contract;
-                Vector3::new(xs * (tau * p[1]).cos(), (1.0 + e0) * p[1], xs * (tau * p[1]).sin())
+                Vector3::new(
+                    xs * (tau * p[1]).cos(),
+                    (1.0 + e0) * p[1],
+                    xs * (tau * p[1]).sin(),
+                )
             })
             .collect();
-        self.model.unknowns_from_positions(&x, &[(self.rod, e0 * l)])
+        self.model
+            .unknowns_from_positions(&x, &[(self.rod, e0 * l)])
     }
 
     /// Predictor for a twist increment: turn every cross-section of the
@@ -219,6 +294,7 @@ impl Ribbon {
                 Vector3::new(c * p.x - s * p.z, p.y, s * p.x + c * p.z)
             })
             .collect();
-        self.model.unknowns_from_positions(&x, &[(self.rod, q[self.rod])])
+        self.model
+            .unknowns_from_positions(&x, &[(self.rod, q[self.rod])])
     }
 }

@@ -69,8 +69,14 @@ fn rows(spec: &MeshSpec, h: f64, nx: usize, half: bool) -> Result<Rows, MeshErro
         push([x, ya], TAG_BOTTOM);
         push([x, yb], TAG_TOP);
     }
-    // Side columns between the clamp rows.
+    // Side columns between the clamp rows, each with an inner column offset
+    // by half a spacing at depth `dy sqrt(3)/2`: the free edges are lined
+    // with near-equilateral triangles, where the Van Gelder spring stiffness
+    // is exact (with Poisson samples there, the spring network's edge layer
+    // is several per cent too stiff and the helicoid's edge stress is off).
     let ns = (((yb - ya) / h).round() as usize).max(1);
+    let dys = (yb - ya) / ns as f64;
+    let depth = dys * 3f64.sqrt() / 2.0;
     let sides: &[f64] = if half { &[1.0] } else { &[-1.0, 1.0] };
     for k in 1..ns {
         let y = lin(ya, yb, ns, k);
@@ -78,7 +84,13 @@ fn rows(spec: &MeshSpec, h: f64, nx: usize, half: bool) -> Result<Rows, MeshErro
             push([s * w2, y], TAG_FREE);
         }
     }
-    let mut x0 = -w2 + MARGIN * h;
+    for k in 1..ns.saturating_sub(1) {
+        let y = lin(ya, yb, 2 * ns, 2 * k + 1);
+        for &s in sides {
+            push([s * (w2 - depth), y], TAG_FREE);
+        }
+    }
+    let mut x0 = -w2 + depth + MARGIN * h;
     if half {
         // Centreline x = 0, between the second rows above the clamp rows
         // (the clamp rows have no node at x = 0).
@@ -97,7 +109,7 @@ fn rows(spec: &MeshSpec, h: f64, nx: usize, half: bool) -> Result<Rows, MeshErro
     }
     let domain = Rect {
         x0,
-        x1: w2 - MARGIN * h,
+        x1: w2 - depth - MARGIN * h,
         y0: ya + MARGIN * h,
         y1: yb - MARGIN * h,
     };

@@ -6,8 +6,10 @@
 //! `y -> -y`). Even rows hold `nx + 1` nodes at `x = -W/2 + i dx`; odd rows
 //! are offset by `dx / 2` and closed by two extra nodes on `x = +-W/2`,
 //! giving half cells (30-60-90 triangles) at the side edges. The row gap is
-//! chosen close to `dx sqrt(3)/2`; a small stretch in `y` (a few per cent at
-//! most) is accepted to land the node count near the target.
+//! chosen as close to `dx sqrt(3)/2` as the integer row count allows, with
+//! the node count allowed up to 6 % off the target: the spring and hinge
+//! normalisations are exact only on an equilateral lattice, so shape wins
+//! over count (at 11250 nodes on the 18:1 ribbon the lattice has ~11700).
 
 use super::{sym, MeshError, MeshSpec, RawMesh, TAG_BOTTOM, TAG_FREE, TAG_TOP};
 
@@ -31,7 +33,7 @@ fn choose(spec: &MeshSpec) -> Option<(usize, usize)> {
         for nr in (lo..=hi).filter(|r| r % 2 == 0) {
             let err = (count(nx, nr) as f64 / n - 1.0).abs();
             let distortion = (f / nr as f64 - 1.0).abs();
-            let within = err <= 0.02;
+            let within = err <= 0.06;
             // Inside the count window minimise distortion; else the count error.
             let key = (!within, if within { distortion } else { err }, nx, nr);
             if best.is_none_or(|b| (key.0, key.1) < (b.0, b.1)) {

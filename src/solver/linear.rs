@@ -39,14 +39,26 @@ impl SparseCholesky {
         let col_ptr = pattern.col_ptr.clone();
         let row_idx = pattern.row_idx.clone();
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let symbolic = factorize_symbolic_cholesky(sym, Side::Lower, Default::default(), Default::default())
-            .map_err(|e| FactorError::Internal(format!("{e:?}")))?;
+        let symbolic =
+            factorize_symbolic_cholesky(sym, Side::Lower, Default::default(), Default::default())
+                .map_err(|e| FactorError::Internal(format!("{e:?}")))?;
         let l_values = vec![0.0; symbolic.len_val()];
-        let factor_buf = MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()))
-            .map_err(|e| FactorError::Internal(format!("{e:?}")))?;
+        let factor_buf = MemBuffer::try_new(
+            symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+        )
+        .map_err(|e| FactorError::Internal(format!("{e:?}")))?;
         let solve_buf = MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(1, par))
             .map_err(|e| FactorError::Internal(format!("{e:?}")))?;
-        Ok(SparseCholesky { col_ptr, row_idx, symbolic, l_values, factor_buf, solve_buf, par, factored: false })
+        Ok(SparseCholesky {
+            col_ptr,
+            row_idx,
+            symbolic,
+            l_values,
+            factor_buf,
+            solve_buf,
+            par,
+            factored: false,
+        })
     }
 
     /// Number of non-zeros in the factor `L`.
@@ -110,7 +122,14 @@ mod tests {
             }
             col_ptr.push(row_idx.len());
         }
-        (Pattern { col_ptr, row_idx, diag }, values)
+        (
+            Pattern {
+                col_ptr,
+                row_idx,
+                diag,
+            },
+            values,
+        )
     }
 
     #[test]
@@ -125,7 +144,11 @@ mod tests {
             chol.solve_in_place(&mut x);
             let mut ax = vec![0.0; 200];
             pattern.sym_mul(&scaled, &x, &mut ax);
-            let err: f64 = ax.iter().zip(&b).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let err: f64 = ax
+                .iter()
+                .zip(&b)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             assert!(err < 1e-10, "residual {err}");
         }
     }
@@ -134,6 +157,9 @@ mod tests {
     fn indefinite_matrix_is_reported() {
         let (pattern, values) = laplacian(50, -1.0);
         let mut chol = SparseCholesky::analyze(&pattern, Par::Seq).unwrap();
-        assert!(matches!(chol.factorize(&values), Err(FactorError::NotPositiveDefinite(_))));
+        assert!(matches!(
+            chol.factorize(&values),
+            Err(FactorError::NotPositiveDefinite(_))
+        ));
     }
 }

@@ -159,7 +159,10 @@ impl NewtonWorkspace {
 }
 
 fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m, x| if x.is_nan() { f64::NAN } else { m.max(x.abs()) })
+    v.iter().fold(
+        0.0,
+        |m, x| if x.is_nan() { f64::NAN } else { m.max(x.abs()) },
+    )
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -167,7 +170,12 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Minimise the model's energy from `q` (updated in place).
-pub fn minimize(model: &Model, q: &mut [f64], settings: &NewtonSettings, ws: &mut NewtonWorkspace) -> NewtonReport {
+pub fn minimize(
+    model: &Model,
+    q: &mut [f64],
+    settings: &NewtonSettings,
+    ws: &mut NewtonWorkspace,
+) -> NewtonReport {
     let mut timings = Timings::default();
     let mut regularized = 0;
     let mut max_residual: f64 = 0.0;
@@ -178,23 +186,50 @@ pub fn minimize(model: &Model, q: &mut [f64], settings: &NewtonSettings, ws: &mu
         let energy = model.assemble(q, false, &mut ws.grad, &mut ws.hess);
         timings.assembly += t.elapsed().as_secs_f64();
         let gnorm = inf_norm(&ws.grad);
-        let report = |termination, gradient_norm, energy, iterations, regularized, max_residual, timings| NewtonReport {
-            termination,
-            iterations,
-            regularized,
-            gradient_norm,
-            energy,
-            max_residual,
-            timings,
-        };
+        let report =
+            |termination, gradient_norm, energy, iterations, regularized, max_residual, timings| {
+                NewtonReport {
+                    termination,
+                    iterations,
+                    regularized,
+                    gradient_norm,
+                    energy,
+                    max_residual,
+                    timings,
+                }
+            };
         if !gnorm.is_finite() || !energy.total().is_finite() {
-            return report(Termination::NonFinite, gnorm, energy, iterations, regularized, max_residual, timings);
+            return report(
+                Termination::NonFinite,
+                gnorm,
+                energy,
+                iterations,
+                regularized,
+                max_residual,
+                timings,
+            );
         }
         if gnorm <= settings.gradient_tolerance {
-            return report(Termination::Converged, gnorm, energy, iterations, regularized, max_residual, timings);
+            return report(
+                Termination::Converged,
+                gnorm,
+                energy,
+                iterations,
+                regularized,
+                max_residual,
+                timings,
+            );
         }
         if iterations >= settings.max_iterations {
-            return report(Termination::MaxIterations, gnorm, energy, iterations, regularized, max_residual, timings);
+            return report(
+                Termination::MaxIterations,
+                gnorm,
+                energy,
+                iterations,
+                regularized,
+                max_residual,
+                timings,
+            );
         }
         iterations += 1;
 
@@ -206,7 +241,8 @@ pub fn minimize(model: &Model, q: &mut [f64], settings: &NewtonSettings, ws: &mu
             let t_asm = Instant::now();
             model.assemble(q, true, &mut ws.grad, &mut ws.hess);
             timings.assembly += t_asm.elapsed().as_secs_f64();
-            let scale = pattern.diag.iter().map(|&s| ws.hess[s].abs()).sum::<f64>() / pattern.n() as f64;
+            let scale =
+                pattern.diag.iter().map(|&s| ws.hess[s].abs()).sum::<f64>() / pattern.n() as f64;
             let mut shift = 1e-8 * scale.max(f64::MIN_POSITIVE);
             let mut applied = 0.0;
             for _ in 0..40 {
@@ -223,7 +259,15 @@ pub fn minimize(model: &Model, q: &mut [f64], settings: &NewtonSettings, ws: &mu
         }
         timings.factorization += t.elapsed().as_secs_f64();
         if !ok {
-            return report(Termination::FactorizationFailed, gnorm, energy, iterations, regularized, max_residual, timings);
+            return report(
+                Termination::FactorizationFailed,
+                gnorm,
+                energy,
+                iterations,
+                regularized,
+                max_residual,
+                timings,
+            );
         }
 
         // Solve H p = -g, check the residual, refine once if needed.
@@ -255,7 +299,7 @@ pub fn minimize(model: &Model, q: &mut [f64], settings: &NewtonSettings, ws: &mu
         timings.solve += t.elapsed().as_secs_f64();
 
         let mut slope = dot(&ws.grad, &ws.step);
-        if !(slope < 0.0) {
+        if slope.is_nan() || slope >= 0.0 {
             // Not a descent direction (should not happen with a positive definite solve): steepest descent.
             for (s, g) in ws.step.iter_mut().zip(&ws.grad) {
                 *s = -g;
@@ -269,14 +313,20 @@ pub fn minimize(model: &Model, q: &mut [f64], settings: &NewtonSettings, ws: &mu
         let magnitude = energy.stretch.abs() + energy.bend.abs() + energy.load.abs();
         let mut alpha = 1.0;
         let mut accepted = false;
-        let tries = if settings.line_search { settings.max_backtracks } else { 1 };
+        let tries = if settings.line_search {
+            settings.max_backtracks
+        } else {
+            1
+        };
         for _ in 0..tries {
             for ((tq, qi), si) in ws.trial.iter_mut().zip(q.iter()).zip(&ws.step) {
                 *tq = qi + alpha * si;
             }
             let e = model.energy(&ws.trial).total();
             let roundoff = 1e-14 * magnitude;
-            if !settings.line_search || (e.is_finite() && e <= e0 + settings.armijo * alpha * slope + roundoff) {
+            if !settings.line_search
+                || (e.is_finite() && e <= e0 + settings.armijo * alpha * slope + roundoff)
+            {
                 accepted = true;
                 break;
             }
@@ -284,7 +334,15 @@ pub fn minimize(model: &Model, q: &mut [f64], settings: &NewtonSettings, ws: &mu
         }
         timings.line_search += t.elapsed().as_secs_f64();
         if !accepted {
-            return report(Termination::Stalled, gnorm, energy, iterations, regularized, max_residual, timings);
+            return report(
+                Termination::Stalled,
+                gnorm,
+                energy,
+                iterations,
+                regularized,
+                max_residual,
+                timings,
+            );
         }
         q.copy_from_slice(&ws.trial);
     }

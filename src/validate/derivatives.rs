@@ -23,7 +23,12 @@ fn kernels(rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
     for _ in 0..50 {
         let x = SVector::<f64, 6>::from_fn(|_, _| rng.random_range(-1.0..1.0));
         let (rest, k) = (rng.random_range(0.2..1.5), rng.random_range(0.5..2.0));
-        let v = |x: &SVector<f64, 6>| (Vector3::new(x[0], x[1], x[2]), Vector3::new(x[3], x[4], x[5]));
+        let v = |x: &SVector<f64, 6>| {
+            (
+                Vector3::new(x[0], x[1], x[2]),
+                Vector3::new(x[3], x[4], x[5]),
+            )
+        };
         let (a, b) = fd::check(
             &x,
             |x| {
@@ -46,7 +51,9 @@ fn kernels(rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
             [rng.random_range(-0.3..0.6), rng.random_range(0.5..1.5)],
         ]);
         let x = SVector::<f64, 9>::from_fn(|_, _| rng.random_range(-1.0..1.0));
-        let n3 = |x: &SVector<f64, 9>| -> [Vector3<f64>; 3] { std::array::from_fn(|n| Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2])) };
+        let n3 = |x: &SVector<f64, 9>| -> [Vector3<f64>; 3] {
+            std::array::from_fn(|n| Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2]))
+        };
         let (a, b) = fd::check(
             &x,
             |x| {
@@ -72,7 +79,9 @@ fn kernels(rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
         ];
         let x = SVector::<f64, 12>::from_fn(|r, _| p[r / 3][r % 3] + rng.random_range(-0.1..0.1));
         let k = rng.random_range(0.1..3.0);
-        let n4 = |x: &SVector<f64, 12>| -> [Vector3<f64>; 4] { std::array::from_fn(|n| Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2])) };
+        let n4 = |x: &SVector<f64, 12>| -> [Vector3<f64>; 4] {
+            std::array::from_fn(|n| Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2]))
+        };
         let (a, b) = fd::check(
             &x,
             |x| {
@@ -94,7 +103,12 @@ fn kernels(rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
 /// Relative errors of the assembled gradient (directional derivative) and
 /// Hessian-vector product against central differences, over random
 /// directions, at a twisted and randomly perturbed configuration.
-pub fn assembled_errors(ribbon: &Ribbon, q: &[f64], rng: &mut ChaCha8Rng, directions: usize) -> (f64, f64) {
+pub fn assembled_errors(
+    ribbon: &Ribbon,
+    q: &[f64],
+    rng: &mut ChaCha8Rng,
+    directions: usize,
+) -> (f64, f64) {
     let model = &ribbon.model;
     let n = model.n_unknowns;
     let mut g = vec![0.0; n];
@@ -113,17 +127,30 @@ pub fn assembled_errors(ribbon: &Ribbon, q: &[f64], rng: &mut ChaCha8Rng, direct
         let mut hv = vec![0.0; n];
         model.pattern().sym_mul(&h, &v, &mut hv);
         let scale = hv.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let err = hv.iter().zip(gp.iter().zip(&gm)).map(|(a, (p, m))| (a - (p - m) / (2.0 * step)).abs()).fold(0.0, f64::max);
+        let err = hv
+            .iter()
+            .zip(gp.iter().zip(&gm))
+            .map(|(a, (p, m))| (a - (p - m) / (2.0 * step)).abs())
+            .fold(0.0, f64::max);
         eh = eh.max(err / scale);
     }
     (eg, eh)
 }
 
 /// A small twisted ribbon with random perturbations, for assembled checks.
-pub fn perturbed_ribbon(nodes: usize, stretch: StretchModel, seed: u64) -> Result<(Ribbon, Vec<f64>), String> {
+pub fn perturbed_ribbon(
+    nodes: usize,
+    stretch: StretchModel,
+    seed: u64,
+) -> Result<(Ribbon, Vec<f64>), String> {
     let p = SampleParams::default();
     let mesh = super::reference_mesh(nodes, MeshKind::Random, seed)?;
-    let el = Elasticity { poisson: p.poisson, bending_modulus: 1e-2, spring_scale: 1.0, hinge_calibration: 1.0 };
+    let el = Elasticity {
+        poisson: p.poisson,
+        bending_modulus: 1e-2,
+        spring_scale: 1.0,
+        hinge_calibration: 1.0,
+    };
     let mut ribbon = Ribbon::new(mesh, stretch, el, p.tension);
     ribbon.set_twist(1.5);
     let mut q = ribbon.helicoid();
@@ -152,7 +179,9 @@ pub fn run(nodes: usize) -> Result<CheckReport, String> {
     Ok(CheckReport {
         name: "derivatives".into(),
         pass: worst < TOL,
-        criteria: format!("every relative error against central differences (step 1e-6) below {TOL:e}"),
+        criteria: format!(
+            "every relative error against central differences (step 1e-6) below {TOL:e}"
+        ),
         figures: json!({
             "kernel_rel_error": { "springs": es, "cst": ec, "hinge": eh },
             "assembled": assembled,

@@ -1,13 +1,15 @@
 //! Check 4: below `alpha = 24` the ribbon is a helicoid and
 //! `<sigma_yy(x)>_y / T = 1 + (alpha/2) ((x/W)^2 - 1/12)` across the width.
 //! Solved on the reference ribbon (h/W = 0.01, T = 0.005) at alpha = 12 and
-//! 20 for both stretching models; `max_abs_error` is the largest deviation
-//! over bins (analytic profile averaged over each bin) and confinements.
+//! 20 for both stretching models; `max_abs_error` is the largest over bins
+//! and confinements of `|<sigma_yy/T - f(x)>_bin|`, each triangle compared
+//! with the analytic profile `f` at its own centroid (so the check measures
+//! the model, not how triangle centroids sample a curved profile in a bin).
 
 use serde_json::json;
 
 use super::CheckReport;
-use crate::experiment::observables::{helicoid_stress_over_t, stress_profile, STRESS_BINS};
+use crate::experiment::observables::{binned, helicoid_stress_over_t, STRESS_BINS};
 use crate::experiment::protocol::{calibrated_ribbon, newton_settings, sample_mesh};
 use crate::experiment::SampleParams;
 use crate::mechanics::StretchModel;
@@ -18,7 +20,10 @@ use crate::units;
 pub const TOLERANCE: f64 = 0.03;
 
 /// Solve the ribbon at the confinements and compare the profiles.
-pub fn profile_errors(p: &SampleParams, alphas: &[f64]) -> Result<Vec<(f64, f64, Vec<f64>)>, String> {
+pub fn profile_errors(
+    p: &SampleParams,
+    alphas: &[f64],
+) -> Result<Vec<(f64, f64, Vec<f64>)>, String> {
     let mesh = sample_mesh(p).map_err(|e| e.to_string())?;
     let (mut ribbon, _) = calibrated_ribbon(p, mesh).map_err(|e| e.to_string())?;
     let settings = newton_settings(&ribbon);
@@ -32,15 +37,16 @@ pub fn profile_errors(p: &SampleParams, alphas: &[f64]) -> Result<Vec<(f64, f64,
         ribbon.set_twist(theta);
         let report = minimize(&ribbon.model, &mut q, &settings, &mut ws);
         if !report.converged() {
-            return Err(format!("Newton did not converge at alpha = {alpha}: {:?}", report.termination));
+            return Err(format!(
+                "Newton did not converge at alpha = {alpha}: {:?}",
+                report.termination
+            ));
         }
-        let prof = stress_profile(&ribbon, &q, STRESS_BINS);
-        let errors: Vec<f64> = prof
-            .x
-            .iter()
-            .zip(&prof.sigma_yy)
-            .map(|(&x, &s)| s / p.tension - helicoid_stress_over_t(alpha, x, prof.half_width))
-            .collect();
+        let tension = p.tension;
+        let prof = binned(&ribbon, &q, STRESS_BINS, |c, s| {
+            s / tension - helicoid_stress_over_t(alpha, c[0])
+        });
+        let errors = prof.sigma_yy;
         let max = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
         out.push((alpha, max, errors));
     }
@@ -52,7 +58,11 @@ pub fn run(nodes: usize) -> Result<CheckReport, String> {
     let mut figures = serde_json::Map::new();
     let mut worst = 0.0f64;
     for stretch in [StretchModel::Springs, StretchModel::Cst] {
-        let p = SampleParams { nodes, stretch, ..Default::default() };
+        let p = SampleParams {
+            nodes,
+            stretch,
+            ..Default::default()
+        };
         let results = profile_errors(&p, &[12.0, 20.0])?;
         let model_max = results.iter().fold(0.0f64, |m, r| m.max(r.1));
         worst = worst.max(model_max);

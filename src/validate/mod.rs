@@ -34,12 +34,24 @@ pub fn run(name: &str, nodes: Option<usize>) -> Result<CheckReport, String> {
         "stretch" => stretch::run(nodes.unwrap_or(11250)),
         "bend" => bend::run(nodes.unwrap_or(11250)),
         "helicoid" => helicoid::run(nodes.unwrap_or(11250)),
-        other => Err(format!("unknown check `{other}` (expected one of: {}, all)", CHECKS.join(", "))),
+        other => Err(format!(
+            "unknown check `{other}` (expected one of: {}, all)",
+            CHECKS.join(", ")
+        )),
     }
 }
 
 /// The reference ribbon's scaled mesh at `nodes` nodes.
-pub fn reference_mesh(nodes: usize, kind: crate::mesh::MeshKind, seed: u64) -> Result<crate::mesh::Mesh, String> {
-    let p = crate::experiment::SampleParams { nodes, mesh: kind, seed, ..Default::default() };
+pub fn reference_mesh(
+    nodes: usize,
+    kind: crate::mesh::MeshKind,
+    seed: u64,
+) -> Result<crate::mesh::Mesh, String> {
+    let p = crate::experiment::SampleParams {
+        nodes,
+        mesh: kind,
+        seed,
+        ..Default::default()
+    };
     crate::experiment::protocol::sample_mesh(&p).map_err(|e| e.to_string())
 }
