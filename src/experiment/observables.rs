@@ -14,15 +14,48 @@ pub struct StressProfile {
     pub sigma_yy: Vec<f64>,
 }
 
-impl StressProfile {
-    /// Centreline stress: the central bin (the bin count is odd).
-    pub fn centre(&self) -> f64 {
-        self.sigma_yy[self.sigma_yy.len() / 2]
-    }
+/// Largest number of stress bins across the width (odd, so one bin is centred on `x = 0`).
+pub const STRESS_BINS: usize = 21;
+
+/// Bins for a mesh: at most `STRESS_BINS`, and no narrower than the node
+/// spacing (so no bin is empty on coarse meshes); odd, at least 5.
+pub fn bins_for(mesh_width: f64, spacing: f64) -> usize {
+    let fit = (mesh_width / spacing).floor() as usize;
+    let odd = if fit % 2 == 0 {
+        fit.saturating_sub(1)
+    } else {
+        fit
+    };
+    odd.clamp(5, STRESS_BINS)
 }
 
-/// Number of stress bins across the width (odd, so one bin is centred on `x = 0`).
-pub const STRESS_BINS: usize = 21;
+/// Centreline stress `<sigma_yy(0)>_y`: the intercept `a` of an area-weighted
+/// least-squares fit `a + b x^2` to the triangles of the middle third with
+/// `|x| < max(W/10, 2.5 spacing)`. The profile is even in `x` and smooth at
+/// the centre (helicoid and wrinkled alike), and the fit does not depend on
+/// where triangle centroids fall relative to a central bin.
+pub fn centreline_stress(ribbon: &Ribbon, q: &[f64]) -> f64 {
+    let third = ribbon.length() / 6.0;
+    let window = (0.1 * ribbon.mesh.width).max(2.5 * ribbon.mesh.spacing);
+    // Normal equations of the weighted fit in (1, x^2).
+    let (mut s0, mut s1, mut s2, mut t0, mut t1) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (c, a, s) in triangle_stresses(ribbon, q) {
+        if c[1].abs() < third && c[0].abs() < window {
+            let u = c[0] * c[0];
+            s0 += a;
+            s1 += a * u;
+            s2 += a * u * u;
+            t0 += a * s;
+            t1 += a * s * u;
+        }
+    }
+    let det = s0 * s2 - s1 * s1;
+    if det.abs() <= 1e-14 * s0 * s2 {
+        t0 / s0
+    } else {
+        (t0 * s2 - t1 * s1) / det
+    }
+}
 
 /// Longitudinal stress of every triangle, with its reference centroid and
 /// area: from the deformation gradient `F` with the continuum plane-stress

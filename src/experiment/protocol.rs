@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use super::calibration::{measure_bending, measure_stretch, BendCalibration, StretchCalibration};
-use super::observables::{stress_profile, StressProfile, STRESS_BINS};
+use super::observables::{bins_for, centreline_stress, stress_profile, StressProfile};
 use super::params::{ParamError, SampleParams};
 use crate::mechanics::ribbon::{Elasticity, Ribbon};
 use crate::mechanics::StretchModel;
@@ -196,8 +196,13 @@ pub fn run_twist(
                 gradient_norm: report.gradient_norm,
             });
         }
-        let mut profile = stress_profile(&ribbon, &q, STRESS_BINS);
+        let mut profile = stress_profile(
+            &ribbon,
+            &q,
+            bins_for(ribbon.mesh.width, ribbon.mesh.spacing),
+        );
         profile.sigma_yy.iter_mut().for_each(|s| *s /= p.tension);
+        let sigma0_over_t = centreline_stress(&ribbon, &q) / p.tension;
         let record = StepRecord {
             step,
             eta,
@@ -209,7 +214,7 @@ pub fn run_twist(
             newton_iterations: report.iterations,
             regularized_iterations: report.regularized,
             gradient_norm: report.gradient_norm,
-            sigma0_over_t: profile.centre(),
+            sigma0_over_t,
             wall_s: t0.elapsed().as_secs_f64(),
             profile,
         };

@@ -9,7 +9,7 @@
 use serde_json::json;
 
 use super::CheckReport;
-use crate::experiment::observables::{binned, helicoid_stress_over_t, STRESS_BINS};
+use crate::experiment::observables::{binned, bins_for, helicoid_stress_over_t};
 use crate::experiment::protocol::{calibrated_ribbon, newton_settings, sample_mesh};
 use crate::experiment::SampleParams;
 use crate::mechanics::StretchModel;
@@ -43,9 +43,12 @@ pub fn profile_errors(
             ));
         }
         let tension = p.tension;
-        let prof = binned(&ribbon, &q, STRESS_BINS, |c, s| {
-            s / tension - helicoid_stress_over_t(alpha, c[0])
-        });
+        let prof = binned(
+            &ribbon,
+            &q,
+            bins_for(ribbon.mesh.width, ribbon.mesh.spacing),
+            |c, s| s / tension - helicoid_stress_over_t(alpha, c[0]),
+        );
         let errors = prof.sigma_yy;
         let max = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
         out.push((alpha, max, errors));

@@ -1,0 +1,107 @@
+//! `ribbon simulate` / `validate` / `bench` from the outside: exit codes, messages, JSON.
+
+use assert_cmd::Command;
+
+fn ribbon() -> Command {
+    Command::cargo_bin("ribbon").unwrap()
+}
+
+#[test]
+fn bad_input_is_refused_with_the_flag_and_range() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["--h-over-w", "0"], "--h-over-w"),
+        (&["--tension=-0.01"], "--tension"),
+        (&["--nodes", "3"], "--nodes"),
+        (&["--poisson", "0.5"], "--poisson"),
+        (&["--tension", "NaN"], "--tension"),
+        (&["--width", "inf"], "--width"),
+        (&["--length", "0.01"], "--length"),
+        (&["--mesh", "hexagonal"], "--mesh"),
+    ];
+    for (args, flag) in cases {
+        let out = ribbon().arg("simulate").args(*args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(flag), "{args:?}: {err}");
+        assert!(out.stdout.is_empty(), "{args:?} printed to stdout");
+    }
+}
+
+#[test]
+fn simulate_json_has_every_step_field() {
+    let out = ribbon()
+        .args([
+            "simulate",
+            "--nodes",
+            "800",
+            "--alpha-max",
+            "8",
+            "--alpha-step",
+            "4",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let steps = v["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 3);
+    for key in [
+        "eta",
+        "alpha",
+        "energy_stretch",
+        "energy_bend",
+        "newton_iterations",
+        "sigma0_over_t",
+        "wall_s",
+    ] {
+        assert!(steps[2][key].is_number(), "missing {key}");
+    }
+    assert!((steps[2]["alpha"].as_f64().unwrap() - 8.0).abs() < 1e-12);
+    assert!(v["nodes"].as_u64().unwrap() > 600);
+}
+
+#[test]
+fn validate_rejects_unknown_checks_and_reports_json() {
+    let out = ribbon().args(["validate", "nonsense"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let out = ribbon()
+        .args(["validate", "derivatives", "--nodes", "300", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["name"], "derivatives");
+    assert_eq!(v["pass"], true);
+}
+
+#[test]
+fn bench_newton_prints_its_figures() {
+    let out = ribbon()
+        .args([
+            "bench", "newton", "--nodes", "600", "--repeat", "2", "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "nodes",
+        "unknowns",
+        "assembly_s",
+        "factorization_s",
+        "solve_s",
+        "line_search_s",
+        "iteration_s",
+    ] {
+        assert!(v[key].is_number(), "missing {key}");
+    }
+}

@@ -1,0 +1,118 @@
+//! Physics checks on small meshes (seconds each): PHYSICS.md checks 1-4.
+
+use ribbon::experiment::calibration::{measure_bending, measure_stretch};
+use ribbon::experiment::protocol::run_twist;
+use ribbon::experiment::SampleParams;
+use ribbon::mechanics::StretchModel;
+use ribbon::mesh::MeshKind;
+use ribbon::validate::{self, helicoid::profile_errors};
+
+#[test]
+fn assembled_and_kernel_derivatives_match_finite_differences() {
+    let report = validate::derivatives::run(500).unwrap();
+    assert!(report.pass, "{}", report.figures);
+}
+
+#[test]
+fn cst_is_exact_and_calibrated_springs_recover_the_modulus() {
+    for kind in [MeshKind::Random, MeshKind::Structured] {
+        let mesh = validate::reference_mesh(2000, kind, 3).unwrap();
+        let cst = measure_stretch(&mesh, StretchModel::Cst, 1.0 / 3.0, 1.0).unwrap();
+        assert!(
+            (cst.modulus - 1.0).abs() < 0.01,
+            "{kind}: cst modulus {}",
+            cst.modulus
+        );
+        assert!(
+            (cst.poisson - 1.0 / 3.0).abs() < 0.005,
+            "{kind}: cst poisson {}",
+            cst.poisson
+        );
+        let raw = measure_stretch(&mesh, StretchModel::Springs, 1.0 / 3.0, 1.0).unwrap();
+        let cal =
+            measure_stretch(&mesh, StretchModel::Springs, 1.0 / 3.0, 1.0 / raw.modulus).unwrap();
+        assert!(
+            (cal.modulus - 1.0).abs() < 0.02,
+            "{kind}: calibrated springs {}",
+            cal.modulus
+        );
+        // A spring network's Poisson ratio is its own; it is near 1/3 on these meshes.
+        assert!(
+            (raw.poisson - 1.0 / 3.0).abs() < 0.05,
+            "{kind}: springs poisson {}",
+            raw.poisson
+        );
+    }
+}
+
+#[test]
+fn hinge_calibration_gives_the_cylinder_energy() {
+    let report = validate::bend::run(2000).unwrap();
+    assert!(report.pass, "{}", report.figures);
+    // On the triangular lattice c is near the equilateral value 1/2 of PHYSICS.md.
+    let mesh = validate::reference_mesh(2000, MeshKind::Structured, 1).unwrap();
+    let cal = measure_bending(&mesh);
+    let mean = 0.5 * (cal.c_curvature_x + cal.c_curvature_y);
+    assert!((mean - 0.5).abs() < 0.03, "structured mean c = {mean}");
+}
+
+#[test]
+fn coarse_helicoid_matches_the_analytic_stress_profile() {
+    for stretch in [StretchModel::Cst, StretchModel::Springs] {
+        let p = SampleParams {
+            nodes: 3000,
+            stretch,
+            ..Default::default()
+        };
+        let results = profile_errors(&p, &[12.0, 20.0]).unwrap();
+        for (alpha, max, _) in results {
+            assert!(max < 0.06, "{stretch} alpha = {alpha}: max error {max}");
+        }
+    }
+}
+
+#[test]
+fn untwisted_ribbon_carries_the_tension_everywhere() {
+    let p = SampleParams {
+        nodes: 2000,
+        stretch: StretchModel::Cst,
+        alpha_max: 2.0,
+        alpha_step: 2.0,
+        ..Default::default()
+    };
+    let run = run_twist(&p, |_| {}).unwrap();
+    let untwisted = &run.steps[0];
+    assert_eq!(untwisted.alpha, 0.0);
+    for (x, s) in untwisted.profile.x.iter().zip(&untwisted.profile.sigma_yy) {
+        // S_yy = T / (1 + T) under uniaxial tension.
+        assert!(
+            (s - 1.0 / (1.0 + p.tension)).abs() < 0.01,
+            "x = {x}: sigma/T = {s}"
+        );
+    }
+}
+
+#[test]
+fn newton_converges_in_few_iterations_along_the_twist() {
+    let p = SampleParams {
+        nodes: 1500,
+        alpha_max: 20.0,
+        alpha_step: 4.0,
+        ..Default::default()
+    };
+    let mut seen = 0;
+    let run = run_twist(&p, |_| seen += 1).unwrap();
+    assert_eq!(seen, run.steps.len());
+    assert_eq!(run.steps.len(), 6);
+    for s in &run.steps {
+        assert!(
+            s.newton_iterations <= 12,
+            "step {} took {} iterations",
+            s.step,
+            s.newton_iterations
+        );
+    }
+    // Twist costs energy and relaxes the centreline tension.
+    assert!(run.steps[5].energy_bend > run.steps[1].energy_bend);
+    assert!(run.steps[5].sigma0_over_t < run.steps[1].sigma0_over_t);
+}
