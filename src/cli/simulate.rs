@@ -5,7 +5,8 @@ use std::io::Write;
 use clap::Args;
 
 use crate::experiment::params::SampleParams;
-use crate::experiment::protocol::{run_twist, StepRecord};
+use crate::experiment::protocol::StepRecord;
+use crate::experiment::sample::run_sample;
 use crate::mechanics::StretchModel;
 use crate::mesh::MeshKind;
 
@@ -46,15 +47,22 @@ pub struct SampleArgs {
     /// Seed of every random choice (mesh sampling, perturbations).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Largest confinement alpha = eta^2 / T reached by the twist.
-    #[arg(long, default_value_t = 20.0, value_name = "ALPHA")]
+    /// Largest confinement alpha = eta^2 / T the twist may reach; the sample
+    /// stops at max(1.25 alpha_c, largest stress confinement) when that is smaller.
+    #[arg(long, default_value_t = 80.0, value_name = "ALPHA")]
     pub alpha_max: f64,
-    /// Confinement increment per twist step.
+    /// Confinement increment per twist step on the helicoid (wrinkled steps adapt from it).
     #[arg(long, default_value_t = 2.0, value_name = "ALPHA")]
     pub alpha_step: f64,
     /// Confinements at which the centreline stress is recorded.
     #[arg(long, value_delimiter = ',', default_values_t = vec![30.0, 40.0, 50.0, 60.0], value_name = "A,B,..")]
     pub stress_alphas: Vec<f64>,
+    /// Wrinkle amplitude (units of the thickness h) that defines the amplitude-based onset.
+    #[arg(long, default_value_t = 0.1, value_name = "H")]
+    pub amplitude_threshold: f64,
+    /// Relative tolerance on alpha_c of the stability criterion.
+    #[arg(long, default_value_t = 1e-4, value_name = "REL")]
+    pub onset_tolerance: f64,
 }
 
 impl SampleArgs {
@@ -75,6 +83,8 @@ impl SampleArgs {
             alpha_max: self.alpha_max,
             alpha_step: self.alpha_step,
             stress_alphas: self.stress_alphas.clone(),
+            amplitude_threshold: self.amplitude_threshold,
+            onset_tolerance: self.onset_tolerance,
         };
         p.validate().map_err(super::flag_error)?;
         Ok(p)
@@ -96,80 +106,74 @@ pub struct SimulateArgs {
 }
 
 fn print_row(out: &mut impl Write, s: &StepRecord) {
+    let eig = s.min_eigenvalue.map(|v| format!("{v:>11.3e}")).unwrap_or_else(|| format!("{:>11}", "-"));
     let _ = writeln!(
         out,
-        "{:>4} {:>9.5} {:>8.3} {:>12.5e} {:>12.5e} {:>6} {:>10.4} {:>8.3}",
-        s.step,
-        s.eta,
-        s.alpha,
-        s.energy_stretch,
-        s.energy_bend,
-        s.newton_iterations,
-        s.sigma0_over_t,
-        s.wall_s
+        "{:>4} {:<8} {:>8.4} {:>8.3} {:>11.4e} {:>11.4e} {:>4} {} {:>8.3} {:>9.4} {:>7.2}",
+        s.step, s.branch, s.eta, s.alpha, s.energy_stretch, s.energy_bend, s.newton_iterations, eig, s.amplitude, s.sigma0_over_t, s.wall_s
     );
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:.6}")).unwrap_or_else(|| "none".into())
+}
+
+/// The JSON of one step.
+pub fn step_json(s: &StepRecord) -> serde_json::Value {
+    serde_json::json!({
+        "step": s.step, "branch": s.branch, "eta": s.eta, "alpha": s.alpha,
+        "energy_stretch": s.energy_stretch, "energy_bend": s.energy_bend, "energy_total": s.energy_total,
+        "extension": s.extension, "newton_iterations": s.newton_iterations,
+        "regularized_iterations": s.regularized_iterations, "gradient_norm": s.gradient_norm,
+        "sigma0_over_t": s.sigma0_over_t, "min_eigenvalue": s.min_eigenvalue, "stable": s.stable,
+        "amplitude": s.amplitude, "wall_s": s.wall_s,
+        "profile": { "x_over_w": s.profile.x, "sigma_yy_over_t": s.profile.sigma_yy },
+    })
 }
 
 /// Run `ribbon simulate`.
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let p = args.sample.params()?;
-    let stdout = std::io::stdout();
     if args.json {
-        let run = run_twist(&p, |_| {})?;
-        let steps: Vec<serde_json::Value> = run
-            .steps
-            .iter()
-            .map(|s| {
-                serde_json::json!({
-                    "step": s.step, "eta": s.eta, "alpha": s.alpha,
-                    "energy_stretch": s.energy_stretch, "energy_bend": s.energy_bend, "energy_total": s.energy_total,
-                    "extension": s.extension, "newton_iterations": s.newton_iterations,
-                    "regularized_iterations": s.regularized_iterations, "gradient_norm": s.gradient_norm,
-                    "sigma0_over_t": s.sigma0_over_t, "wall_s": s.wall_s,
-                    "profile": { "x_over_w": s.profile.x, "sigma_yy_over_t": s.profile.sigma_yy },
-                })
-            })
-            .collect();
-        let out = serde_json::json!({
-            "params": p,
-            "inv_eps": p.inv_eps(),
-            "nodes": run.nodes,
-            "unknowns": run.unknowns,
-            "calibration": run.calibration,
-            "wall_s": run.wall_s,
-            "steps": steps,
-        });
-        let mut lock = stdout.lock();
+        let res = run_sample(&p, |_| {}).map_err(|e| anyhow::anyhow!("sample failed: {e}"))?;
+        let steps: Vec<serde_json::Value> = res.steps.iter().map(step_json).collect();
+        let mut out = serde_json::to_value(&res)?;
+        out["steps"] = serde_json::Value::Array(steps);
+        out["params"] = serde_json::to_value(&p)?;
+        out["phase"] = serde_json::Value::String(res.phase.as_str().into());
+        let mut lock = std::io::stdout().lock();
         serde_json::to_writer(&mut lock, &out)?;
         writeln!(lock)?;
-    } else {
-        let mut lock = stdout.lock();
-        writeln!(
-            lock,
-            "ribbon h/W = {}, W = {} m, L = {} m, T = {}, 1/eps = {:.4}, {} mesh ~{} nodes, {} stretching",
-            p.h_over_w,
-            p.width,
-            p.length,
-            p.tension,
-            p.inv_eps(),
-            p.mesh,
-            p.nodes,
-            p.stretch
-        )?;
-        writeln!(
-            lock,
-            "step       eta    alpha     E_stretch       E_bend newton  sigma0/T   wall_s"
-        )?;
-        drop(lock);
-        let run = run_twist(&p, |s| print_row(&mut std::io::stdout().lock(), s))?;
-        println!(
-            "{} nodes, {} unknowns; springs scale {:.4}, hinge c = {:.4}; {:.2} s",
-            run.nodes,
-            run.unknowns,
-            run.calibration.spring_scale,
-            run.calibration.bend.c,
-            run.wall_s
-        );
+        return Ok(());
     }
+    println!(
+        "ribbon h/W = {}, W = {} m, L = {} m, T = {}, 1/eps = {:.4}; {} mesh ~{} nodes, {} stretching",
+        p.h_over_w, p.width, p.length, p.tension, p.inv_eps(), p.mesh, p.nodes, p.stretch
+    );
+    println!("step branch        eta    alpha   E_stretch      E_bend  itn  lambda_min amp[h]  sigma0/T  wall_s");
+    let res = run_sample(&p, |s| print_row(&mut std::io::stdout().lock(), s)).map_err(|e| anyhow::anyhow!("sample failed: {e}"))?;
+    println!();
+    println!("phase                {}", res.phase.as_str());
+    println!("alpha_c              {}  (stability; bracket {:?}, {} onset solves)", opt(res.alpha_c), res.alpha_c_bracket, res.onset_solves);
+    println!("alpha_c_amplitude    {}  (amplitude > {} h)", opt(res.alpha_c_amplitude), p.amplitude_threshold);
+    println!("lambda/L onset       {}", opt(res.lambda_over_l_onset));
+    println!("lambda/L wrinkled    {}  (at alpha = {})", opt(res.lambda_over_l), opt(res.lambda_alpha));
+    println!("r_wr/W               {}", opt(res.r_wr_over_w));
+    println!("sigma_c(0)/T         {}", opt(res.sigma_c_over_t));
+    for s in &res.stress {
+        println!("sigma(0)/T at {:>5.1}  {:.6}  ({})", s.alpha, s.sigma0_over_t, if s.buckled { "buckled" } else { "helicoid" });
+    }
+    println!(
+        "{} nodes, {} unknowns, {} solves, {} Lanczos solves; {:.2} s (equilibrium {:.2}, stability {:.2}, observables {:.2}, setup {:.2})",
+        res.nodes,
+        res.unknowns,
+        res.solves,
+        res.eigen_solves,
+        res.wall_s,
+        res.timings.equilibrium_s,
+        res.timings.stability_s,
+        res.timings.observables_s,
+        res.timings.setup_s
+    );
     Ok(())
 }

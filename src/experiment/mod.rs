@@ -4,4 +4,6 @@ pub mod calibration;
 pub mod observables;
 pub mod params;
 pub mod protocol;
+pub mod sample;
+pub mod wrinkles;
 pub use params::SampleParams;

@@ -35,12 +35,29 @@ pub struct SampleParams {
     pub seed: u64,
     /// Stretching model.
     pub stretch: StretchModel,
-    /// Largest confinement `alpha` the twist protocol reaches.
+    /// Largest confinement `alpha` the twist protocol may reach (a sample
+    /// stops at `max(1.25 alpha_c, max(stress_alphas))` if that is smaller).
     pub alpha_max: f64,
-    /// Confinement increment of the twist protocol.
+    /// Confinement increment of the twist protocol on the helicoid branch
+    /// (the wrinkled branch adapts its steps from it).
     pub alpha_step: f64,
     /// Confinements at which the centreline stress is recorded.
     pub stress_alphas: Vec<f64>,
+    /// Wrinkle amplitude, in units of the thickness `h`, that defines the
+    /// amplitude-based onset.
+    #[serde(default = "default_amplitude_threshold")]
+    pub amplitude_threshold: f64,
+    /// Relative tolerance on `alpha_c` of the stability criterion.
+    #[serde(default = "default_onset_tolerance")]
+    pub onset_tolerance: f64,
+}
+
+fn default_amplitude_threshold() -> f64 {
+    0.1
+}
+
+fn default_onset_tolerance() -> f64 {
+    1e-4
 }
 
 impl Default for SampleParams {
@@ -57,9 +74,11 @@ impl Default for SampleParams {
             mirror: true,
             seed: 1,
             stretch: StretchModel::Springs,
-            alpha_max: 20.0,
+            alpha_max: 80.0,
             alpha_step: 2.0,
             stress_alphas: vec![30.0, 40.0, 50.0, 60.0],
+            amplitude_threshold: default_amplitude_threshold(),
+            onset_tolerance: default_onset_tolerance(),
         }
     }
 }
@@ -152,6 +171,8 @@ impl SampleParams {
         }
         range("alpha_max", self.alpha_max, 0.0, 1e4, "in (0, 1e4)")?;
         range("alpha_step", self.alpha_step, 0.0, 1e4, "in (0, 1e4)")?;
+        range("amplitude_threshold", self.amplitude_threshold, 0.0, 1e3, "in (0, 1e3) (units of h)")?;
+        range("onset_tolerance", self.onset_tolerance, 1e-12, 0.1, "in (1e-12, 0.1)")?;
         for &a in &self.stress_alphas {
             range(
                 "stress_alphas",

@@ -38,6 +38,14 @@ pub struct StepRecord {
     pub gradient_norm: f64,
     /// Centreline `<sigma_yy(0)>_y / T`.
     pub sigma0_over_t: f64,
+    /// Smallest eigenvalue of `H v = lambda M v` (when computed).
+    pub min_eigenvalue: Option<f64>,
+    /// Whether the equilibrium is stable (Hessian positive definite), when checked.
+    pub stable: Option<bool>,
+    /// Largest out-of-helicoid deflection over the middle half, in units of `h`.
+    pub amplitude: f64,
+    /// Which branch: `helicoid`, `onset` (refinement of the onset) or `wrinkled`.
+    pub branch: &'static str,
     /// Wall time of the step in seconds.
     pub wall_s: f64,
     /// The stress profile, `sigma_yy / T` at bin centres `x / W`.
@@ -215,6 +223,10 @@ pub fn run_twist(
             regularized_iterations: report.regularized,
             gradient_norm: report.gradient_norm,
             sigma0_over_t,
+            min_eigenvalue: None,
+            stable: None,
+            amplitude: super::wrinkles::amplitude(&ribbon.mesh, l, &ribbon.deflection(&q)) / p.h_over_w,
+            branch: "helicoid",
             wall_s: t0.elapsed().as_secs_f64(),
             profile,
         };

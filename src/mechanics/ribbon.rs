@@ -280,6 +280,82 @@ impl Ribbon {
             .unknowns_from_positions(&x, &[(self.rod, e0 * l)])
     }
 
+    /// Lumped mass per unknown: a third of each adjacent triangle's area per
+    /// node coordinate; the rod unknown carries its gripped nodes' mass times
+    /// the square of their weight (`1/4`). Areal density is 1 in scaled units.
+    pub fn lumped_mass(&self) -> Vec<f64> {
+        let mut node_mass = vec![0.0; self.mesh.nodes.len()];
+        for (t, tri) in self.mesh.triangles.iter().enumerate() {
+            let a = self.mesh.triangle_area(t) / 3.0;
+            for &n in tri {
+                node_mass[n] += a;
+            }
+        }
+        let mut mass = vec![0.0; self.model.n_unknowns];
+        for (n, d) in self.model.dofs.iter().enumerate() {
+            for c in d {
+                match *c {
+                    super::assembly::Dof::Free(i) => mass[i] += node_mass[n],
+                    super::assembly::Dof::Rod { index, weight } => mass[index] += node_mass[n] * weight * weight,
+                    super::assembly::Dof::Fixed => {}
+                }
+            }
+        }
+        mass
+    }
+
+    /// Out-of-helicoid deflection of every node. The helicoid is ruled by
+    /// straight lines through the long axis; the line of each cross-section
+    /// is fitted (principal direction of the section's nodes in the `x z`
+    /// plane, in bins one spacing long in the reference `y`), which absorbs
+    /// the small departures of the local twist rate from `theta / L` near
+    /// the clamps; the deflection is the distance from that line along its
+    /// normal. Wrinkles, even in `x`, do not turn the fitted line.
+    pub fn deflection(&self, q: &[f64]) -> Vec<f64> {
+        let x = self.model.positions(q);
+        let y0 = -0.5 * self.mesh.length;
+        let dy = self.mesh.spacing;
+        let bins = ((self.mesh.length / dy).ceil() as usize).max(1);
+        let bin = |y: f64| (((y - y0) / dy).floor().max(0.0) as usize).min(bins - 1);
+        let (mut sxx, mut szz, mut sxz) = (vec![0.0; bins], vec![0.0; bins], vec![0.0; bins]);
+        for (p, r) in x.iter().zip(&self.mesh.nodes) {
+            let b = bin(r[1]);
+            sxx[b] += p.x * p.x;
+            szz[b] += p.z * p.z;
+            sxz[b] += p.x * p.z;
+        }
+        let phi: Vec<f64> = (0..bins).map(|b| 0.5 * (2.0 * sxz[b]).atan2(sxx[b] - szz[b])).collect();
+        x.iter()
+            .zip(&self.mesh.nodes)
+            .map(|(p, r)| {
+                let f = phi[bin(r[1])];
+                -p.x * f.sin() + p.z * f.cos()
+            })
+            .collect()
+    }
+
+    /// Normal component of a mode `v` (in unknowns) at the configuration `q`,
+    /// against the ideal helicoid normal `(-sin phi, 0, cos phi)` with
+    /// `phi = theta Y / L_c` (`L_c` the current free length).
+    pub fn mode_deflection(&self, q: &[f64], v: &[f64]) -> Vec<f64> {
+        let lc = self.length() + q[self.rod];
+        let x = self.model.positions(q);
+        self.model
+            .dofs
+            .iter()
+            .zip(&x)
+            .map(|(d, p)| {
+                let comp = |c: usize| match d[c] {
+                    super::assembly::Dof::Free(i) => v[i],
+                    super::assembly::Dof::Rod { index, weight } => weight * v[index],
+                    super::assembly::Dof::Fixed => 0.0,
+                };
+                let phi = self.theta * p.y / lc;
+                -comp(0) * phi.sin() + comp(2) * phi.cos()
+            })
+            .collect()
+    }
+
     /// Predictor for a twist increment: turn every cross-section of the
     /// state `q` about the long axis by `dtheta * y / L`.
     pub fn rotate_by(&self, q: &[f64], dtheta: f64) -> Vec<f64> {

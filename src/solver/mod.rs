@@ -2,3 +2,4 @@
 
 pub mod linear;
 pub mod newton;
+pub mod stability;

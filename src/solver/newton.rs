@@ -3,10 +3,13 @@
 //! Each iteration assembles the gradient and Hessian, factorises with the
 //! reused symbolic Cholesky, solves, checks the residual and backtracks on
 //! the energy. When the Hessian is not positive definite (past a buckling
-//! point, or far from equilibrium), the step is computed from the projected
-//! (positive semi-definite) element Hessians plus a diagonal shift grown
-//! until the factorisation succeeds, so every step is a descent direction;
-//! the line search then never accepts an uphill step beyond round-off.
+//! point, or far from equilibrium), the exact Hessian plus a diagonal shift
+//! grown until the factorisation succeeds gives the step (on a symmetric
+//! saddle such as the helicoid past its onset this stays close to a Newton
+//! step, so convergence stays fast); past a large shift the projected
+//! (positive semi-definite) element Hessians are used instead. Every step is
+//! a descent direction and the line search never accepts an uphill step
+//! beyond round-off.
 
 use std::time::Instant;
 
@@ -126,6 +129,7 @@ pub struct NewtonWorkspace {
     step: Vec<f64>,
     trial: Vec<f64>,
     residual: Vec<f64>,
+    last_shift: f64,
 }
 
 impl NewtonWorkspace {
@@ -139,6 +143,7 @@ impl NewtonWorkspace {
             step: vec![0.0; n],
             trial: vec![0.0; n],
             residual: vec![0.0; n],
+            last_shift: 0.0,
         })
     }
 
@@ -233,41 +238,44 @@ pub fn minimize(
         }
         iterations += 1;
 
-        // Factorise; on failure fall back to projected element Hessians plus a growing shift.
+        // Factorise; on failure add a diagonal shift (starting from the last one
+        // that worked), and past a large shift fall back to projected element Hessians.
         let t = Instant::now();
         let mut ok = ws.chol.factorize(&ws.hess).is_ok();
         if !ok {
             regularized += 1;
-            let t_asm = Instant::now();
-            model.assemble(q, true, &mut ws.grad, &mut ws.hess);
-            timings.assembly += t_asm.elapsed().as_secs_f64();
-            let scale =
-                pattern.diag.iter().map(|&s| ws.hess[s].abs()).sum::<f64>() / pattern.n() as f64;
-            let mut shift = 1e-8 * scale.max(f64::MIN_POSITIVE);
+            let scale = pattern.diag.iter().map(|&s| ws.hess[s].abs()).sum::<f64>() / pattern.n() as f64;
+            let scale = scale.max(f64::MIN_POSITIVE);
+            let mut shift = (0.1 * ws.last_shift).max(1e-10 * scale);
             let mut applied = 0.0;
-            for _ in 0..40 {
+            let mut projected = false;
+            for _ in 0..60 {
+                if !projected && shift > 1e-2 * scale {
+                    // Far from any equilibrium: positive semi-definite element Hessians.
+                    let t_asm = Instant::now();
+                    model.assemble(q, true, &mut ws.grad, &mut ws.hess);
+                    timings.assembly += t_asm.elapsed().as_secs_f64();
+                    projected = true;
+                    applied = 0.0;
+                    shift = 1e-8 * scale;
+                }
                 for &s in &pattern.diag {
                     ws.hess[s] += shift - applied;
                 }
                 applied = shift;
                 if ws.chol.factorize(&ws.hess).is_ok() {
                     ok = true;
+                    if !projected {
+                        ws.last_shift = shift;
+                    }
                     break;
                 }
-                shift *= 10.0;
+                shift *= 4.0;
             }
         }
         timings.factorization += t.elapsed().as_secs_f64();
         if !ok {
-            return report(
-                Termination::FactorizationFailed,
-                gnorm,
-                energy,
-                iterations,
-                regularized,
-                max_residual,
-                timings,
-            );
+            return report(Termination::FactorizationFailed, gnorm, energy, iterations, regularized, max_residual, timings);
         }
 
         // Solve H p = -g, check the residual, refine once if needed.
