@@ -1,0 +1,887 @@
+//! Sweep files: the model, validation, expansion into jobs, canonical job id.
+//!
+//! A sweep file (TOML, documented in `SWEEPS.md`) names a campaign, sets the
+//! fixed physics and numerics, and spans `h_over_w`, `width` and `tension`
+//! with a `[grid]` (a cartesian product) and/or `[[ribbon]]` blocks (one
+//! ribbon each, with its own tension axis and overrides). [`load`] reads,
+//! checks and expands it into [`Job`]s, each a [`SampleParams`] and its
+//! canonical [`id::job_id`]. Every problem is a [`SweepError`] naming the file,
+//! the dotted key, the line and column, and what was expected.
+
+pub mod error;
+pub mod id;
+
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use toml::de::{DeTable, DeValue};
+use toml::Spanned;
+
+pub use error::SweepError;
+pub use id::{job_id, params_json};
+
+use crate::experiment::params::ParamError;
+use crate::experiment::SampleParams;
+use crate::mechanics::StretchModel;
+use crate::mesh::MeshKind;
+
+/// Largest number of jobs one sweep may expand to.
+pub const MAX_JOBS: usize = 100_000;
+/// Largest number of replicas (seeds) per point.
+pub const MAX_REPLICAS: u64 = 10_000;
+
+/// One job of a sweep: its parameters and canonical id.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Job {
+    /// Canonical job id ([`id::job_id`] of `params`).
+    pub id: String,
+    /// The job's parameters.
+    pub params: SampleParams,
+}
+
+/// A checked, expanded sweep file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// The campaign name (`campaign = "..."`).
+    pub campaign: String,
+    /// Optional free text (`description = "..."`).
+    pub description: Option<String>,
+    /// The file's text as read.
+    pub source: String,
+    /// The jobs, in file order: `[grid]` first (last axis fastest: `h_over_w`,
+    /// then `width`, then `tension`, then replicas), then each `[[ribbon]]`.
+    pub jobs: Vec<Job>,
+}
+
+/// Read, check and expand a sweep file.
+pub fn load(path: &Path) -> Result<Sweep, SweepError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| SweepError::new(path, None, format!("cannot read the sweep file: {e}")))?;
+    parse(path, &text)
+}
+
+/// Check and expand the text of a sweep file; `path` is used in errors.
+pub fn parse(path: &Path, text: &str) -> Result<Sweep, SweepError> {
+    Parser { file: path, text }.sweep()
+}
+
+type Node<'i> = Spanned<DeValue<'i>>;
+
+const TOP_KEYS: &[&str] = &["campaign", "description", "fixed", "grid", "ribbon"];
+const AXES: &[&str] = &["h_over_w", "width", "tension"];
+const OVERRIDES: &[&str] = &[
+    "length",
+    "youngs_modulus",
+    "poisson",
+    "nodes",
+    "mesh",
+    "mirror",
+    "stretch",
+    "alpha_max",
+    "alpha_step",
+    "stress_alphas",
+];
+const SEED_KEYS: &[&str] = &["seed", "replicas"];
+
+/// Where a value was set: its dotted key and byte span.
+#[derive(Debug, Clone)]
+struct Origin {
+    key: String,
+    span: Range<usize>,
+}
+
+/// One axis value and where it came from.
+#[derive(Debug, Clone)]
+struct Point {
+    value: f64,
+    origin: Origin,
+}
+
+/// The settings of `[fixed]` or of a block's overrides.
+#[derive(Debug, Clone, Default)]
+struct Settings {
+    length: Option<f64>,
+    youngs_modulus: Option<f64>,
+    poisson: Option<f64>,
+    nodes: Option<usize>,
+    mesh: Option<MeshKind>,
+    mirror: Option<bool>,
+    stretch: Option<StretchModel>,
+    alpha_max: Option<f64>,
+    alpha_step: Option<f64>,
+    stress_alphas: Option<Vec<f64>>,
+    origins: HashMap<&'static str, Origin>,
+}
+
+impl Settings {
+    fn apply(&self, p: &mut SampleParams) {
+        if let Some(v) = self.length {
+            p.length = v;
+        }
+        if let Some(v) = self.youngs_modulus {
+            p.youngs_modulus = v;
+        }
+        if let Some(v) = self.poisson {
+            p.poisson = v;
+        }
+        if let Some(v) = self.nodes {
+            p.nodes = v;
+        }
+        if let Some(v) = self.mesh {
+            p.mesh = v;
+        }
+        if let Some(v) = self.mirror {
+            p.mirror = v;
+        }
+        if let Some(v) = self.stretch {
+            p.stretch = v;
+        }
+        if let Some(v) = self.alpha_max {
+            p.alpha_max = v;
+        }
+        if let Some(v) = self.alpha_step {
+            p.alpha_step = v;
+        }
+        if let Some(v) = &self.stress_alphas {
+            p.stress_alphas = v.clone();
+        }
+    }
+}
+
+/// A `[grid]` or one `[[ribbon]]`: three axes and overrides.
+struct Block {
+    name: String,
+    span: Range<usize>,
+    axes: [Vec<Point>; 3],
+    overrides: Settings,
+}
+
+struct Parser<'a> {
+    file: &'a Path,
+    text: &'a str,
+}
+
+fn type_name(v: &DeValue<'_>) -> &'static str {
+    match v {
+        DeValue::String(_) => "a string",
+        DeValue::Integer(_) => "an integer",
+        DeValue::Float(_) => "a float",
+        DeValue::Boolean(_) => "a boolean",
+        DeValue::Datetime(_) => "a datetime",
+        DeValue::Array(_) => "an array",
+        DeValue::Table(_) => "a table",
+    }
+}
+
+/// Round to 12 significant digits, so computed grid points do not depend on
+/// the last bits of `powf` and print as written.
+fn round12(x: f64) -> f64 {
+    format!("{x:.11e}").parse().unwrap_or(x)
+}
+
+fn describe(p: &SampleParams) -> String {
+    format!(
+        "h_over_w = {}, width = {}, tension = {}, seed = {}",
+        p.h_over_w, p.width, p.tension, p.seed
+    )
+}
+
+impl<'a> Parser<'a> {
+    fn err(&self, key: &str, span: Option<&Range<usize>>, msg: impl Into<String>) -> SweepError {
+        let key = if key.is_empty() {
+            None
+        } else {
+            Some(key.to_string())
+        };
+        SweepError::new(self.file, key, msg).at(self.text, span.map(|s| s.start))
+    }
+
+    fn table<'n, 'i>(&self, key: &str, v: &'n Node<'i>) -> Result<&'n DeTable<'i>, SweepError> {
+        match v.get_ref() {
+            DeValue::Table(t) => Ok(t),
+            other => Err(self.err(
+                key,
+                Some(&v.span()),
+                format!("expected a table, got {}", type_name(other)),
+            )),
+        }
+    }
+
+    fn string(&self, key: &str, v: &Node<'_>) -> Result<String, SweepError> {
+        match v.get_ref() {
+            DeValue::String(s) => Ok(s.to_string()),
+            other => Err(self.err(
+                key,
+                Some(&v.span()),
+                format!("expected a string, got {}", type_name(other)),
+            )),
+        }
+    }
+
+    fn boolean(&self, key: &str, v: &Node<'_>) -> Result<bool, SweepError> {
+        match v.get_ref() {
+            DeValue::Boolean(b) => Ok(*b),
+            other => Err(self.err(
+                key,
+                Some(&v.span()),
+                format!("expected true or false, got {}", type_name(other)),
+            )),
+        }
+    }
+
+    fn integer(&self, key: &str, v: &Node<'_>, what: &str) -> Result<i64, SweepError> {
+        match v.get_ref() {
+            DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix()).map_err(|_| {
+                self.err(
+                    key,
+                    Some(&v.span()),
+                    format!("expected {what}, got an integer out of range"),
+                )
+            }),
+            other => Err(self.err(
+                key,
+                Some(&v.span()),
+                format!("expected {what}, got {}", type_name(other)),
+            )),
+        }
+    }
+
+    /// A finite number (integer or float).
+    fn number(&self, key: &str, v: &Node<'_>, what: &str) -> Result<f64, SweepError> {
+        let x = match v.get_ref() {
+            DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix())
+                .map(|i| i as f64)
+                .unwrap_or(f64::NAN),
+            DeValue::Float(f) => f.as_str().parse::<f64>().unwrap_or(f64::NAN),
+            other => {
+                return Err(self.err(
+                    key,
+                    Some(&v.span()),
+                    format!("expected {what}, got {}", type_name(other)),
+                ))
+            }
+        };
+        if !x.is_finite() {
+            return Err(self.err(key, Some(&v.span()), format!("expected {what}, got {x}")));
+        }
+        Ok(x)
+    }
+
+    /// A finite number strictly inside `(lo, hi)`.
+    fn number_in(
+        &self,
+        key: &str,
+        v: &Node<'_>,
+        lo: f64,
+        hi: f64,
+        what: &str,
+    ) -> Result<f64, SweepError> {
+        let x = self.number(key, v, what)?;
+        if x > lo && x < hi {
+            Ok(x)
+        } else {
+            Err(self.err(key, Some(&v.span()), format!("expected {what}, got {x}")))
+        }
+    }
+
+    fn array<'n, 'i>(&self, key: &str, v: &'n Node<'i>) -> Result<&'n [Node<'i>], SweepError> {
+        match v.get_ref() {
+            DeValue::Array(a) => Ok(a),
+            other => Err(self.err(
+                key,
+                Some(&v.span()),
+                format!("expected an array, got {}", type_name(other)),
+            )),
+        }
+    }
+
+    fn sweep(&self) -> Result<Sweep, SweepError> {
+        let doc = DeTable::parse(self.text).map_err(|e| {
+            let msg = e.message().trim().to_string();
+            self.err("", e.span().as_ref(), format!("invalid TOML: {msg}"))
+        })?;
+        let doc = doc.get_ref();
+
+        let mut campaign = None;
+        let mut description = None;
+        let mut fixed = None;
+        let mut grid = None;
+        let mut ribbons = None;
+        for (k, v) in doc.iter() {
+            let name = k.get_ref().as_ref();
+            match name {
+                "campaign" => campaign = Some(v),
+                "description" => description = Some(self.string("description", v)?),
+                "fixed" => fixed = Some(v),
+                "grid" => grid = Some(v),
+                "ribbon" => ribbons = Some(v),
+                _ => {
+                    return Err(self.err(
+                        name,
+                        Some(&k.span()),
+                        format!("unknown key; expected one of {}", TOP_KEYS.join(", ")),
+                    ))
+                }
+            }
+        }
+
+        let campaign = match campaign {
+            None => {
+                return Err(self.err(
+                    "campaign",
+                    None,
+                    "missing; expected a campaign name, e.g. `campaign = \"demo\"`",
+                ))
+            }
+            Some(v) => self.campaign_name(v)?,
+        };
+
+        let mut base = SampleParams::default();
+        let mut fixed_settings = Settings::default();
+        let (mut seed, mut replicas) = (base.seed, 1u64);
+        let mut seed_origin = None;
+        if let Some(v) = fixed {
+            let t = self.table("fixed", v)?;
+            for (k, v) in t.iter() {
+                let name = k.get_ref().as_ref();
+                let key = format!("fixed.{name}");
+                match name {
+                    "seed" => {
+                        let s = self.integer(&key, v, "a non-negative integer")?;
+                        if s < 0 {
+                            return Err(self.err(
+                                &key,
+                                Some(&v.span()),
+                                format!("expected a non-negative integer, got {s}"),
+                            ));
+                        }
+                        seed = s as u64;
+                        seed_origin = Some(Origin {
+                            key: key.clone(),
+                            span: v.span(),
+                        });
+                    }
+                    "replicas" => {
+                        let r = self.integer(
+                            &key,
+                            v,
+                            &format!("an integer in 1..={MAX_REPLICAS}"),
+                        )?;
+                        if r < 1 || r as u64 > MAX_REPLICAS {
+                            return Err(self.err(
+                                &key,
+                                Some(&v.span()),
+                                format!("expected an integer in 1..={MAX_REPLICAS}, got {r}"),
+                            ));
+                        }
+                        replicas = r as u64;
+                    }
+                    _ if AXES.contains(&name) => {
+                        return Err(self.err(
+                            &key,
+                            Some(&k.span()),
+                            format!(
+                                "`{name}` is an axis: set it in [grid] or in each [[ribbon]], not in [fixed]"
+                            ),
+                        ))
+                    }
+                    _ => self.setting(&mut fixed_settings, &key, name, k, v, true)?,
+                }
+            }
+        }
+        if seed
+            .checked_add(replicas - 1)
+            .is_none_or(|last| last > i64::MAX as u64)
+        {
+            return Err(self.err(
+                seed_origin.as_ref().map_or("fixed.seed", |o| o.key.as_str()),
+                seed_origin.as_ref().map(|o| &o.span),
+                format!(
+                    "expected seeds that fit in a signed 64-bit integer, got seed {seed} with {replicas} replicas"
+                ),
+            ));
+        }
+        fixed_settings.apply(&mut base);
+        base.seed = seed;
+
+        let mut blocks = Vec::new();
+        if let Some(v) = grid {
+            let t = self.table("grid", v)?;
+            blocks.push(self.block("grid".to_string(), v.span(), t)?);
+        }
+        if let Some(v) = ribbons {
+            let items = match v.get_ref() {
+                DeValue::Array(a) => a,
+                other => {
+                    return Err(self.err(
+                        "ribbon",
+                        Some(&v.span()),
+                        format!(
+                            "expected an array of tables ([[ribbon]] sections), got {}",
+                            type_name(other)
+                        ),
+                    ))
+                }
+            };
+            if items.is_empty() {
+                return Err(self.err(
+                    "ribbon",
+                    Some(&v.span()),
+                    "expected at least one [[ribbon]] table, got an empty array",
+                ));
+            }
+            for (i, item) in items.iter().enumerate() {
+                let name = format!("ribbon[{i}]");
+                let t = self.table(&name, item)?;
+                blocks.push(self.block(name, item.span(), t)?);
+            }
+        }
+        if blocks.is_empty() {
+            return Err(self.err(
+                "grid",
+                None,
+                "missing; expected a [grid] table or at least one [[ribbon]] table",
+            ));
+        }
+
+        // Size before expansion, so a huge grid is refused without building it.
+        let mut total: usize = 0;
+        for b in &blocks {
+            let n = b
+                .axes
+                .iter()
+                .map(Vec::len)
+                .fold(replicas as usize, usize::saturating_mul);
+            total = total.saturating_add(n);
+            if total > MAX_JOBS {
+                return Err(self.err(
+                    &b.name,
+                    Some(&b.span),
+                    format!(
+                        "expected at most {MAX_JOBS} jobs in one sweep, this sweep expands to more ({} from `{}` alone)",
+                        n, b.name
+                    ),
+                ));
+            }
+        }
+
+        let mut jobs = Vec::with_capacity(total);
+        let mut seen: HashMap<String, String> = HashMap::with_capacity(total);
+        for b in &blocks {
+            for h in &b.axes[0] {
+                for w in &b.axes[1] {
+                    for t in &b.axes[2] {
+                        for r in 0..replicas {
+                            let mut p = base.clone();
+                            b.overrides.apply(&mut p);
+                            p.h_over_w = h.value;
+                            p.width = w.value;
+                            p.tension = t.value;
+                            p.seed = seed + r;
+                            let axis_origins = [&h.origin, &w.origin, &t.origin];
+                            self.check_job(&p, b, &fixed_settings, axis_origins)?;
+                            let id = job_id(&p);
+                            let here = format!("{} ({})", b.name, describe(&p));
+                            if let Some(first) = seen.get(&id) {
+                                return Err(self.err(
+                                    &b.name,
+                                    Some(&b.span),
+                                    format!(
+                                        "duplicate point: {here} has the same parameters as {first}; expected every job to be distinct"
+                                    ),
+                                ));
+                            }
+                            seen.insert(id.clone(), here);
+                            jobs.push(Job { id, params: p });
+                        }
+                    }
+                }
+            }
+        }
+
+        Ok(Sweep {
+            path: self.file.to_path_buf(),
+            campaign,
+            description,
+            source: self.text.to_string(),
+            jobs,
+        })
+    }
+
+    fn campaign_name(&self, v: &Node<'_>) -> Result<String, SweepError> {
+        let s = self.string("campaign", v)?;
+        let ok = !s.is_empty()
+            && s.len() <= 64
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+        if !ok {
+            return Err(self.err(
+                "campaign",
+                Some(&v.span()),
+                format!("expected a name of 1 to 64 characters from A-Z a-z 0-9 _ - ., got {s:?}"),
+            ));
+        }
+        Ok(s)
+    }
+
+    /// One fixed physics/numerics key, in `[fixed]` or as a block override.
+    fn setting(
+        &self,
+        s: &mut Settings,
+        key: &str,
+        name: &str,
+        k: &Spanned<toml::de::DeString<'_>>,
+        v: &Node<'_>,
+        in_fixed: bool,
+    ) -> Result<(), SweepError> {
+        let field: &'static str = match name {
+            "length" => {
+                s.length = Some(self.number_in(
+                    key,
+                    v,
+                    0.0,
+                    f64::INFINITY,
+                    "a positive length in metres",
+                )?);
+                "length"
+            }
+            "youngs_modulus" => {
+                s.youngs_modulus = Some(self.number_in(
+                    key,
+                    v,
+                    0.0,
+                    f64::INFINITY,
+                    "a positive modulus in pascals",
+                )?);
+                "youngs_modulus"
+            }
+            "poisson" => {
+                s.poisson = Some(self.number_in(key, v, -1.0, 0.5, "a number in (-1, 0.5)")?);
+                "poisson"
+            }
+            "nodes" => {
+                let n = self.integer(key, v, "an integer node count in 50..=2000000")?;
+                if !(50..=2_000_000).contains(&n) {
+                    return Err(self.err(
+                        key,
+                        Some(&v.span()),
+                        format!("expected an integer node count in 50..=2000000, got {n}"),
+                    ));
+                }
+                s.nodes = Some(n as usize);
+                "nodes"
+            }
+            "mesh" => {
+                let m = self.string(key, v)?;
+                s.mesh = Some(
+                    m.parse::<MeshKind>()
+                        .map_err(|e| self.err(key, Some(&v.span()), e))?,
+                );
+                "mesh"
+            }
+            "stretch" => {
+                let m = self.string(key, v)?;
+                s.stretch = Some(
+                    m.parse::<StretchModel>()
+                        .map_err(|e| self.err(key, Some(&v.span()), e))?,
+                );
+                "stretch"
+            }
+            "mirror" => {
+                s.mirror = Some(self.boolean(key, v)?);
+                "mirror"
+            }
+            "alpha_max" => {
+                s.alpha_max =
+                    Some(self.number_in(key, v, 0.0, 1e4, "a confinement in (0, 1e4)")?);
+                "alpha_max"
+            }
+            "alpha_step" => {
+                s.alpha_step =
+                    Some(self.number_in(key, v, 0.0, 1e4, "a confinement step in (0, 1e4)")?);
+                "alpha_step"
+            }
+            "stress_alphas" => {
+                let items = self.array(key, v)?;
+                let mut out: Vec<f64> = Vec::with_capacity(items.len());
+                for (i, item) in items.iter().enumerate() {
+                    let ik = format!("{key}[{i}]");
+                    let a = self.number_in(&ik, item, 0.0, 1e4, "a confinement in (0, 1e4)")?;
+                    if out.contains(&a) {
+                        return Err(self.err(
+                            &ik,
+                            Some(&item.span()),
+                            format!("expected distinct confinements, got {a} twice"),
+                        ));
+                    }
+                    out.push(a);
+                }
+                s.stress_alphas = Some(out);
+                "stress_alphas"
+            }
+            _ => {
+                let mut expected: Vec<&str> = Vec::new();
+                if in_fixed {
+                    expected.extend(OVERRIDES);
+                    expected.extend(SEED_KEYS);
+                } else {
+                    expected.extend(AXES);
+                    expected.extend(OVERRIDES);
+                }
+                let hint = if !in_fixed && SEED_KEYS.contains(&name) {
+                    " (seeds and replicas are set once, in [fixed])".to_string()
+                } else {
+                    String::new()
+                };
+                return Err(self.err(
+                    key,
+                    Some(&k.span()),
+                    format!("unknown key{hint}; expected one of {}", expected.join(", ")),
+                ));
+            }
+        };
+        s.origins.insert(
+            field,
+            Origin {
+                key: key.to_string(),
+                span: v.span(),
+            },
+        );
+        Ok(())
+    }
+
+    fn block(
+        &self,
+        name: String,
+        span: Range<usize>,
+        t: &DeTable<'_>,
+    ) -> Result<Block, SweepError> {
+        let mut axes: [Option<Vec<Point>>; 3] = [None, None, None];
+        let mut overrides = Settings::default();
+        for (k, v) in t.iter() {
+            let kname = k.get_ref().as_ref();
+            let key = format!("{name}.{kname}");
+            match AXES.iter().position(|a| *a == kname) {
+                Some(i) => {
+                    let points = self.axis(&key, kname, v)?;
+                    for (j, pt) in points.iter().enumerate() {
+                        if points[..j].iter().any(|q| q.value == pt.value) {
+                            return Err(self.err(
+                                &pt.origin.key,
+                                Some(&pt.origin.span),
+                                format!(
+                                    "duplicate point: {} appears twice; expected distinct values",
+                                    pt.value
+                                ),
+                            ));
+                        }
+                    }
+                    axes[i] = Some(points);
+                }
+                None => self.setting(&mut overrides, &key, kname, k, v, false)?,
+            }
+        }
+        let mut out: [Vec<Point>; 3] = Default::default();
+        for (i, a) in axes.into_iter().enumerate() {
+            match a {
+                Some(a) => out[i] = a,
+                None => {
+                    return Err(self.err(
+                        &format!("{name}.{}", AXES[i]),
+                        Some(&span),
+                        format!(
+                            "missing; expected `{}` in `{name}` (a number, a list, or {{ values | linspace | logspace = ... }})",
+                            AXES[i]
+                        ),
+                    ))
+                }
+            }
+        }
+        Ok(Block {
+            name,
+            span,
+            axes: out,
+            overrides,
+        })
+    }
+
+    /// Domain of an axis value: open interval and a description.
+    fn axis_domain(axis: &str) -> (f64, f64, &'static str) {
+        match axis {
+            "h_over_w" => (0.0, 1.0, "a thickness ratio h/W in (0, 1)"),
+            "width" => (0.0, f64::INFINITY, "a positive width in metres"),
+            _ => (0.0, 1.0, "a tensional strain in (0, 1)"),
+        }
+    }
+
+    fn axis(&self, key: &str, axis: &str, v: &Node<'_>) -> Result<Vec<Point>, SweepError> {
+        let (lo, hi, what) = Self::axis_domain(axis);
+        let point = |value: f64, k: String, span: Range<usize>| Point {
+            value,
+            origin: Origin { key: k, span },
+        };
+        let list = |items: &[Node<'_>], key: &str| -> Result<Vec<Point>, SweepError> {
+            if items.is_empty() {
+                return Err(self.err(
+                    key,
+                    Some(&v.span()),
+                    "expected a non-empty list of values, got an empty one",
+                ));
+            }
+            items
+                .iter()
+                .enumerate()
+                .map(|(i, item)| {
+                    let ik = format!("{key}[{i}]");
+                    let x = self.number_in(&ik, item, lo, hi, what)?;
+                    Ok(point(x, ik, item.span()))
+                })
+                .collect()
+        };
+        match v.get_ref() {
+            DeValue::Integer(_) | DeValue::Float(_) => {
+                let x = self.number_in(key, v, lo, hi, what)?;
+                Ok(vec![point(x, key.to_string(), v.span())])
+            }
+            DeValue::Array(items) => list(items, key),
+            DeValue::Table(t) => {
+                let mut entries = t.iter();
+                let (Some((k, spec)), None) = (entries.next(), entries.next()) else {
+                    return Err(self.err(
+                        key,
+                        Some(&v.span()),
+                        "expected exactly one of `values`, `linspace`, `logspace`",
+                    ));
+                };
+                let form = k.get_ref().as_ref();
+                let fk = format!("{key}.{form}");
+                match form {
+                    "values" => list(self.array(&fk, spec)?, &fk),
+                    "linspace" | "logspace" => {
+                        let items = self.array(&fk, spec)?;
+                        if items.len() != 3 {
+                            return Err(self.err(
+                                &fk,
+                                Some(&spec.span()),
+                                format!("expected [first, last, count], got {} items", items.len()),
+                            ));
+                        }
+                        let a = self.number_in(&format!("{fk}[0]"), &items[0], lo, hi, what)?;
+                        let b = self.number_in(&format!("{fk}[1]"), &items[1], lo, hi, what)?;
+                        let nk = format!("{fk}[2]");
+                        let n = self.integer(&nk, &items[2], "a point count (integer >= 1)")?;
+                        if n < 1 || n as usize > MAX_JOBS {
+                            return Err(self.err(
+                                &nk,
+                                Some(&items[2].span()),
+                                format!("expected a point count in 1..={MAX_JOBS}, got {n}"),
+                            ));
+                        }
+                        let n = n as usize;
+                        if n == 1 && a != b {
+                            return Err(self.err(
+                                &nk,
+                                Some(&items[2].span()),
+                                format!(
+                                    "a count of 1 needs first == last, got {a} and {b}; use `values = [{a}]` for one point"
+                                ),
+                            ));
+                        }
+                        if n > 1 && a == b {
+                            return Err(self.err(
+                                &fk,
+                                Some(&spec.span()),
+                                format!("expected first != last for {n} points, got {a} twice"),
+                            ));
+                        }
+                        let values: Vec<f64> = (0..n)
+                            .map(|i| {
+                                if i == 0 {
+                                    a
+                                } else if i == n - 1 {
+                                    b
+                                } else {
+                                    let f = i as f64 / (n - 1) as f64;
+                                    round12(if form == "linspace" {
+                                        a + (b - a) * f
+                                    } else {
+                                        a * (b / a).powf(f)
+                                    })
+                                }
+                            })
+                            .collect();
+                        Ok(values
+                            .into_iter()
+                            .map(|x| point(x, fk.clone(), spec.span()))
+                            .collect())
+                    }
+                    _ => Err(self.err(
+                        &fk,
+                        Some(&k.span()),
+                        "unknown key; expected one of values, linspace, logspace",
+                    )),
+                }
+            }
+            other => Err(self.err(
+                key,
+                Some(&v.span()),
+                format!(
+                    "expected {what}, a list, or a table {{ values = [...] }}, {{ linspace = [first, last, count] }} or {{ logspace = [first, last, count] }}, got {}",
+                    type_name(other)
+                ),
+            )),
+        }
+    }
+
+    /// Whole-job checks: `SampleParams::validate` and cross-field rules, with
+    /// the error placed on the key that set the offending value.
+    fn check_job(
+        &self,
+        p: &SampleParams,
+        b: &Block,
+        fixed: &Settings,
+        axis_origins: [&Origin; 3],
+    ) -> Result<(), SweepError> {
+        let place = |name: &str| -> (String, Option<Range<usize>>) {
+            if let Some(i) = AXES.iter().position(|a| *a == name) {
+                let o = axis_origins[i];
+                return (o.key.clone(), Some(o.span.clone()));
+            }
+            if let Some(o) = b.overrides.origins.get(name) {
+                return (o.key.clone(), Some(o.span.clone()));
+            }
+            if let Some(o) = fixed.origins.get(name) {
+                return (o.key.clone(), Some(o.span.clone()));
+            }
+            (format!("fixed.{name}"), None)
+        };
+        let located = |e: ParamError| {
+            let (key, span) = place(e.name);
+            let default = if span.is_none() { " (the default)" } else { "" };
+            self.err(
+                &key,
+                span.as_ref(),
+                format!("{}{default}, for {}", e.message, describe(p)),
+            )
+        };
+        p.validate().map_err(located)?;
+        if let Some(&a) = p.stress_alphas.iter().find(|&&a| a > p.alpha_max) {
+            let (key, span) = place("stress_alphas");
+            return Err(self.err(
+                &key,
+                span.as_ref(),
+                format!(
+                    "expected confinements up to alpha_max = {}, got {a}: the twist protocol never reaches it",
+                    p.alpha_max
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,457 @@
+use super::*;
+
+const GOOD: &str = r#"
+campaign = "t"
+
+[fixed]
+length = 0.457
+nodes = 2000
+alpha_max = 64
+alpha_step = 2
+stress_alphas = [30, 40, 50, 60]
+
+[grid]
+h_over_w = { values = [0.005, 0.01] }
+width = 0.0254
+tension = { logspace = [0.001, 0.01, 3] }
+"#;
+
+fn parse_str(text: &str) -> Result<Sweep, SweepError> {
+    parse(Path::new("bad.toml"), text)
+}
+
+/// Parse, expect an error, check it names the key, and return its message.
+fn refused(text: &str, key: &str, expect_in_message: &str) -> SweepError {
+    let e = parse_str(text).expect_err("sweep should be refused");
+    assert_eq!(e.file, Path::new("bad.toml"));
+    assert_eq!(e.key.as_deref(), Some(key), "wrong key in: {e}");
+    assert!(
+        e.message.contains(expect_in_message),
+        "message {:?} lacks {:?}",
+        e.message,
+        expect_in_message
+    );
+    let shown = e.to_string();
+    assert!(shown.starts_with("bad.toml"), "{shown}");
+    assert!(shown.contains(&format!("`{key}`")), "{shown}");
+    e
+}
+
+#[test]
+fn good_grid_expands_in_order() {
+    let s = parse_str(GOOD).unwrap();
+    assert_eq!(s.campaign, "t");
+    assert_eq!(s.jobs.len(), 6);
+    let t: Vec<f64> = s.jobs.iter().map(|j| j.params.tension).collect();
+    assert_eq!(
+        t,
+        vec![0.001, 0.00316227766017, 0.01, 0.001, 0.00316227766017, 0.01]
+    );
+    assert_eq!(s.jobs[0].params.h_over_w, 0.005);
+    assert_eq!(s.jobs[5].params.h_over_w, 0.01);
+    for j in &s.jobs {
+        assert_eq!(j.params.nodes, 2000);
+        assert_eq!(j.params.alpha_max, 64.0);
+        assert_eq!(j.id, job_id(&j.params));
+        j.params.validate().unwrap();
+    }
+}
+
+#[test]
+fn linspace_replicas_and_ribbon_overrides() {
+    let s = parse_str(
+        r#"
+campaign = "r"
+[fixed]
+alpha_max = 60
+seed = 7
+replicas = 2
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = { linspace = [0.001, 0.003, 3] }
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0508
+nodes = 22500
+mesh = "structured"
+tension = [0.002]
+"#,
+    )
+    .unwrap();
+    assert_eq!(s.jobs.len(), 8);
+    let t: Vec<f64> = s.jobs[..6].iter().map(|j| j.params.tension).collect();
+    assert_eq!(t, vec![0.001, 0.001, 0.002, 0.002, 0.003, 0.003]);
+    let seeds: Vec<u64> = s.jobs[..2].iter().map(|j| j.params.seed).collect();
+    assert_eq!(seeds, vec![7, 8]);
+    assert_eq!(s.jobs[0].params.nodes, SampleParams::default().nodes);
+    assert_eq!(s.jobs[7].params.nodes, 22500);
+    assert_eq!(s.jobs[7].params.mesh, MeshKind::Structured);
+    assert_ne!(s.jobs[0].id, s.jobs[1].id);
+}
+
+#[test]
+fn same_text_same_ids() {
+    let a = parse_str(GOOD).unwrap();
+    let b = parse_str(&GOOD.replace("nodes = 2000\n", "")).unwrap();
+    let c = parse_str(GOOD).unwrap();
+    let ids = |s: &Sweep| s.jobs.iter().map(|j| j.id.clone()).collect::<Vec<_>>();
+    assert_eq!(ids(&a), ids(&c));
+    assert_ne!(ids(&a), ids(&b));
+    // Writing 64 or 64.0 is the same parameter.
+    let d = parse_str(&GOOD.replace("alpha_max = 64", "alpha_max = 64.0")).unwrap();
+    assert_eq!(ids(&a), ids(&d));
+}
+
+// ---- malformed sweeps -------------------------------------------------
+
+#[test]
+fn broken_toml_reports_line_and_column() {
+    let e = parse_str("campaign = \"x\"\n[grid\nh_over_w = 0.01\n").unwrap_err();
+    assert!(e.message.starts_with("invalid TOML"), "{e}");
+    assert_eq!(e.position.map(|p| p.0), Some(2), "{e}");
+    assert!(e.to_string().starts_with("bad.toml:2:"), "{e}");
+}
+
+#[test]
+fn missing_campaign() {
+    refused(&GOOD.replace("campaign = \"t\"", ""), "campaign", "missing");
+}
+
+#[test]
+fn bad_campaign_name() {
+    refused(
+        &GOOD.replace("\"t\"", "\"\""),
+        "campaign",
+        "expected a name",
+    );
+    refused(
+        &GOOD.replace("\"t\"", "\"a b\""),
+        "campaign",
+        "expected a name",
+    );
+    refused(&GOOD.replace("\"t\"", "3"), "campaign", "expected a string");
+}
+
+#[test]
+fn unknown_top_level_key() {
+    let e = refused(&format!("colour = 1\n{GOOD}"), "colour", "unknown key");
+    assert!(e
+        .message
+        .contains("campaign, description, fixed, grid, ribbon"));
+    assert!(e.position.is_some());
+}
+
+#[test]
+fn unknown_fixed_key() {
+    refused(
+        &GOOD.replace("nodes = 2000", "node = 2000"),
+        "fixed.node",
+        "unknown key; expected one of length",
+    );
+}
+
+#[test]
+fn unknown_grid_key_and_axis_form() {
+    refused(
+        &GOOD.replace("width = 0.0254", "width = 0.0254\nwidht = 1"),
+        "grid.widht",
+        "unknown key",
+    );
+    refused(
+        &GOOD.replace("logspace", "geomspace"),
+        "grid.tension.geomspace",
+        "expected one of values, linspace, logspace",
+    );
+}
+
+#[test]
+fn wrong_types() {
+    refused(
+        &GOOD.replace("nodes = 2000", "nodes = \"2000\""),
+        "fixed.nodes",
+        "got a string",
+    );
+    refused(
+        &GOOD.replace("nodes = 2000", "nodes = 2000.5"),
+        "fixed.nodes",
+        "got a float",
+    );
+    refused(
+        &GOOD.replace("width = 0.0254", "width = true"),
+        "grid.width",
+        "got a boolean",
+    );
+    refused(
+        &GOOD.replace("[fixed]", "[fixed]\nmirror = 1"),
+        "fixed.mirror",
+        "expected true or false",
+    );
+    refused(
+        &GOOD.replace("[fixed]", "[fixed]\nmesh = \"hex\""),
+        "fixed.mesh",
+        "unknown mesh kind",
+    );
+}
+
+#[test]
+fn negative_values() {
+    refused(
+        &GOOD.replace("width = 0.0254", "width = -0.0254"),
+        "grid.width",
+        "a positive width",
+    );
+    refused(
+        &GOOD.replace("[0.001, 0.01, 3]", "[-0.001, 0.01, 3]"),
+        "grid.tension.logspace[0]",
+        "got -0.001",
+    );
+    refused(
+        &GOOD.replace("length = 0.457", "length = -1"),
+        "fixed.length",
+        "positive length",
+    );
+}
+
+#[test]
+fn nan_and_inf_values() {
+    refused(
+        &GOOD.replace("[0.005, 0.01]", "[0.005, nan]"),
+        "grid.h_over_w.values[1]",
+        "got NaN",
+    );
+    refused(
+        &GOOD.replace("alpha_max = 64", "alpha_max = inf"),
+        "fixed.alpha_max",
+        "got inf",
+    );
+    refused(
+        &GOOD.replace("width = 0.0254", "width = -inf"),
+        "grid.width",
+        "got -inf",
+    );
+}
+
+#[test]
+fn thickness_ratio_at_or_above_one() {
+    refused(
+        &GOOD.replace("[0.005, 0.01]", "[0.005, 1.0]"),
+        "grid.h_over_w.values[1]",
+        "in (0, 1)",
+    );
+    refused(
+        &GOOD.replace("[0.005, 0.01]", "[1.5]"),
+        "grid.h_over_w.values[0]",
+        "got 1.5",
+    );
+}
+
+#[test]
+fn empty_grids() {
+    refused(
+        &GOOD.replace("[0.005, 0.01]", "[]"),
+        "grid.h_over_w.values",
+        "non-empty",
+    );
+    refused(
+        "campaign = \"x\"\n[fixed]\nnodes = 100\n",
+        "grid",
+        "expected a [grid] table or at least one [[ribbon]]",
+    );
+    refused("campaign = \"x\"\nribbon = []\n", "ribbon", "at least one");
+    refused(
+        &GOOD.replace("[0.001, 0.01, 3]", "[0.001, 0.01, 0]"),
+        "grid.tension.logspace[2]",
+        "point count",
+    );
+}
+
+#[test]
+fn missing_axis() {
+    refused(
+        &GOOD.replace("width = 0.0254\n", ""),
+        "grid.width",
+        "missing",
+    );
+}
+
+#[test]
+fn grid_too_large() {
+    let text = GOOD
+        .replace(
+            "{ values = [0.005, 0.01] }",
+            "{ linspace = [0.001, 0.1, 400] }",
+        )
+        .replace("[0.001, 0.01, 3]", "[0.001, 0.01, 300]");
+    let e = refused(&text, "grid", "at most 100000 jobs");
+    assert!(e.message.contains("120000"), "{e}");
+    // A single huge axis is refused before it is built.
+    refused(
+        &GOOD.replace("[0.001, 0.01, 3]", "[0.001, 0.01, 1000000000]"),
+        "grid.tension.logspace[2]",
+        "point count in 1..=100000",
+    );
+}
+
+#[test]
+fn duplicate_points() {
+    refused(
+        &GOOD.replace("[0.005, 0.01]", "[0.01, 0.01]"),
+        "grid.h_over_w.values[1]",
+        "duplicate point",
+    );
+    let text = r#"
+campaign = "d"
+[fixed]
+alpha_max = 60
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = [0.001, 0.002]
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = [0.002]
+"#;
+    let e = refused(text, "ribbon[1]", "duplicate point");
+    assert!(e.message.contains("ribbon[0]"), "{e}");
+}
+
+#[test]
+fn seeds_belong_in_fixed() {
+    refused(
+        &GOOD.replace("width = 0.0254", "width = 0.0254\nseed = 3"),
+        "grid.seed",
+        "set once, in [fixed]",
+    );
+    refused(
+        &GOOD.replace("[fixed]", "[fixed]\nreplicas = 0"),
+        "fixed.replicas",
+        "1..=10000",
+    );
+    refused(
+        &GOOD.replace("[fixed]", "[fixed]\nseed = -1"),
+        "fixed.seed",
+        "non-negative",
+    );
+    refused(
+        &GOOD.replace("[fixed]", "[fixed]\ntension = 0.01"),
+        "fixed.tension",
+        "is an axis",
+    );
+}
+
+#[test]
+fn cross_field_errors_name_the_setting_key() {
+    // length must exceed width: reported on the key that set the length.
+    refused(
+        &GOOD.replace("length = 0.457", "length = 0.02"),
+        "fixed.length",
+        "must exceed the width",
+    );
+    // A ribbon override is named as such.
+    let text = r#"
+campaign = "o"
+[fixed]
+alpha_max = 60
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.001
+alpha_max = 20
+"#;
+    refused(text, "fixed.stress_alphas", "up to alpha_max = 20");
+    // stress confinements past the default alpha_max are refused too.
+    refused(
+        "campaign = \"x\"\n[grid]\nh_over_w = 0.01\nwidth = 0.0254\ntension = 0.005\n",
+        "fixed.stress_alphas",
+        "never reaches it",
+    );
+}
+
+#[test]
+fn axis_shape_errors() {
+    refused(
+        &GOOD.replace("[0.001, 0.01, 3]", "[0.001, 0.01]"),
+        "grid.tension.logspace",
+        "expected [first, last, count]",
+    );
+    refused(
+        &GOOD.replace("[0.001, 0.01, 3]", "[0.001, 0.01, 1]"),
+        "grid.tension.logspace[2]",
+        "count of 1 needs first == last",
+    );
+    refused(
+        &GOOD.replace(
+            "{ logspace = [0.001, 0.01, 3] }",
+            "{ values = [0.001], logspace = [0.001, 0.01, 3] }",
+        ),
+        "grid.tension",
+        "exactly one of",
+    );
+    refused(
+        &GOOD.replace("{ logspace = [0.001, 0.01, 3] }", "\"0.01\""),
+        "grid.tension",
+        "got a string",
+    );
+}
+
+#[test]
+fn ribbon_must_be_array_of_tables() {
+    refused(
+        "campaign = \"x\"\n[ribbon]\nh_over_w = 0.01\n",
+        "ribbon",
+        "expected an array of tables",
+    );
+    refused(
+        "campaign = \"x\"\nribbon = [1]\n",
+        "ribbon[0]",
+        "expected a table",
+    );
+}
+
+#[test]
+fn unreadable_file() {
+    let e = load(Path::new("/nonexistent/sweep.toml")).unwrap_err();
+    assert!(e.message.contains("cannot read"), "{e}");
+    assert_eq!(e.key, None);
+}
+
+#[test]
+fn shipped_sweeps_expand() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let demo = load(&root.join("sweeps/demo.toml")).unwrap();
+    assert!((8..=12).contains(&demo.jobs.len()), "{}", demo.jobs.len());
+    let inv: Vec<f64> = demo.jobs.iter().map(|j| j.params.inv_eps()).collect();
+    let (lo, hi) = inv
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    assert!(hi / lo > 10.0, "demo spans {lo}..{hi}");
+    assert!(demo.jobs.iter().all(|j| j.params.nodes <= 3000));
+
+    let paper = load(&root.join("sweeps/paper.toml")).unwrap();
+    assert_eq!(paper.jobs.len(), 96);
+    for j in &paper.jobs {
+        let p = &j.params;
+        assert_eq!(p.length, 0.457);
+        assert_eq!(p.youngs_modulus, 3.4e9);
+        assert!((p.poisson - 1.0 / 3.0).abs() < 1e-15);
+        let expected_nodes = if p.width == 0.0508 { 22500 } else { 11250 };
+        assert_eq!(p.nodes, expected_nodes);
+        assert!(
+            p.tension < 1.0 / 30.0,
+            "T = {} outside the phase",
+            p.tension
+        );
+    }
+    let ribbons: std::collections::BTreeSet<(u64, u64)> = paper
+        .jobs
+        .iter()
+        .map(|j| (j.params.width.to_bits(), j.params.h_over_w.to_bits()))
+        .collect();
+    assert_eq!(ribbons.len(), 6);
+    let inv: Vec<f64> = paper.jobs.iter().map(|j| j.params.inv_eps()).collect();
+    let lo = inv.iter().cloned().fold(f64::MAX, f64::min);
+    let hi = inv.iter().cloned().fold(0.0, f64::max);
+    assert!(lo < 3.0 && hi > 500.0, "paper spans {lo}..{hi}");
+}
