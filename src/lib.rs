@@ -7,5 +7,7 @@
 pub mod experiment;
 pub mod mechanics;
 pub mod mesh;
+pub mod queue;
+pub mod store;
 pub mod sweep;
 pub mod units;
