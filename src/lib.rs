@@ -4,6 +4,7 @@
 //! mechanics -> mesh`. The simulation core (`mesh`, `mechanics`, `solver`,
 //! `experiment`) does no I/O.
 
+pub mod cli;
 pub mod experiment;
 pub mod mechanics;
 pub mod mesh;

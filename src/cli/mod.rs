@@ -1,0 +1,182 @@
+//! Command-line subcommands (clap derive), one file each, and what they share:
+//! the input-error type that maps to exit status 2 and plain-text tables.
+
+pub mod enqueue;
+pub mod plan;
+pub mod sql;
+pub mod status;
+
+use std::path::PathBuf;
+
+use crate::store::StoreError;
+use crate::sweep::SweepError;
+
+/// Bad input from the user (a malformed sweep, a missing database, bad SQL):
+/// exit status 2. Everything else that fails is a runtime error: exit status 1.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct InputError(pub String);
+
+/// Exit status for an error: 2 for bad input, 1 for runtime failures.
+pub fn exit_code(err: &anyhow::Error) -> u8 {
+    let input = err.chain().any(|e| {
+        e.downcast_ref::<InputError>().is_some()
+            || e.downcast_ref::<SweepError>().is_some()
+            || matches!(
+                e.downcast_ref::<StoreError>(),
+                Some(
+                    StoreError::Missing(_)
+                        | StoreError::NewerSchema { .. }
+                        | StoreError::OlderSchema { .. }
+                )
+            )
+    });
+    if input {
+        2
+    } else {
+        1
+    }
+}
+
+/// The `--db` option shared by the subcommands that use the store.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DbArg {
+    /// SQLite database file.
+    #[arg(long, value_name = "PATH", default_value = crate::store::DEFAULT_DB)]
+    pub db: PathBuf,
+}
+
+/// A number with `n` significant digits, without trailing zeros, in plain
+/// notation when that is short and in `e` notation otherwise.
+pub fn sig(x: f64, n: usize) -> String {
+    if !x.is_finite() {
+        return x.to_string();
+    }
+    if x == 0.0 {
+        return "0".to_string();
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if (-4..6).contains(&mag) {
+        let decimals = (n as i32 - 1 - mag).max(0) as usize;
+        let s = format!("{x:.decimals$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        let s = format!("{:.*e}", n.saturating_sub(1), x);
+        match s.split_once('e') {
+            Some((m, e)) if m.contains('.') => {
+                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+            }
+            _ => s,
+        }
+    }
+}
+
+/// A duration in seconds as `1h 02m`, `3m 05s` or `4.2 s`.
+pub fn human_duration(s: f64) -> String {
+    if !s.is_finite() {
+        return "unknown".to_string();
+    }
+    if s < 60.0 {
+        return format!("{s:.1} s");
+    }
+    let total = s.round() as u64;
+    let (h, m, sec) = (total / 3600, (total / 60) % 60, total % 60);
+    if h >= 24 {
+        format!("{}d {:02}h", h / 24, h % 24)
+    } else if h > 0 {
+        format!("{h}h {m:02}m")
+    } else {
+        format!("{m}m {sec:02}s")
+    }
+}
+
+/// Render rows as an aligned plain-text table; `right[i]` right-aligns column `i`.
+pub fn table(headers: &[&str], rows: &[Vec<String>], right: &[bool]) -> String {
+    let mut widths: Vec<usize> = headers.iter().map(|h| h.chars().count()).collect();
+    for row in rows {
+        for (i, cell) in row.iter().enumerate() {
+            if i < widths.len() {
+                widths[i] = widths[i].max(cell.chars().count());
+            } else {
+                widths.push(cell.chars().count());
+            }
+        }
+    }
+    let line = |cells: &mut dyn Iterator<Item = &str>| -> String {
+        let mut out = String::new();
+        for (i, cell) in cells.enumerate() {
+            if i > 0 {
+                out.push_str("  ");
+            }
+            let pad = widths[i].saturating_sub(cell.chars().count());
+            if right.get(i).copied().unwrap_or(false) {
+                out.push_str(&" ".repeat(pad));
+                out.push_str(cell);
+            } else {
+                out.push_str(cell);
+                out.push_str(&" ".repeat(pad));
+            }
+        }
+        out.trim_end().to_string()
+    };
+    let mut out = line(&mut headers.iter().copied());
+    out.push('\n');
+    for row in rows {
+        out.push_str(&line(&mut row.iter().map(String::as_str)));
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(sig(0.00316227766017, 4), "0.003162");
+        assert_eq!(sig(0.005, 4), "0.005");
+        assert_eq!(sig(400.0, 4), "400");
+        assert_eq!(sig(178.885438, 4), "178.9");
+        assert_eq!(sig(3.4e9, 3), "3.4e9");
+        assert_eq!(sig(1.25e-7, 3), "1.25e-7");
+        assert_eq!(sig(0.0, 3), "0");
+    }
+
+    #[test]
+    fn durations() {
+        assert_eq!(human_duration(4.24), "4.2 s");
+        assert_eq!(human_duration(185.0), "3m 05s");
+        assert_eq!(human_duration(3720.0), "1h 02m");
+        assert_eq!(human_duration(90000.0), "1d 01h");
+    }
+
+    #[test]
+    fn tables_align() {
+        let t = table(
+            &["a", "bb"],
+            &[
+                vec!["xxx".into(), "1".into()],
+                vec!["y".into(), "22".into()],
+            ],
+            &[false, true],
+        );
+        assert_eq!(t, "a    bb\nxxx   1\ny    22\n");
+    }
+
+    #[test]
+    fn exit_codes() {
+        assert_eq!(exit_code(&anyhow::Error::new(InputError("x".into()))), 2);
+        assert_eq!(
+            exit_code(&anyhow::Error::new(StoreError::Missing("p".into()))),
+            2
+        );
+        assert_eq!(exit_code(&anyhow::anyhow!("disk full")), 1);
+        let wrapped = anyhow::Error::new(InputError("x".into())).context("while planning");
+        assert_eq!(exit_code(&wrapped), 2);
+    }
+}

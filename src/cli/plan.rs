@@ -1,0 +1,272 @@
+//! `ribbon plan SWEEP`: the jobs a sweep expands to, with an estimated cost,
+//! without running or storing anything.
+
+use std::path::PathBuf;
+
+use serde::Serialize;
+
+use super::{human_duration, sig, table};
+use crate::experiment::SampleParams;
+use crate::sweep::{self, Sweep};
+
+/// Arguments of `ribbon plan`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PlanArgs {
+    /// Sweep file (TOML; see SWEEPS.md).
+    pub sweep: PathBuf,
+    /// Print machine-readable JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Workers assumed for the wall-time estimate [default: available cores].
+    #[arg(long, value_name = "N")]
+    pub workers: Option<usize>,
+}
+
+/// The cost model of the estimate: seconds per twist step
+/// `= c_seconds * nodes^exponent`. A rough placeholder, not a measurement:
+/// `c` is a guess (about 2 s per step at 11250 nodes) to be calibrated by
+/// benchmark once the simulation core lands.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CostModel {
+    /// Seconds per twist step of a one-node mesh.
+    pub c_seconds: f64,
+    /// Exponent of the node count.
+    pub exponent: f64,
+}
+
+/// The cost model `ribbon plan` uses.
+pub const COST_MODEL: CostModel = CostModel {
+    c_seconds: 3e-5,
+    exponent: 1.2,
+};
+
+impl CostModel {
+    /// Twist steps of a job: `ceil(alpha_max / alpha_step)`.
+    pub fn steps(p: &SampleParams) -> u64 {
+        (p.alpha_max / p.alpha_step).ceil().max(1.0) as u64
+    }
+
+    /// Estimated seconds of one job on one core.
+    pub fn seconds(&self, p: &SampleParams) -> f64 {
+        self.c_seconds * (p.nodes as f64).powf(self.exponent) * Self::steps(p) as f64
+    }
+
+    /// One-line statement of the model.
+    pub fn describe(&self) -> String {
+        format!(
+            "seconds per twist step ~ {:e} * nodes^{} (c is a placeholder, to be calibrated by benchmark)",
+            self.c_seconds, self.exponent
+        )
+    }
+}
+
+/// One job of a plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanJob {
+    /// Canonical job id.
+    pub id: String,
+    /// `h/W`.
+    pub h_over_w: f64,
+    /// `W` in metres.
+    pub width: f64,
+    /// `T`.
+    pub tension: f64,
+    /// `1/eps = T (W/h)^2`.
+    pub inv_eps: f64,
+    /// Target node count.
+    pub nodes: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Twist steps.
+    pub steps: u64,
+    /// Estimated seconds on one core.
+    pub est_seconds: f64,
+    /// All parameters.
+    pub params: SampleParams,
+}
+
+/// What `ribbon plan` reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Plan {
+    /// Campaign name.
+    pub campaign: String,
+    /// Sweep file.
+    pub file: String,
+    /// Description from the file.
+    pub description: Option<String>,
+    /// Number of jobs.
+    pub count: usize,
+    /// Smallest and largest `1/eps`.
+    pub inv_eps_range: [f64; 2],
+    /// The jobs, in queue order.
+    pub jobs: Vec<PlanJob>,
+    /// The cost estimate.
+    pub estimate: Estimate,
+}
+
+/// The cost estimate of a plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Estimate {
+    /// The model's statement.
+    pub model: String,
+    /// Its constants.
+    pub cost_model: CostModel,
+    /// Sum of the jobs' estimates (one core).
+    pub cpu_seconds: f64,
+    /// Workers assumed.
+    pub workers: usize,
+    /// Wall time with the jobs handed out in queue order to the first free worker.
+    pub wall_seconds: f64,
+}
+
+/// Build the plan of a sweep.
+pub fn plan(sweep: &Sweep, workers: usize) -> Plan {
+    let workers = workers.max(1);
+    let jobs: Vec<PlanJob> = sweep
+        .jobs
+        .iter()
+        .map(|j| {
+            let p = &j.params;
+            PlanJob {
+                id: j.id.clone(),
+                h_over_w: p.h_over_w,
+                width: p.width,
+                tension: p.tension,
+                inv_eps: p.inv_eps(),
+                nodes: p.nodes,
+                seed: p.seed,
+                steps: CostModel::steps(p),
+                est_seconds: COST_MODEL.seconds(p),
+                params: p.clone(),
+            }
+        })
+        .collect();
+    let mut load = vec![0.0f64; workers];
+    for j in &jobs {
+        let (i, _) = load
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .expect("at least one worker");
+        load[i] += j.est_seconds;
+    }
+    let inv = jobs.iter().map(|j| j.inv_eps);
+    let lo = inv.clone().fold(f64::INFINITY, f64::min);
+    let hi = inv.fold(f64::NEG_INFINITY, f64::max);
+    Plan {
+        campaign: sweep.campaign.clone(),
+        file: sweep.path.display().to_string(),
+        description: sweep.description.clone(),
+        count: jobs.len(),
+        inv_eps_range: [lo, hi],
+        estimate: Estimate {
+            model: COST_MODEL.describe(),
+            cost_model: COST_MODEL,
+            cpu_seconds: jobs.iter().map(|j| j.est_seconds).sum(),
+            workers,
+            wall_seconds: load.into_iter().fold(0.0, f64::max),
+        },
+        jobs,
+    }
+}
+
+/// The plan as text.
+pub fn render(plan: &Plan) -> String {
+    let mut out = format!(
+        "campaign `{}` ({}): {} jobs, 1/eps {} .. {}\n",
+        plan.campaign,
+        plan.file,
+        plan.count,
+        sig(plan.inv_eps_range[0], 4),
+        sig(plan.inv_eps_range[1], 4)
+    );
+    if let Some(d) = &plan.description {
+        out.push_str(&format!("  {d}\n"));
+    }
+    out.push('\n');
+    let rows: Vec<Vec<String>> = plan
+        .jobs
+        .iter()
+        .map(|j| {
+            vec![
+                j.id[..12].to_string(),
+                sig(j.h_over_w, 4),
+                sig(j.width, 4),
+                sig(j.tension, 4),
+                sig(j.inv_eps, 4),
+                j.nodes.to_string(),
+                j.seed.to_string(),
+                j.steps.to_string(),
+                format!("{:.0}", j.est_seconds),
+            ]
+        })
+        .collect();
+    out.push_str(&table(
+        &[
+            "id", "h/W", "W [m]", "T", "1/eps", "nodes", "seed", "steps", "est [s]",
+        ],
+        &rows,
+        &[false, true, true, true, true, true, true, true, true],
+    ));
+    let e = &plan.estimate;
+    out.push_str(&format!(
+        "\nestimated cost: {} of CPU, about {} of wall time on {} worker{}\n(estimate only: {})\n",
+        human_duration(e.cpu_seconds),
+        human_duration(e.wall_seconds),
+        e.workers,
+        if e.workers == 1 { "" } else { "s" },
+        e.model
+    ));
+    out
+}
+
+/// Run `ribbon plan`.
+pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
+    let sweep = sweep::load(&args.sweep)?;
+    let workers = args.workers.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    if workers == 0 {
+        return Err(super::InputError("--workers must be at least 1".into()).into());
+    }
+    let p = plan(&sweep, workers);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&p)?);
+    } else {
+        print!("{}", render(&p));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn estimate_follows_the_model_and_schedules_in_order() {
+        let s = sweep::parse(
+            Path::new("p.toml"),
+            "campaign = \"p\"\n[fixed]\nalpha_max = 60\nalpha_step = 2\n\
+             [[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\nnodes = 1000\ntension = [0.001, 0.002, 0.004]\n\
+             [[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\nnodes = 8000\ntension = 0.003\n",
+        )
+        .unwrap();
+        let p = plan(&s, 2);
+        assert_eq!(p.count, 4);
+        let small = 3e-5 * 1000f64.powf(1.2) * 30.0;
+        let big = 3e-5 * 8000f64.powf(1.2) * 30.0;
+        assert!((p.jobs[0].est_seconds - small).abs() < 1e-9);
+        assert_eq!(p.jobs[0].steps, 30);
+        assert!((p.estimate.cpu_seconds - (3.0 * small + big)).abs() < 1e-9);
+        // Jobs go to the first free worker: w0 = small + small, w1 = small + big.
+        assert!((p.estimate.wall_seconds - (small + big)).abs() < 1e-9);
+        assert_eq!(p.inv_eps_range, [10.0, 40.0]);
+        let text = render(&p);
+        assert!(text.contains("4 jobs"), "{text}");
+        assert!(text.contains(&p.jobs[3].id[..12]), "{text}");
+        assert!(text.contains("estimate only"), "{text}");
+    }
+}
