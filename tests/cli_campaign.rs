@@ -357,3 +357,52 @@ fn a_newer_database_is_refused() {
         );
     }
 }
+
+#[test]
+fn readers_run_while_a_writer_holds_the_write_lock() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = sweeps().join("demo.toml");
+    assert_eq!(
+        run(&["enqueue", demo.to_str().unwrap()], dir.path()).code,
+        0
+    );
+    let writer = ribbon::store::open(&dir.path().join("ribbon.sqlite")).unwrap();
+    writer.execute_batch("BEGIN IMMEDIATE").unwrap();
+    writer
+        .execute("UPDATE jobs SET last_error = 'pending' WHERE rowid = 1", [])
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let status = run(&["status", "--json"], dir.path());
+    let sql = run(
+        &[
+            "sql",
+            "SELECT count(*) AS n FROM jobs WHERE last_error IS NOT NULL",
+        ],
+        dir.path(),
+    );
+    let took = t0.elapsed();
+    assert_eq!(status.code, 0, "{}", status.stderr);
+    assert_eq!(sql.code, 0, "{}", sql.stderr);
+    assert!(!status.stderr.contains("locked") && !sql.stderr.contains("locked"));
+    let v: serde_json::Value = serde_json::from_str(&status.stdout).unwrap();
+    assert_eq!(v["counts"]["total"], 10);
+    assert!(
+        sql.stdout.starts_with("n\n0\n"),
+        "uncommitted write visible: {}",
+        sql.stdout
+    );
+    assert!(
+        took < std::time::Duration::from_secs(5),
+        "readers waited {took:?}"
+    );
+    // And the writer is not blocked by them either.
+    writer.execute_batch("COMMIT").unwrap();
+    let sql = run(
+        &[
+            "sql",
+            "SELECT count(*) AS n FROM jobs WHERE last_error IS NOT NULL",
+        ],
+        dir.path(),
+    );
+    assert!(sql.stdout.starts_with("n\n1\n"), "{}", sql.stdout);
+}
