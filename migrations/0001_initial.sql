@@ -12,7 +12,8 @@ CREATE TABLE campaigns (
 ) STRICT;
 
 CREATE TABLE jobs (
-    id              TEXT PRIMARY KEY,             -- canonical job id (hash of params_json)
+    seq             INTEGER PRIMARY KEY,          -- enqueue order (claims take the lowest)
+    id              TEXT NOT NULL UNIQUE,         -- canonical job id (hash of params_json)
     params_json     TEXT NOT NULL,                -- canonical JSON of the parameters
     state           TEXT NOT NULL DEFAULT 'queued'
                     CHECK (state IN ('queued', 'running', 'done', 'failed')),
@@ -46,13 +47,15 @@ CREATE INDEX jobs_tension ON jobs (tension);
 CREATE INDEX jobs_inv_eps ON jobs (inv_eps);
 
 -- A job can belong to several campaigns: overlapping sweeps share jobs.
+-- Keyed by jobs.seq (an integer) so that counting a large campaign is cheap;
+-- join with `JOIN jobs j ON j.seq = cj.job_seq`.
 CREATE TABLE campaign_jobs (
     campaign_id INTEGER NOT NULL REFERENCES campaigns (id) ON DELETE CASCADE,
-    job_id      TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
-    PRIMARY KEY (campaign_id, job_id)
+    job_seq     INTEGER NOT NULL REFERENCES jobs (seq) ON DELETE CASCADE,
+    PRIMARY KEY (campaign_id, job_seq)
 ) STRICT, WITHOUT ROWID;
 
-CREATE INDEX campaign_jobs_job ON campaign_jobs (job_id);
+CREATE INDEX campaign_jobs_job ON campaign_jobs (job_seq);
 
 -- Provenance: one row per claim of a job.
 CREATE TABLE attempts (
@@ -161,7 +164,7 @@ SELECT
     r.wall_s,
     (SELECT group_concat(c.name, ',')
        FROM campaign_jobs cj JOIN campaigns c ON c.id = cj.campaign_id
-      WHERE cj.job_id = j.id) AS campaigns
+      WHERE cj.job_seq = j.seq) AS campaigns
 FROM results r
 JOIN jobs j ON j.id = r.job_id
 WHERE j.state = 'done';

@@ -369,7 +369,7 @@ fn readers_run_while_a_writer_holds_the_write_lock() {
     let writer = ribbon::store::open(&dir.path().join("ribbon.sqlite")).unwrap();
     writer.execute_batch("BEGIN IMMEDIATE").unwrap();
     writer
-        .execute("UPDATE jobs SET last_error = 'pending' WHERE rowid = 1", [])
+        .execute("UPDATE jobs SET last_error = 'pending' WHERE seq = 1", [])
         .unwrap();
     let t0 = std::time::Instant::now();
     let status = run(&["status", "--json"], dir.path());

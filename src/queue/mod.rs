@@ -255,7 +255,10 @@ pub fn enqueue(
         )?;
         let cid = campaign_id(c, &sweep.campaign)?;
         let mut old: HashSet<String> = {
-            let mut stmt = c.prepare("SELECT job_id FROM campaign_jobs WHERE campaign_id = ?1")?;
+            let mut stmt = c.prepare(
+                "SELECT j.id FROM campaign_jobs cj JOIN jobs j ON j.seq = cj.job_seq
+                  WHERE cj.campaign_id = ?1",
+            )?;
             let rows = stmt.query_map([cid], |r| r.get::<_, String>(0))?;
             rows.collect::<Result<_, _>>()?
         };
@@ -266,7 +269,8 @@ pub fn enqueue(
              VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?15)",
         )?;
         let mut link = c.prepare_cached(
-            "INSERT OR IGNORE INTO campaign_jobs (campaign_id, job_id) VALUES (?1, ?2)",
+            "INSERT OR IGNORE INTO campaign_jobs (campaign_id, job_seq)
+             SELECT ?1, seq FROM jobs WHERE id = ?2",
         )?;
         let mut inserted = 0;
         for job in &sweep.jobs {
@@ -295,13 +299,15 @@ pub fn enqueue(
             link.execute(params![cid, job.id])?;
             old.remove(&job.id);
         }
-        let mut unlink =
-            c.prepare_cached("DELETE FROM campaign_jobs WHERE campaign_id = ?1 AND job_id = ?2")?;
+        let mut unlink = c.prepare_cached(
+            "DELETE FROM campaign_jobs WHERE campaign_id = ?1
+                AND job_seq = (SELECT seq FROM jobs WHERE id = ?2)",
+        )?;
         for id in &old {
             unlink.execute(params![cid, id])?;
         }
         let done: i64 = c.query_row(
-            "SELECT count(*) FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id
+            "SELECT count(*) FROM campaign_jobs cj JOIN jobs j ON j.seq = cj.job_seq
               WHERE cj.campaign_id = ?1 AND j.state = 'done'",
             [cid],
             |r| r.get(0),
@@ -395,8 +401,8 @@ pub fn claim(
             .query_row(
                 "SELECT id, params_json FROM jobs j
                   WHERE state = 'queued' AND (?1 IS NULL OR EXISTS (
-                        SELECT 1 FROM campaign_jobs cj WHERE cj.campaign_id = ?1 AND cj.job_id = j.id))
-                  ORDER BY rowid LIMIT 1",
+                        SELECT 1 FROM campaign_jobs cj WHERE cj.campaign_id = ?1 AND cj.job_seq = j.seq))
+                  ORDER BY seq LIMIT 1",
                 [cid],
                 |r| Ok((r.get(0)?, r.get(1)?)),
             )
@@ -570,8 +576,8 @@ pub fn retry_failed(conn: &Connection, campaign: Option<&str>) -> Result<usize, 
         let cid = campaign.map(|name| campaign_id(c, name)).transpose()?;
         Ok(c.execute(
             "UPDATE jobs SET state = 'queued', attempts = 0, updated_at = ?2
-              WHERE state = 'failed' AND (?1 IS NULL OR id IN (
-                    SELECT job_id FROM campaign_jobs WHERE campaign_id = ?1))",
+              WHERE state = 'failed' AND (?1 IS NULL OR seq IN (
+                    SELECT job_seq FROM campaign_jobs WHERE campaign_id = ?1))",
             params![cid, store::now()],
         )?)
     })

@@ -131,7 +131,7 @@ pub fn status(conn: &Connection, campaign: Option<&str>) -> Result<StatusReport,
         ),
     };
     const IN_CAMPAIGN: &str =
-        "(?1 IS NULL OR j.id IN (SELECT job_id FROM campaign_jobs WHERE campaign_id = ?1))";
+        "(?1 IS NULL OR j.seq IN (SELECT job_seq FROM campaign_jobs WHERE campaign_id = ?1))";
 
     let mut counts = StateCounts::default();
     {
@@ -150,7 +150,7 @@ pub fn status(conn: &Connection, campaign: Option<&str>) -> Result<StatusReport,
         let mut stmt = conn.prepare(
             "SELECT c.name, j.state, count(j.id) FROM campaigns c
                LEFT JOIN campaign_jobs cj ON cj.campaign_id = c.id
-               LEFT JOIN jobs j ON j.id = cj.job_id
+               LEFT JOIN jobs j ON j.seq = cj.job_seq
               WHERE ?1 IS NULL OR c.id = ?1
               GROUP BY c.name, j.state ORDER BY c.name",
         )?;

@@ -275,8 +275,8 @@ pub fn read_jobs(conn: &Connection, campaign: Option<&str>) -> Result<Vec<JobRow
     let mut stmt = conn.prepare(&format!(
         "SELECT {JOB_COLUMNS} FROM jobs j WHERE ?1 IS NULL OR EXISTS (
              SELECT 1 FROM campaign_jobs cj JOIN campaigns c ON c.id = cj.campaign_id
-              WHERE cj.job_id = j.id AND c.name = ?1)
-         ORDER BY j.rowid"
+              WHERE cj.job_seq = j.seq AND c.name = ?1)
+         ORDER BY j.seq"
     ))?;
     let rows = stmt.query_map([campaign], job_from_row)?;
     let mut out = Vec::new();
@@ -355,8 +355,8 @@ pub fn read_results(
            FROM results r JOIN jobs j ON j.id = r.job_id
           WHERE j.state = 'done' AND (?1 IS NULL OR EXISTS (
                 SELECT 1 FROM campaign_jobs cj JOIN campaigns c ON c.id = cj.campaign_id
-                 WHERE cj.job_id = j.id AND c.name = ?1))
-          ORDER BY j.rowid"
+                 WHERE cj.job_seq = j.seq AND c.name = ?1))
+          ORDER BY j.seq"
     ))?;
     let rows = stmt.query_map([campaign], |r| {
         Ok((
