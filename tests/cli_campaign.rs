@@ -302,6 +302,27 @@ fn status_and_sql_on_an_enqueued_demo() {
     );
     assert!(out.stdout.contains("(1 row)"), "{}", out.stdout);
 
+    // plan --db shows what the database already holds.
+    let out = run(&["plan", demo, "--db", "c.sqlite", "--json"], dir.path());
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let v: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    assert!(v["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|j| j["state"] == "queued"));
+    assert_eq!(v["done"], 0);
+    let conn = rusqlite::Connection::open(dir.path().join("c.sqlite")).unwrap();
+    conn.execute("UPDATE jobs SET state = 'done' WHERE seq = 1", [])
+        .unwrap();
+    drop(conn);
+    let out = run(&["plan", demo, "--db", "c.sqlite"], dir.path());
+    assert!(
+        out.stdout.contains("1 of 10 jobs are already done"),
+        "{}",
+        out.stdout
+    );
+
     // Read-only: writes are refused with status 2 and change nothing.
     for w in [
         "DELETE FROM jobs",
@@ -321,7 +342,13 @@ fn status_and_sql_on_an_enqueued_demo() {
         ],
         dir.path(),
     );
-    assert!(out.stdout.contains("10"), "{}", out.stdout);
+    // Nine: one job was marked done above; the refused writes changed nothing.
+    assert_eq!(
+        out.stdout.lines().nth(1).map(str::trim),
+        Some("9"),
+        "{}",
+        out.stdout
+    );
     // Bad SQL and a missing database are input errors too.
     assert_eq!(
         run(&["sql", "--db", "c.sqlite", "SELEKT"], dir.path()).code,

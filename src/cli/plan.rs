@@ -3,10 +3,12 @@
 
 use std::path::PathBuf;
 
+use rusqlite::OptionalExtension;
 use serde::Serialize;
 
 use super::{human_duration, sig, table};
 use crate::experiment::SampleParams;
+use crate::store::{self, JobState};
 use crate::sweep::{self, Sweep};
 
 /// Arguments of `ribbon plan`.
@@ -20,6 +22,10 @@ pub struct PlanArgs {
     /// Workers assumed for the wall-time estimate [default: available cores].
     #[arg(long, value_name = "N")]
     pub workers: Option<usize>,
+    /// Also show each job's state in this database (read-only; jobs already
+    /// done there, from any campaign, are left out of the estimate).
+    #[arg(long, value_name = "PATH")]
+    pub db: Option<PathBuf>,
 }
 
 /// The cost model of the estimate: seconds per twist step
@@ -81,6 +87,8 @@ pub struct PlanJob {
     pub steps: u64,
     /// Estimated seconds on one core.
     pub est_seconds: f64,
+    /// State in the database given with `--db` (`None`: not stored there, or no `--db`).
+    pub state: Option<JobState>,
     /// All parameters.
     pub params: SampleParams,
 }
@@ -96,6 +104,8 @@ pub struct Plan {
     pub description: Option<String>,
     /// Number of jobs.
     pub count: usize,
+    /// Of those, how many are already done in the `--db` database.
+    pub done: usize,
     /// Smallest and largest `1/eps`.
     pub inv_eps_range: [f64; 2],
     /// The jobs, in queue order.
@@ -111,7 +121,7 @@ pub struct Estimate {
     pub model: String,
     /// Its constants.
     pub cost_model: CostModel,
-    /// Sum of the jobs' estimates (one core).
+    /// Sum of the estimates of the jobs still to run (one core).
     pub cpu_seconds: f64,
     /// Workers assumed.
     pub workers: usize,
@@ -119,15 +129,18 @@ pub struct Estimate {
     pub wall_seconds: f64,
 }
 
-/// Build the plan of a sweep.
-pub fn plan(sweep: &Sweep, workers: usize) -> Plan {
+/// Build the plan of a sweep; `states` gives each job's state in a database
+/// (same order as `sweep.jobs`), if one was consulted.
+pub fn plan(sweep: &Sweep, workers: usize, states: Option<&[Option<JobState>]>) -> Plan {
     let workers = workers.max(1);
     let jobs: Vec<PlanJob> = sweep
         .jobs
         .iter()
-        .map(|j| {
+        .enumerate()
+        .map(|(i, j)| {
             let p = &j.params;
             PlanJob {
+                state: states.and_then(|s| s[i]),
                 id: j.id.clone(),
                 h_over_w: p.h_over_w,
                 width: p.width,
@@ -142,7 +155,8 @@ pub fn plan(sweep: &Sweep, workers: usize) -> Plan {
         })
         .collect();
     let mut load = vec![0.0f64; workers];
-    for j in &jobs {
+    let todo = || jobs.iter().filter(|j| j.state != Some(JobState::Done));
+    for j in todo() {
         let (i, _) = load
             .iter()
             .enumerate()
@@ -158,11 +172,12 @@ pub fn plan(sweep: &Sweep, workers: usize) -> Plan {
         file: sweep.path.display().to_string(),
         description: sweep.description.clone(),
         count: jobs.len(),
+        done: jobs.len() - todo().count(),
         inv_eps_range: [lo, hi],
         estimate: Estimate {
             model: COST_MODEL.describe(),
             cost_model: COST_MODEL,
-            cpu_seconds: jobs.iter().map(|j| j.est_seconds).sum(),
+            cpu_seconds: todo().map(|j| j.est_seconds).sum(),
             workers,
             wall_seconds: load.into_iter().fold(0.0, f64::max),
         },
@@ -172,6 +187,7 @@ pub fn plan(sweep: &Sweep, workers: usize) -> Plan {
 
 /// The plan as text.
 pub fn render(plan: &Plan) -> String {
+    let with_state = plan.jobs.iter().any(|j| j.state.is_some());
     let mut out = format!(
         "campaign `{}` ({}): {} jobs, 1/eps {} .. {}\n",
         plan.campaign,
@@ -188,7 +204,7 @@ pub fn render(plan: &Plan) -> String {
         .jobs
         .iter()
         .map(|j| {
-            vec![
+            let mut row = vec![
                 j.id[..12].to_string(),
                 sig(j.h_over_w, 4),
                 sig(j.width, 4),
@@ -198,17 +214,31 @@ pub fn render(plan: &Plan) -> String {
                 j.seed.to_string(),
                 j.steps.to_string(),
                 format!("{:.0}", j.est_seconds),
-            ]
+            ];
+            if with_state {
+                row.push(j.state.map_or("new".to_string(), |s| s.to_string()));
+            }
+            row
         })
         .collect();
+    let mut headers = vec![
+        "id", "h/W", "W [m]", "T", "1/eps", "nodes", "seed", "steps", "est [s]",
+    ];
+    if with_state {
+        headers.push("state");
+    }
     out.push_str(&table(
-        &[
-            "id", "h/W", "W [m]", "T", "1/eps", "nodes", "seed", "steps", "est [s]",
-        ],
+        &headers,
         &rows,
-        &[false, true, true, true, true, true, true, true, true],
+        &[false, true, true, true, true, true, true, true, true, false],
     ));
     let e = &plan.estimate;
+    if plan.done > 0 {
+        out.push_str(&format!(
+            "\n{} of {} jobs are already done in the database and are not counted below\n",
+            plan.done, plan.count
+        ));
+    }
     out.push_str(&format!(
         "\nestimated cost: {} of CPU, about {} of wall time on {} worker{}\n(estimate only: {})\n",
         human_duration(e.cpu_seconds),
@@ -231,7 +261,26 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     if workers == 0 {
         return Err(super::InputError("--workers must be at least 1".into()).into());
     }
-    let p = plan(&sweep, workers);
+    let states = match &args.db {
+        None => None,
+        Some(path) => {
+            let conn = store::open_read_only(path).map_err(|e| match e {
+                store::StoreError::Missing(_) => anyhow::Error::new(super::InputError(format!(
+                    "no database at {}",
+                    path.display()
+                ))),
+                e => e.into(),
+            })?;
+            let mut stmt = conn.prepare("SELECT state FROM jobs WHERE id = ?1")?;
+            let mut states = Vec::with_capacity(sweep.jobs.len());
+            for j in &sweep.jobs {
+                let s: Option<String> = stmt.query_row([&j.id], |r| r.get(0)).optional()?;
+                states.push(s.map(|s| s.parse::<JobState>()).transpose()?);
+            }
+            Some(states)
+        }
+    };
+    let p = plan(&sweep, workers, states.as_deref());
     if args.json {
         println!("{}", serde_json::to_string_pretty(&p)?);
     } else {
@@ -254,7 +303,7 @@ mod tests {
              [[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\nnodes = 8000\ntension = 0.003\n",
         )
         .unwrap();
-        let p = plan(&s, 2);
+        let p = plan(&s, 2, None);
         assert_eq!(p.count, 4);
         let small = 3e-5 * 1000f64.powf(1.2) * 30.0;
         let big = 3e-5 * 8000f64.powf(1.2) * 30.0;
@@ -268,5 +317,19 @@ mod tests {
         assert!(text.contains("4 jobs"), "{text}");
         assert!(text.contains(&p.jobs[3].id[..12]), "{text}");
         assert!(text.contains("estimate only"), "{text}");
+        assert!(!text.contains("state"), "{text}");
+
+        // Jobs already done elsewhere are shown and left out of the estimate.
+        let states = [Some(JobState::Done), None, Some(JobState::Queued), None];
+        let p = plan(&s, 2, Some(&states));
+        assert_eq!(p.done, 1);
+        assert!((p.estimate.cpu_seconds - (2.0 * small + big)).abs() < 1e-9);
+        assert!((p.estimate.wall_seconds - (small + big)).abs() < 1e-9);
+        let text = render(&p);
+        assert!(text.contains("1 of 4 jobs are already done"), "{text}");
+        assert!(
+            text.contains(" done\n") && text.contains(" new\n"),
+            "{text}"
+        );
     }
 }

@@ -98,7 +98,43 @@ pub fn schema_version(conn: &Connection) -> Result<usize, StoreError> {
 
 /// Open (creating if needed) a database for reading and writing, in WAL
 /// mode, migrated to [`SCHEMA_VERSION`].
+///
+/// Several processes may open a new database at once. SQLite answers some
+/// lock conflicts of that first moment (switching a fresh file to WAL, racing
+/// migrations) with SQLITE_BUSY at once, without waiting for `busy_timeout`,
+/// so the set-up is retried a few times before giving up.
 pub fn open(path: &Path) -> Result<Connection, StoreError> {
+    let mut attempt = 0u64;
+    loop {
+        match open_once(path) {
+            Err(e) if attempt < 20 && is_busy(&e) => {
+                attempt += 1;
+                std::thread::sleep(Duration::from_millis(10 * attempt));
+            }
+            other => return other,
+        }
+    }
+}
+
+/// SQLITE_BUSY or SQLITE_LOCKED, directly or inside a migration error.
+fn is_busy(e: &StoreError) -> bool {
+    let busy = |e: &rusqlite::Error| {
+        matches!(
+            e.sqlite_error_code(),
+            Some(rusqlite::ErrorCode::DatabaseBusy | rusqlite::ErrorCode::DatabaseLocked)
+        )
+    };
+    match e {
+        StoreError::Sqlite(e) => busy(e),
+        StoreError::Migration {
+            source: rusqlite_migration::Error::RusqliteError { err, .. },
+            ..
+        } => busy(err),
+        _ => false,
+    }
+}
+
+fn open_once(path: &Path) -> Result<Connection, StoreError> {
     let mut conn = Connection::open(path)?;
     configure(&conn)?;
     let found = schema_version(&conn)?;

@@ -138,15 +138,21 @@ fn read_only_refuses_missing_and_foreign_files() {
 
 #[test]
 fn concurrent_first_opens_all_succeed() {
-    let (_d, path) = tmp();
-    let handles: Vec<_> = (0..4)
-        .map(|_| {
-            let p = path.clone();
-            std::thread::spawn(move || open(&p).map(|c| schema_version(&c).unwrap()))
-        })
-        .collect();
-    for h in handles {
-        assert_eq!(h.join().unwrap().unwrap(), SCHEMA_VERSION);
+    // Eight threads race to create and migrate the same new file, ten times.
+    for _ in 0..10 {
+        let (_d, path) = tmp();
+        let handles: Vec<_> = (0..8)
+            .map(|_| {
+                let p = path.clone();
+                std::thread::spawn(move || open(&p).map(|c| schema_version(&c).unwrap()))
+            })
+            .collect();
+        for h in handles {
+            match h.join().unwrap() {
+                Ok(v) => assert_eq!(v, SCHEMA_VERSION),
+                Err(e) => panic!("open failed: {e:?}"),
+            }
+        }
     }
 }
 
