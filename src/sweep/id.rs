@@ -171,6 +171,34 @@ mod tests {
         assert_ne!(job_id(&p), job_id(&r));
     }
 
+    proptest::proptest! {
+        /// Any finite parameters survive the trip through their canonical
+        /// JSON bit for bit, so the stored `params_json` gives back the same id.
+        #[test]
+        fn canonical_json_round_trips(
+            h in 1e-6f64..0.999,
+            t in proptest::num::f64::POSITIVE | proptest::num::f64::NORMAL,
+            nodes in 50usize..2_000_000,
+            seed in 0u64..(i64::MAX as u64),
+            alphas in proptest::collection::vec(0.0f64..1e4, 0..6),
+        ) {
+            let p = SampleParams {
+                h_over_w: h,
+                tension: t,
+                nodes,
+                seed,
+                stress_alphas: alphas,
+                ..Default::default()
+            };
+            let text = params_json(&p);
+            let back: SampleParams = serde_json::from_str(&text).unwrap();
+            proptest::prop_assert_eq!(back.tension.to_bits(), p.tension.to_bits());
+            proptest::prop_assert_eq!(&back, &p);
+            proptest::prop_assert_eq!(job_id(&back), job_id(&p));
+            proptest::prop_assert_eq!(params_json(&back), text);
+        }
+    }
+
     /// Computed once from this implementation, and cross-checked with Python:
     /// `hashlib.sha256(json.dumps(p, sort_keys=True, separators=(",", ":"))
     /// .encode()).hexdigest()[:32]` gives the same id for the default params.
