@@ -1,27 +1,29 @@
-//! The `ribbon` binary: parse the command line, dispatch, map errors to exit codes
-//! (2: bad input, nothing touched; 1: runtime failure).
+//! The `ribbon` binary: parse the command line, dispatch, map errors to exit
+//! codes (2: bad input, nothing touched; 1: runtime failure; clap's own usage
+//! errors are 2 too).
 
 use std::process::ExitCode;
 
 use clap::Parser;
-use ribbon::cli::{self, Cli, Command, UsageError};
+use ribbon::cli::{self, Cli, Command};
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match &cli.command {
-        Command::Simulate(a) => cli::simulate::run(a).map(|()| ExitCode::SUCCESS),
+    let args = Cli::parse();
+    let ok = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
+    let result = match &args.command {
+        Command::Simulate(a) => ok(cli::simulate::run(a)),
         Command::Validate(a) => cli::validate::run(a),
         Command::Bench(a) => cli::bench::run(a),
+        Command::Plan(a) => ok(cli::plan::run(a)),
+        Command::Enqueue(a) => ok(cli::enqueue::run(a)),
+        Command::Status(a) => ok(cli::status::run(a)),
+        Command::Sql(a) => ok(cli::sql::run(a)),
     };
     match result {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<UsageError>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
+            ExitCode::from(cli::exit_code(&e))
         }
     }
 }

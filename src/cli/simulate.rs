@@ -106,16 +106,30 @@ pub struct SimulateArgs {
 }
 
 fn print_row(out: &mut impl Write, s: &StepRecord) {
-    let eig = s.min_eigenvalue.map(|v| format!("{v:>11.3e}")).unwrap_or_else(|| format!("{:>11}", "-"));
+    let eig = s
+        .min_eigenvalue
+        .map(|v| format!("{v:>11.3e}"))
+        .unwrap_or_else(|| format!("{:>11}", "-"));
     let _ = writeln!(
         out,
         "{:>4} {:<8} {:>8.4} {:>8.3} {:>11.4e} {:>11.4e} {:>4} {} {:>8.3} {:>9.4} {:>7.2}",
-        s.step, s.branch, s.eta, s.alpha, s.energy_stretch, s.energy_bend, s.newton_iterations, eig, s.amplitude, s.sigma0_over_t, s.wall_s
+        s.step,
+        s.branch,
+        s.eta,
+        s.alpha,
+        s.energy_stretch,
+        s.energy_bend,
+        s.newton_iterations,
+        eig,
+        s.amplitude,
+        s.sigma0_over_t,
+        s.wall_s
     );
 }
 
 fn opt(v: Option<f64>) -> String {
-    v.map(|x| format!("{x:.6}")).unwrap_or_else(|| "none".into())
+    v.map(|x| format!("{x:.6}"))
+        .unwrap_or_else(|| "none".into())
 }
 
 /// The JSON of one step.
@@ -151,17 +165,36 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         p.h_over_w, p.width, p.length, p.tension, p.inv_eps(), p.mesh, p.nodes, p.stretch
     );
     println!("step branch        eta    alpha   E_stretch      E_bend  itn  lambda_min amp[h]  sigma0/T  wall_s");
-    let res = run_sample(&p, |s| print_row(&mut std::io::stdout().lock(), s)).map_err(|e| anyhow::anyhow!("sample failed: {e}"))?;
+    let res = run_sample(&p, |s| print_row(&mut std::io::stdout().lock(), s))
+        .map_err(|e| anyhow::anyhow!("sample failed: {e}"))?;
     println!();
     println!("phase                {}", res.phase.as_str());
-    println!("alpha_c              {}  (stability; bracket {:?}, {} onset solves)", opt(res.alpha_c), res.alpha_c_bracket, res.onset_solves);
-    println!("alpha_c_amplitude    {}  (amplitude > {} h)", opt(res.alpha_c_amplitude), p.amplitude_threshold);
+    println!(
+        "alpha_c              {}  (stability; bracket {:?}, {} onset solves)",
+        opt(res.alpha_c),
+        res.alpha_c_bracket,
+        res.onset_solves
+    );
+    println!(
+        "alpha_c_amplitude    {}  (amplitude > {} h)",
+        opt(res.alpha_c_amplitude),
+        p.amplitude_threshold
+    );
     println!("lambda/L onset       {}", opt(res.lambda_over_l_onset));
-    println!("lambda/L wrinkled    {}  (at alpha = {})", opt(res.lambda_over_l), opt(res.lambda_alpha));
+    println!(
+        "lambda/L wrinkled    {}  (at alpha = {})",
+        opt(res.lambda_over_l),
+        opt(res.lambda_alpha)
+    );
     println!("r_wr/W               {}", opt(res.r_wr_over_w));
     println!("sigma_c(0)/T         {}", opt(res.sigma_c_over_t));
     for s in &res.stress {
-        println!("sigma(0)/T at {:>5.1}  {:.6}  ({})", s.alpha, s.sigma0_over_t, if s.buckled { "buckled" } else { "helicoid" });
+        println!(
+            "sigma(0)/T at {:>5.1}  {:.6}  ({})",
+            s.alpha,
+            s.sigma0_over_t,
+            if s.buckled { "buckled" } else { "helicoid" }
+        );
     }
     println!(
         "{} nodes, {} unknowns, {} solves, {} Lanczos solves; {:.2} s (equilibrium {:.2}, stability {:.2}, observables {:.2}, setup {:.2})",

@@ -171,8 +171,20 @@ impl SampleParams {
         }
         range("alpha_max", self.alpha_max, 0.0, 1e4, "in (0, 1e4)")?;
         range("alpha_step", self.alpha_step, 0.0, 1e4, "in (0, 1e4)")?;
-        range("amplitude_threshold", self.amplitude_threshold, 0.0, 1e3, "in (0, 1e3) (units of h)")?;
-        range("onset_tolerance", self.onset_tolerance, 1e-12, 0.1, "in (1e-12, 0.1)")?;
+        range(
+            "amplitude_threshold",
+            self.amplitude_threshold,
+            0.0,
+            1e3,
+            "in (0, 1e3) (units of h)",
+        )?;
+        range(
+            "onset_tolerance",
+            self.onset_tolerance,
+            1e-12,
+            0.1,
+            "in (1e-12, 0.1)",
+        )?;
         for &a in &self.stress_alphas {
             range(
                 "stress_alphas",

@@ -225,7 +225,8 @@ pub fn run_twist(
             sigma0_over_t,
             min_eigenvalue: None,
             stable: None,
-            amplitude: super::wrinkles::amplitude(&ribbon.mesh, l, &ribbon.deflection(&q)) / p.h_over_w,
+            amplitude: super::wrinkles::amplitude(&ribbon.mesh, l, &ribbon.deflection(&q))
+                / p.h_over_w,
             branch: "helicoid",
             wall_s: t0.elapsed().as_secs_f64(),
             profile,

@@ -23,7 +23,9 @@ use std::time::Instant;
 
 use super::observables::{bins_for, centreline_stress, stress_profile};
 use super::params::SampleParams;
-use super::protocol::{calibrated_ribbon, newton_settings, sample_mesh, Calibration, SampleError, StepRecord};
+use super::protocol::{
+    calibrated_ribbon, newton_settings, sample_mesh, Calibration, SampleError, StepRecord,
+};
 use super::wrinkles::{self, Phase};
 use crate::mechanics::ribbon::Ribbon;
 use crate::solver::newton::{minimize, NewtonReport, NewtonSettings, NewtonWorkspace};
@@ -133,7 +135,11 @@ impl Runner<'_> {
     }
 
     /// Equilibrium at `alpha` from `start` (turned to the new twist first).
-    fn solve(&mut self, alpha: f64, start: &[f64]) -> Result<(Vec<f64>, NewtonReport), SampleError> {
+    fn solve(
+        &mut self,
+        alpha: f64,
+        start: &[f64],
+    ) -> Result<(Vec<f64>, NewtonReport), SampleError> {
         let t = Instant::now();
         let theta = self.theta(alpha);
         let mut q = self.ribbon.rotate_by(start, theta - self.ribbon.theta);
@@ -158,10 +164,25 @@ impl Runner<'_> {
     fn eigen(&mut self, tolerance: f64) -> Result<Eigenpair, SampleError> {
         let t = Instant::now();
         let hess = self.ws.hessian().to_vec();
-        let settings = LanczosSettings { tolerance, ..self.lanczos };
+        let settings = LanczosSettings {
+            tolerance,
+            ..self.lanczos
+        };
         let guess = self.mode.clone();
-        let pair = lowest_eigenpair(&self.ribbon.model, &hess, &self.mass, self.ws.cholesky(), guess.as_deref(), self.last_shift, &settings)
-            .ok_or_else(|| SampleError::Calibration("stability analysis: no shift made the Hessian factorisable".into()))?;
+        let pair = lowest_eigenpair(
+            &self.ribbon.model,
+            &hess,
+            &self.mass,
+            self.ws.cholesky(),
+            guess.as_deref(),
+            self.last_shift,
+            &settings,
+        )
+        .ok_or_else(|| {
+            SampleError::Calibration(
+                "stability analysis: no shift made the Hessian factorisable".into(),
+            )
+        })?;
         self.eigen_solves += pair.steps;
         if pair.shift > 0.0 {
             self.last_shift = pair.shift;
@@ -171,11 +192,26 @@ impl Runner<'_> {
         Ok(pair)
     }
 
-    fn record(&mut self, alpha: f64, q: &[f64], report: &NewtonReport, eig: Option<&Eigenpair>, branch: &'static str, t0: Instant) -> StepRecord {
+    fn record(
+        &mut self,
+        alpha: f64,
+        q: &[f64],
+        report: &NewtonReport,
+        eig: Option<&Eigenpair>,
+        branch: &'static str,
+        t0: Instant,
+    ) -> StepRecord {
         let t = Instant::now();
         let l = self.ribbon.length();
-        let mut profile = stress_profile(&self.ribbon, q, bins_for(self.ribbon.mesh.width, self.ribbon.mesh.spacing));
-        profile.sigma_yy.iter_mut().for_each(|s| *s /= self.p.tension);
+        let mut profile = stress_profile(
+            &self.ribbon,
+            q,
+            bins_for(self.ribbon.mesh.width, self.ribbon.mesh.spacing),
+        );
+        profile
+            .sigma_yy
+            .iter_mut()
+            .for_each(|s| *s /= self.p.tension);
         let w = self.ribbon.deflection(q);
         let rec = StepRecord {
             step: self.steps.len(),
@@ -203,12 +239,16 @@ impl Runner<'_> {
 }
 
 /// Run the whole sample, calling `on_step` after every equilibrium.
-pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Result<SampleResult, SampleError> {
+pub fn run_sample(
+    p: &SampleParams,
+    mut on_step: impl FnMut(&StepRecord),
+) -> Result<SampleResult, SampleError> {
     p.validate()?;
     let start = Instant::now();
     let mesh = sample_mesh(p)?;
     let (ribbon, calibration) = calibrated_ribbon(p, mesh)?;
-    let ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq).map_err(|e| SampleError::Calibration(e.to_string()))?;
+    let ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq)
+        .map_err(|e| SampleError::Calibration(e.to_string()))?;
     let mass = ribbon.lumped_mass();
     let settings = newton_settings(&ribbon);
     let mut r = Runner {
@@ -217,7 +257,10 @@ pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Res
         ws,
         settings,
         mass,
-        lanczos: LanczosSettings { seed: p.seed, ..Default::default() },
+        lanczos: LanczosSettings {
+            seed: p.seed,
+            ..Default::default()
+        },
         timings: SampleTimings::default(),
         solves: 0,
         eigen_solves: 0,
@@ -233,9 +276,17 @@ pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Res
     let mut stress = Vec::new();
 
     // 1. Helicoid branch, with the stress confinements as exact stops.
-    let mut schedule: Vec<f64> = (0..).map(|k| k as f64 * p.alpha_step).take_while(|&a| a < p.alpha_max).collect();
+    let mut schedule: Vec<f64> = (0..)
+        .map(|k| k as f64 * p.alpha_step)
+        .take_while(|&a| a < p.alpha_max)
+        .collect();
     schedule.push(p.alpha_max);
-    schedule.extend(p.stress_alphas.iter().copied().filter(|&a| a <= p.alpha_max));
+    schedule.extend(
+        p.stress_alphas
+            .iter()
+            .copied()
+            .filter(|&a| a <= p.alpha_max),
+    );
     schedule.sort_by(f64::total_cmp);
     schedule.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
     let mut q = r.ribbon.helicoid();
@@ -250,7 +301,11 @@ pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Res
         q = qn;
         if eig.positive_definite {
             if p.stress_alphas.iter().any(|&s| (s - alpha).abs() < 1e-12) {
-                stress.push(StressPoint { alpha, sigma0_over_t: rec.sigma0_over_t, buckled: false });
+                stress.push(StressPoint {
+                    alpha,
+                    sigma0_over_t: rec.sigma0_over_t,
+                    buckled: false,
+                });
             }
             lower = Some((alpha, eig.value, q.clone()));
         } else {
@@ -260,7 +315,11 @@ pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Res
     }
     let (Some(lo), Some(hi)) = (lower.clone(), upper) else {
         // No instability up to alpha_max (or unstable from the start).
-        let phase = if lower.is_some() { Phase::Stable } else { Phase::Other };
+        let phase = if lower.is_some() {
+            Phase::Stable
+        } else {
+            Phase::Other
+        };
         return Ok(SampleResult {
             inv_eps: p.inv_eps(),
             alpha_c: None,
@@ -342,7 +401,9 @@ pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Res
     r.timings.observables_s += t.elapsed().as_secs_f64();
 
     // 4. Branch switching just past the onset.
-    let alpha_end = p.alpha_max.min((1.25 * alpha_c).max(p.stress_alphas.iter().copied().fold(0.0, f64::max)));
+    let alpha_end = p
+        .alpha_max
+        .min((1.25 * alpha_c).max(p.stress_alphas.iter().copied().fold(0.0, f64::max)));
     let mut alpha = (alpha_c * (1.0 + SWITCH_OFFSET)).min(alpha_end);
     let mode_amp = w_mode.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let mut kick = h / mode_amp.max(f64::MIN_POSITIVE);
@@ -387,23 +448,37 @@ pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Res
     };
 
     // 5. Follow the wrinkled branch with adaptive steps, stopping at the stress confinements.
-    let mut stops: Vec<f64> = p.stress_alphas.iter().copied().filter(|&s| s > alpha && s <= alpha_end).collect();
+    let mut stops: Vec<f64> = p
+        .stress_alphas
+        .iter()
+        .copied()
+        .filter(|&s| s > alpha && s <= alpha_end)
+        .collect();
     stops.push(alpha_end);
     stops.sort_by(f64::total_cmp);
     let mut step = p.alpha_step.min(0.05 * alpha_c).max(1e-3);
     let max_step = p.alpha_step;
     let mut all_stable = true;
-    let mut amplitude_trace: Vec<(f64, f64)> = vec![(alpha_c, 0.0), (alpha, r.steps.last().map(|s| s.amplitude).unwrap_or(0.0))];
+    let mut amplitude_trace: Vec<(f64, f64)> = vec![
+        (alpha_c, 0.0),
+        (alpha, r.steps.last().map(|s| s.amplitude).unwrap_or(0.0)),
+    ];
     let mut reading: Option<(f64, f64, Option<f64>)> = None; // (alpha, lambda, r_wr)
     let mut last_reading: Option<(f64, f64, Option<f64>)> = None;
-    let read_observables = |r: &mut Runner, q: &[f64], alpha: f64| -> Option<(f64, f64, Option<f64>)> {
-        let t = Instant::now();
-        let w = r.ribbon.deflection(q);
-        let lam = wrinkles::centreline_wavelength(&r.ribbon.mesh, l, &w);
-        let rw = wrinkles::wrinkled_half_width(&r.ribbon.mesh, l, &w, bins_for(r.ribbon.mesh.width, r.ribbon.mesh.spacing));
-        r.timings.observables_s += t.elapsed().as_secs_f64();
-        lam.map(|lam| (alpha, lam / l, rw))
-    };
+    let read_observables =
+        |r: &mut Runner, q: &[f64], alpha: f64| -> Option<(f64, f64, Option<f64>)> {
+            let t = Instant::now();
+            let w = r.ribbon.deflection(q);
+            let lam = wrinkles::centreline_wavelength(&r.ribbon.mesh, l, &w);
+            let rw = wrinkles::wrinkled_half_width(
+                &r.ribbon.mesh,
+                l,
+                &w,
+                bins_for(r.ribbon.mesh.width, r.ribbon.mesh.spacing),
+            );
+            r.timings.observables_s += t.elapsed().as_secs_f64();
+            lam.map(|lam| (alpha, lam / l, rw))
+        };
     if let Some(x) = read_observables(&mut r, &q_w, alpha) {
         last_reading = Some(x);
         if amplitude_trace[1].1 >= APPRECIABLE * p.amplitude_threshold {
@@ -411,7 +486,11 @@ pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Res
         }
     }
     while alpha < alpha_end - 1e-12 {
-        let next_stop = stops.iter().copied().find(|&s| s > alpha + 1e-12).unwrap_or(alpha_end);
+        let next_stop = stops
+            .iter()
+            .copied()
+            .find(|&s| s > alpha + 1e-12)
+            .unwrap_or(alpha_end);
         let target = (alpha + step).min(next_stop);
         let t0 = Instant::now();
         let attempt = r.solve(target, &q_w);
@@ -432,7 +511,11 @@ pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Res
         let rec = r.record(target, &qn, &report, Some(&eig), "wrinkled", t0);
         on_step(&rec);
         if p.stress_alphas.iter().any(|&s| (s - target).abs() < 1e-12) {
-            stress.push(StressPoint { alpha: target, sigma0_over_t: rec.sigma0_over_t, buckled: true });
+            stress.push(StressPoint {
+                alpha: target,
+                sigma0_over_t: rec.sigma0_over_t,
+                buckled: true,
+            });
         }
         amplitude_trace.push((target, rec.amplitude));
         if let Some(x) = read_observables(&mut r, &qn, target) {
@@ -452,11 +535,14 @@ pub fn run_sample(p: &SampleParams, mut on_step: impl FnMut(&StepRecord)) -> Res
     // Amplitude onset: first crossing of the threshold, interpolated in amplitude^2
     // (which grows linearly in alpha past a pitchfork).
     let thr = p.amplitude_threshold;
-    let alpha_c_amplitude = amplitude_trace.windows(2).find(|w| w[0].1 < thr && w[1].1 >= thr).map(|w| {
-        let (a0, x0) = (w[0].0, w[0].1 * w[0].1);
-        let (a1, x1) = (w[1].0, w[1].1 * w[1].1);
-        a0 + (a1 - a0) * (thr * thr - x0) / (x1 - x0)
-    });
+    let alpha_c_amplitude = amplitude_trace
+        .windows(2)
+        .find(|w| w[0].1 < thr && w[1].1 >= thr)
+        .map(|w| {
+            let (a0, x0) = (w[0].0, w[0].1 * w[0].1);
+            let (a1, x1) = (w[1].0, w[1].1 * w[1].1);
+            a0 + (a1 - a0) * (thr * thr - x0) / (x1 - x0)
+        });
     let reading = reading.or(last_reading);
     Ok(SampleResult {
         inv_eps: p.inv_eps(),

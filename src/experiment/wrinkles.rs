@@ -11,7 +11,11 @@ const CENTRELINE_BAND: f64 = 0.75;
 
 /// Largest `|w|` over the middle half of the free length (`|y| < L/4`), in the units of `w`.
 pub fn amplitude(mesh: &Mesh, free_length: f64, w: &[f64]) -> f64 {
-    mesh.nodes.iter().zip(w).filter(|(p, _)| p[1].abs() < 0.25 * free_length).fold(0.0f64, |m, (_, v)| m.max(v.abs()))
+    mesh.nodes
+        .iter()
+        .zip(w)
+        .filter(|(p, _)| p[1].abs() < 0.25 * free_length)
+        .fold(0.0f64, |m, (_, v)| m.max(v.abs()))
 }
 
 /// `w` along the centreline over `|y| < half_span`, resampled on `n` uniform
@@ -29,7 +33,10 @@ pub fn centreline_samples(mesh: &Mesh, w: &[f64], half_span: f64, n: usize) -> (
             count[b] += 1;
         }
     }
-    let known: Vec<(usize, f64)> = (0..n).filter(|&b| count[b] > 0).map(|b| (b, sum[b] / count[b] as f64)).collect();
+    let known: Vec<(usize, f64)> = (0..n)
+        .filter(|&b| count[b] > 0)
+        .map(|b| (b, sum[b] / count[b] as f64))
+        .collect();
     let mut out = vec![0.0; n];
     if known.is_empty() {
         return (dy, out);
@@ -73,7 +80,11 @@ pub fn dominant_wavelength(dy: f64, samples: &[f64]) -> Option<f64> {
     let mut spectrum = fft.make_output_vec();
     fft.process(&mut buf, &mut spectrum).ok()?;
     let power: Vec<f64> = spectrum.iter().map(|c| c.norm_sqr()).collect();
-    let (k, &pk) = power.iter().enumerate().skip(1).max_by(|a, b| a.1.total_cmp(b.1))?;
+    let (k, &pk) = power
+        .iter()
+        .enumerate()
+        .skip(1)
+        .max_by(|a, b| a.1.total_cmp(b.1))?;
     if pk <= 0.0 || k + 1 >= power.len() {
         return None;
     }
@@ -81,9 +92,17 @@ pub fn dominant_wavelength(dy: f64, samples: &[f64]) -> Option<f64> {
     if k < 8 * n.next_power_of_two() / n {
         return None;
     }
-    let (a, b, c) = (power[k - 1].max(1e-300).ln(), pk.ln(), power[k + 1].max(1e-300).ln());
+    let (a, b, c) = (
+        power[k - 1].max(1e-300).ln(),
+        pk.ln(),
+        power[k + 1].max(1e-300).ln(),
+    );
     let denom = a - 2.0 * b + c;
-    let offset = if denom.abs() > 0.0 { 0.5 * (a - c) / denom } else { 0.0 };
+    let offset = if denom.abs() > 0.0 {
+        0.5 * (a - c) / denom
+    } else {
+        0.0
+    };
     let freq = (k as f64 + offset) / (padded as f64 * dy);
     Some(1.0 / freq)
 }
@@ -109,8 +128,14 @@ pub fn envelope(mesh: &Mesh, free_length: f64, w: &[f64], bins: usize) -> (Vec<f
             count[b] += 1;
         }
     }
-    let x = (0..bins).map(|b| -0.5 * mesh.width + (b as f64 + 0.5) * dx).collect();
-    let env = sum.iter().zip(&count).map(|(s, &c)| if c > 0 { (s / c as f64).sqrt() } else { 0.0 }).collect();
+    let x = (0..bins)
+        .map(|b| -0.5 * mesh.width + (b as f64 + 0.5) * dx)
+        .collect();
+    let env = sum
+        .iter()
+        .zip(&count)
+        .map(|(s, &c)| if c > 0 { (s / c as f64).sqrt() } else { 0.0 })
+        .collect();
     (x, env)
 }
 
@@ -121,7 +146,9 @@ pub fn wrinkled_half_width(mesh: &Mesh, free_length: f64, w: &[f64], bins: usize
     let (x, env) = envelope(mesh, free_length, w, bins);
     let half = bins / 2;
     // Fold onto x >= 0 (bins are symmetric about the centre).
-    let folded: Vec<(f64, f64)> = (half..bins).map(|b| (x[b].abs(), 0.5 * (env[b] + env[bins - 1 - b]))).collect();
+    let folded: Vec<(f64, f64)> = (half..bins)
+        .map(|b| (x[b].abs(), 0.5 * (env[b] + env[bins - 1 - b])))
+        .collect();
     let peak = folded.iter().map(|p| p.1).fold(0.0, f64::max);
     if peak <= 0.0 {
         return None;
@@ -215,10 +242,20 @@ mod tests {
 
     #[test]
     fn planted_sinusoid_wavelength_is_recovered_to_one_percent() {
-        for &(lambda, n, dy) in &[(1.3, 300, 0.04), (0.7, 500, 0.02), (2.9, 256, 0.05), (0.95, 410, 0.03)] {
-            let s: Vec<f64> = (0..n).map(|i| (2.0 * std::f64::consts::PI * i as f64 * dy / lambda + 0.4).sin() + 0.2).collect();
+        for &(lambda, n, dy) in &[
+            (1.3, 300, 0.04),
+            (0.7, 500, 0.02),
+            (2.9, 256, 0.05),
+            (0.95, 410, 0.03),
+        ] {
+            let s: Vec<f64> = (0..n)
+                .map(|i| (2.0 * std::f64::consts::PI * i as f64 * dy / lambda + 0.4).sin() + 0.2)
+                .collect();
             let got = dominant_wavelength(dy, &s).unwrap();
-            assert!((got / lambda - 1.0).abs() < 0.01, "planted {lambda}, got {got}");
+            assert!(
+                (got / lambda - 1.0).abs() < 0.01,
+                "planted {lambda}, got {got}"
+            );
         }
     }
 

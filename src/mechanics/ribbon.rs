@@ -296,7 +296,9 @@ impl Ribbon {
             for c in d {
                 match *c {
                     super::assembly::Dof::Free(i) => mass[i] += node_mass[n],
-                    super::assembly::Dof::Rod { index, weight } => mass[index] += node_mass[n] * weight * weight,
+                    super::assembly::Dof::Rod { index, weight } => {
+                        mass[index] += node_mass[n] * weight * weight
+                    }
                     super::assembly::Dof::Fixed => {}
                 }
             }
@@ -324,7 +326,9 @@ impl Ribbon {
             szz[b] += p.z * p.z;
             sxz[b] += p.x * p.z;
         }
-        let phi: Vec<f64> = (0..bins).map(|b| 0.5 * (2.0 * sxz[b]).atan2(sxx[b] - szz[b])).collect();
+        let phi: Vec<f64> = (0..bins)
+            .map(|b| 0.5 * (2.0 * sxz[b]).atan2(sxx[b] - szz[b]))
+            .collect();
         x.iter()
             .zip(&self.mesh.nodes)
             .map(|(p, r)| {

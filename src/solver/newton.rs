@@ -244,7 +244,8 @@ pub fn minimize(
         let mut ok = ws.chol.factorize(&ws.hess).is_ok();
         if !ok {
             regularized += 1;
-            let scale = pattern.diag.iter().map(|&s| ws.hess[s].abs()).sum::<f64>() / pattern.n() as f64;
+            let scale =
+                pattern.diag.iter().map(|&s| ws.hess[s].abs()).sum::<f64>() / pattern.n() as f64;
             let scale = scale.max(f64::MIN_POSITIVE);
             let mut shift = (0.1 * ws.last_shift).max(1e-10 * scale);
             let mut applied = 0.0;
@@ -275,7 +276,15 @@ pub fn minimize(
         }
         timings.factorization += t.elapsed().as_secs_f64();
         if !ok {
-            return report(Termination::FactorizationFailed, gnorm, energy, iterations, regularized, max_residual, timings);
+            return report(
+                Termination::FactorizationFailed,
+                gnorm,
+                energy,
+                iterations,
+                regularized,
+                max_residual,
+                timings,
+            );
         }
 
         // Solve H p = -g, check the residual, refine once if needed.

@@ -33,7 +33,11 @@ pub struct LanczosSettings {
 
 impl Default for LanczosSettings {
     fn default() -> Self {
-        LanczosSettings { max_steps: 40, tolerance: 1e-8, seed: 17 }
+        LanczosSettings {
+            max_steps: 40,
+            tolerance: 1e-8,
+            seed: 17,
+        }
     }
 }
 
@@ -59,7 +63,13 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Factorise `hess + s M`, growing `s` until it succeeds; returns `s`.
-pub fn factorize_shifted(model: &Model, hess: &[f64], mass: &[f64], chol: &mut SparseCholesky, first_shift: f64) -> Option<f64> {
+pub fn factorize_shifted(
+    model: &Model,
+    hess: &[f64],
+    mass: &[f64],
+    chol: &mut SparseCholesky,
+    first_shift: f64,
+) -> Option<f64> {
     let pattern = model.pattern();
     let mut shifted = hess.to_vec();
     if chol.factorize(&shifted).is_ok() {
@@ -141,8 +151,13 @@ pub fn lowest_eigenpair(
         order.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
         let top = order[0];
         let theta = eig.eigenvalues[top];
-        let second = if m > 1 { eig.eigenvalues[order[1]] } else { 0.0 };
-        let residual = (beta * eig.eigenvectors[(m - 1, top)]).abs() / theta.abs().max(f64::MIN_POSITIVE);
+        let second = if m > 1 {
+            eig.eigenvalues[order[1]]
+        } else {
+            0.0
+        };
+        let residual =
+            (beta * eig.eigenvectors[(m - 1, top)]).abs() / theta.abs().max(f64::MIN_POSITIVE);
         let y: Vec<f64> = eig.eigenvectors.column(top).iter().copied().collect();
         best = Some((theta, second, y));
         if residual < settings.tolerance || beta <= 1e-14 * theta.abs() {
@@ -159,9 +174,20 @@ pub fn lowest_eigenpair(
     }
     // v = M^{-1/2} u, M-normalised.
     let mut v: Vec<f64> = u.iter().zip(&sqrt_m).map(|(a, b)| a / b).collect();
-    let mn = v.iter().zip(mass).map(|(a, m)| a * a * m).sum::<f64>().sqrt();
+    let mn = v
+        .iter()
+        .zip(mass)
+        .map(|(a, m)| a * a * m)
+        .sum::<f64>()
+        .sqrt();
     v.iter_mut().for_each(|x| *x /= mn);
-    let to_lambda = |t: f64| if t.abs() > 0.0 { 1.0 / t - shift } else { f64::INFINITY };
+    let to_lambda = |t: f64| {
+        if t.abs() > 0.0 {
+            1.0 / t - shift
+        } else {
+            f64::INFINITY
+        }
+    };
     Some(Eigenpair {
         value: to_lambda(theta),
         vector: v,
@@ -192,8 +218,23 @@ mod tests {
             }
         }
         let base = (0..n).map(|i| Vector3::new(i as f64, 0.0, 0.0)).collect();
-        let springs = (0..n - 1).map(|i| SpringElement { nodes: [i, i + 1], rest: 1.0, k: 1.0 }).collect();
-        Model::new(dofs, next, base, springs, vec![], PlaneStress::new(1.0, 0.3), vec![], vec![])
+        let springs = (0..n - 1)
+            .map(|i| SpringElement {
+                nodes: [i, i + 1],
+                rest: 1.0,
+                k: 1.0,
+            })
+            .collect();
+        Model::new(
+            dofs,
+            next,
+            base,
+            springs,
+            vec![],
+            PlaneStress::new(1.0, 0.3),
+            vec![],
+            vec![],
+        )
     }
 
     #[test]
@@ -206,17 +247,44 @@ mod tests {
         model.assemble(&q, false, &mut g, &mut h);
         let mass = vec![1.0; model.n_unknowns];
         let mut chol = SparseCholesky::analyze(model.pattern(), faer::Par::Seq).unwrap();
-        let pair = lowest_eigenpair(&model, &h, &mass, &mut chol, None, 1e-3, &LanczosSettings::default()).unwrap();
+        let pair = lowest_eigenpair(
+            &model,
+            &h,
+            &mass,
+            &mut chol,
+            None,
+            1e-3,
+            &LanczosSettings::default(),
+        )
+        .unwrap();
         let m = (n - 1) as f64;
         let exact = 2.0 - 2.0 * (std::f64::consts::PI / m).cos();
-        assert!((pair.value - exact).abs() < 1e-8 * exact, "{} vs {exact}", pair.value);
+        assert!(
+            (pair.value - exact).abs() < 1e-8 * exact,
+            "{} vs {exact}",
+            pair.value
+        );
         assert!(pair.positive_definite);
         // Shift the spectrum down: H - 2 lambda_1 I is indefinite; the shifted solve still finds lambda_1 - 2 lambda_1.
         for (i, &slot) in model.pattern().diag.iter().enumerate() {
             h[slot] -= 2.0 * exact * mass[i];
         }
-        let pair = lowest_eigenpair(&model, &h, &mass, &mut chol, None, 1e-3, &LanczosSettings::default()).unwrap();
+        let pair = lowest_eigenpair(
+            &model,
+            &h,
+            &mass,
+            &mut chol,
+            None,
+            1e-3,
+            &LanczosSettings::default(),
+        )
+        .unwrap();
         assert!(!pair.positive_definite);
-        assert!((pair.value + exact).abs() < 1e-6 * exact, "{} vs {}", pair.value, -exact);
+        assert!(
+            (pair.value + exact).abs() < 1e-6 * exact,
+            "{} vs {}",
+            pair.value,
+            -exact
+        );
     }
 }
