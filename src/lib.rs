@@ -7,4 +7,5 @@
 pub mod experiment;
 pub mod mechanics;
 pub mod mesh;
+pub mod report;
 pub mod units;

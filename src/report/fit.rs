@@ -1,0 +1,820 @@
+//! Power-law fits with uncertainties.
+//!
+//! * [`fit_power_law`]: `y = A x^p` by ordinary least squares on
+//!   `(ln x, ln y)`, with the textbook standard errors of `p` and `ln A`, the
+//!   residual standard deviation (in `ln y`), and a seeded bootstrap over the
+//!   points for percentile 95 % intervals.
+//! * [`fit_threshold_power_law`]: `alpha_c = alpha_0 + A eps^gamma` with the
+//!   threshold `alpha_0` free, by nonlinear least squares.
+//!
+//! # Bootstrap
+//!
+//! The bootstrap is the *Poisson bootstrap*: in every resample each point
+//! (each sample of the campaign) gets an independent weight `w ~ Poisson(1)`
+//! and the weighted fit is redone. It is asymptotically equivalent to the
+//! classic multinomial "draw n with replacement" bootstrap (Hanley &
+//! MacGibbon 2006; Chamandy et al. 2012), and it has one property the scan
+//! needs: a sample's weight does not depend on which other samples are in the
+//! fit, so one set of weights per resample serves every lower bound of a
+//! `1/eps` scan at once (prefix sums over samples sorted by `1/eps`), making
+//! the scan cost `O(resamples * samples)` instead of
+//! `O(resamples * samples * lower bounds)`. The random stream of resample `b`
+//! is `ChaCha8Rng::seed_from_u64(seed)` with stream number `b`, so results do
+//! not depend on the number of threads. Resamples whose weighted points do
+//! not determine the fit (fewer than two distinct `x` with positive weight)
+//! are discarded and counted; the interval is reported only when at least
+//! half of the resamples (and at least [`MIN_VALID_RESAMPLES`]) are valid.
+//! Intervals are percentile intervals (2.5 % and 97.5 % quantiles, linear
+//! interpolation between order statistics).
+//!
+//! Degenerate inputs never panic and never produce NaN: they give a
+//! [`FitFailure`] that says what went wrong.
+
+use std::fmt;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Confidence level of every interval in the report.
+pub const CI_LEVEL: f64 = 0.95;
+
+/// Smallest number of valid bootstrap resamples for an interval to be given.
+pub const MIN_VALID_RESAMPLES: usize = 20;
+
+/// Default number of bootstrap resamples.
+pub const DEFAULT_RESAMPLES: usize = 2000;
+
+/// Settings of the seeded bootstrap.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BootstrapOptions {
+    /// Number of resamples (0 disables the bootstrap: no intervals).
+    pub resamples: usize,
+    /// Seed of the ChaCha8 generator.
+    pub seed: u64,
+}
+
+impl Default for BootstrapOptions {
+    fn default() -> Self {
+        BootstrapOptions {
+            resamples: DEFAULT_RESAMPLES,
+            seed: 0x5eed_0f2b_0b00,
+        }
+    }
+}
+
+/// Why a fit could not be made.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FailureKind {
+    /// No points at all.
+    Empty,
+    /// `x` and `y` of different lengths.
+    LengthMismatch { x_len: usize, y_len: usize },
+    /// Fewer usable points than the fit needs.
+    TooFewPoints { needed: usize },
+    /// Every `x` is the same: the exponent is not determined.
+    AllXEqual { x: f64 },
+    /// The points lie exactly on a power law: no residual variance, so no
+    /// uncertainty can be estimated. The exact exponent is given.
+    ZeroResidualVariance { exponent: f64 },
+    /// The optimum of a bounded search is on the bound.
+    BoundaryOptimum { parameter: String, value: f64 },
+    /// The fitted amplitude of the threshold law is not positive: the data
+    /// do not rise above a threshold.
+    NonPositiveAmplitude { amplitude: f64 },
+}
+
+/// A fit that could not be made, with the counts that explain it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitFailure {
+    /// What went wrong.
+    pub kind: FailureKind,
+    /// Usable points (after dropping).
+    pub n: usize,
+    /// Points dropped because a value was non-finite or could not be logged.
+    pub dropped: usize,
+}
+
+impl fmt::Display for FitFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.kind {
+            FailureKind::Empty => write!(f, "no points")?,
+            FailureKind::LengthMismatch { x_len, y_len } => {
+                write!(f, "x has {x_len} values but y has {y_len}")?
+            }
+            FailureKind::TooFewPoints { needed } => write!(
+                f,
+                "only {} usable point{} (at least {needed} needed)",
+                self.n,
+                if self.n == 1 { "" } else { "s" }
+            )?,
+            FailureKind::AllXEqual { x } => write!(
+                f,
+                "all {} points have the same x = {x:.6e}: the exponent is undetermined",
+                self.n
+            )?,
+            FailureKind::ZeroResidualVariance { exponent } => write!(
+                f,
+                "the {} points lie exactly on a power law (exponent {exponent:.6}): \
+                 zero residual variance, no uncertainty can be estimated",
+                self.n
+            )?,
+            FailureKind::BoundaryOptimum { parameter, value } => write!(
+                f,
+                "the best {parameter} is on the search bound ({value:.4}): no interior optimum"
+            )?,
+            FailureKind::NonPositiveAmplitude { amplitude } => write!(
+                f,
+                "fitted amplitude {amplitude:.4e} is not positive: no threshold law"
+            )?,
+        }
+        if self.dropped > 0 {
+            write!(
+                f,
+                "; {} point{} dropped (non-finite, or non-positive where a logarithm is needed)",
+                self.dropped,
+                if self.dropped == 1 { "" } else { "s" }
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for FitFailure {}
+
+/// Outcome of the bootstrap of one fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BootstrapSummary {
+    /// Resamples requested.
+    pub requested: usize,
+    /// Resamples that gave a determined fit.
+    pub valid: usize,
+    /// Why no interval is given, if none is.
+    pub note: Option<String>,
+}
+
+/// `y = A x^p`, fitted in log–log space.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PowerLawFit {
+    /// Exponent `p`.
+    pub exponent: f64,
+    /// Standard error of `p` (least squares, `n - 2` degrees of freedom).
+    pub exponent_stderr: f64,
+    /// `ln A`.
+    pub ln_prefactor: f64,
+    /// Standard error of `ln A`.
+    pub ln_prefactor_stderr: f64,
+    /// `A`.
+    pub prefactor: f64,
+    /// Residual standard deviation of `ln y` (`sqrt(SSR / (n - 2))`).
+    pub residual_std: f64,
+    /// Points used.
+    pub n: usize,
+    /// Points dropped (non-finite or non-positive).
+    pub dropped: usize,
+    /// Bootstrap percentile 95 % interval of `p`.
+    pub exponent_ci95: Option<(f64, f64)>,
+    /// Bootstrap percentile 95 % interval of `A`.
+    pub prefactor_ci95: Option<(f64, f64)>,
+    /// How the bootstrap went.
+    pub bootstrap: BootstrapSummary,
+}
+
+impl PowerLawFit {
+    /// `A x^p`.
+    pub fn eval(&self, x: f64) -> f64 {
+        (self.ln_prefactor + self.exponent * x.ln()).exp()
+    }
+}
+
+/// Least-squares line `ly = a + b lx` on already-logged data.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Line {
+    pub slope: f64,
+    pub intercept: f64,
+    pub slope_se: f64,
+    pub intercept_se: f64,
+    pub residual_std: f64,
+}
+
+/// Relative tolerance under which the spread of `x` counts as zero.
+const X_SPREAD_TOL: f64 = 1e-12;
+
+/// OLS on logged data with at least 3 points.
+pub(crate) fn ols_line(lx: &[f64], ly: &[f64]) -> Result<Line, FailureKind> {
+    let n = lx.len();
+    if n == 0 {
+        return Err(FailureKind::Empty);
+    }
+    if n < 3 {
+        return Err(FailureKind::TooFewPoints { needed: 3 });
+    }
+    let nf = n as f64;
+    let mx = lx.iter().sum::<f64>() / nf;
+    let my = ly.iter().sum::<f64>() / nf;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (&x, &y) in lx.iter().zip(ly) {
+        let (dx, dy) = (x - mx, y - my);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    if sxx <= X_SPREAD_TOL * X_SPREAD_TOL * nf * (1.0 + mx * mx) {
+        return Err(FailureKind::AllXEqual { x: mx.exp() });
+    }
+    let slope = sxy / sxx;
+    let intercept = my - slope * mx;
+    let ssr: f64 = lx
+        .iter()
+        .zip(ly)
+        .map(|(&x, &y)| {
+            let r = y - intercept - slope * x;
+            r * r
+        })
+        .sum();
+    let s2 = ssr / (nf - 2.0);
+    let scale = 1.0 + ly.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if s2.sqrt() <= 1e-12 * scale || syy == 0.0 {
+        return Err(FailureKind::ZeroResidualVariance { exponent: slope });
+    }
+    let slope_se = (s2 / sxx).sqrt();
+    let intercept_se = (s2 * (1.0 / nf + mx * mx / sxx)).sqrt();
+    Ok(Line {
+        slope,
+        intercept,
+        slope_se,
+        intercept_se,
+        residual_std: s2.sqrt(),
+    })
+}
+
+/// Keep the pairs where both values are finite and positive; count the rest.
+pub(crate) fn log_pairs(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>, usize) {
+    let mut lx = Vec::with_capacity(x.len());
+    let mut ly = Vec::with_capacity(x.len());
+    let mut dropped = 0;
+    for (&a, &b) in x.iter().zip(y) {
+        if a.is_finite() && b.is_finite() && a > 0.0 && b > 0.0 {
+            lx.push(a.ln());
+            ly.push(b.ln());
+        } else {
+            dropped += 1;
+        }
+    }
+    (lx, ly, dropped)
+}
+
+/// Fit `y = A x^p` in log–log space with standard errors and a seeded
+/// bootstrap (see the module documentation) for 95 % intervals.
+///
+/// Points with a non-finite or non-positive `x` or `y` are dropped and
+/// counted in `dropped`.
+pub fn fit_power_law(
+    x: &[f64],
+    y: &[f64],
+    boot: &BootstrapOptions,
+) -> Result<PowerLawFit, FitFailure> {
+    if x.len() != y.len() {
+        return Err(FitFailure {
+            kind: FailureKind::LengthMismatch {
+                x_len: x.len(),
+                y_len: y.len(),
+            },
+            n: 0,
+            dropped: 0,
+        });
+    }
+    let (lx, ly, dropped) = log_pairs(x, y);
+    let n = lx.len();
+    let line = ols_line(&lx, &ly).map_err(|kind| FitFailure { kind, n, dropped })?;
+    let series = BootSeries {
+        rank: (0..n).collect(),
+        lx,
+        ly,
+        ends: vec![n],
+    };
+    let draws = joint_bootstrap(n, std::slice::from_ref(&series), boot);
+    Ok(assemble_fit(line, n, dropped, &draws[0][0], boot.resamples))
+}
+
+/// Build a [`PowerLawFit`] from the full-data line and its bootstrap draws
+/// `(slope, intercept)`.
+pub(crate) fn assemble_fit(
+    line: Line,
+    n: usize,
+    dropped: usize,
+    draws: &[(f64, f64)],
+    requested: usize,
+) -> PowerLawFit {
+    let (exponent_ci95, prefactor_ci95, note) = match interval_gate(draws.len(), requested) {
+        Some(note) => (None, None, Some(note)),
+        None => {
+            let mut s: Vec<f64> = draws.iter().map(|d| d.0).collect();
+            let mut a: Vec<f64> = draws.iter().map(|d| d.1).collect();
+            let e = percentile_interval(&mut s);
+            let l = percentile_interval(&mut a);
+            let p = l.and_then(|(lo, hi)| {
+                let (lo, hi) = (lo.exp(), hi.exp());
+                (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
+            });
+            (e, p, None)
+        }
+    };
+    let prefactor = line.intercept.exp();
+    PowerLawFit {
+        exponent: line.slope,
+        exponent_stderr: line.slope_se,
+        ln_prefactor: line.intercept,
+        ln_prefactor_stderr: line.intercept_se,
+        prefactor,
+        residual_std: line.residual_std,
+        n,
+        dropped,
+        exponent_ci95,
+        prefactor_ci95,
+        bootstrap: BootstrapSummary {
+            requested,
+            valid: draws.len(),
+            note,
+        },
+    }
+}
+
+/// `None` if an interval may be given from `valid` of `requested`
+/// resamples, otherwise the reason it may not.
+pub(crate) fn interval_gate(valid: usize, requested: usize) -> Option<String> {
+    if requested == 0 {
+        Some("bootstrap disabled (0 resamples)".to_string())
+    } else if valid < MIN_VALID_RESAMPLES || 2 * valid < requested {
+        Some(format!(
+            "only {valid} of {requested} bootstrap resamples gave a determined fit: no interval"
+        ))
+    } else {
+        None
+    }
+}
+
+/// 2.5 % and 97.5 % quantiles (sorts `v`; linear interpolation between
+/// order statistics). `None` for an empty or non-finite set.
+pub(crate) fn percentile_interval(v: &mut [f64]) -> Option<(f64, f64)> {
+    if v.is_empty() || v.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let a = (1.0 - CI_LEVEL) / 2.0;
+    Some((quantile_sorted(v, a), quantile_sorted(v, 1.0 - a)))
+}
+
+fn quantile_sorted(v: &[f64], q: f64) -> f64 {
+    let pos = q * (v.len() - 1) as f64;
+    let i = pos.floor() as usize;
+    let j = (i + 1).min(v.len() - 1);
+    let t = pos - i as f64;
+    v[i] * (1.0 - t) + v[j] * t
+}
+
+/// Random stream of resample `b`.
+pub(crate) fn resample_rng(seed: u64, b: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(b as u64);
+    rng
+}
+
+/// One draw from Poisson(1), by inversion of the CDF.
+#[inline]
+pub(crate) fn poisson1<R: Rng>(rng: &mut R) -> u32 {
+    let u: f64 = rng.random();
+    let mut k = 0u32;
+    let mut p = (-1.0f64).exp();
+    let mut c = p;
+    while u > c && k < 30 {
+        k += 1;
+        p /= k as f64;
+        c += p;
+    }
+    k
+}
+
+/// One quantity's points for the joint bootstrap: `rank[i]` is the index of
+/// the sample that point `i` comes from (ascending), `ends` the prefix
+/// lengths (in points) at which a fit is wanted.
+pub(crate) struct BootSeries {
+    pub rank: Vec<usize>,
+    pub lx: Vec<f64>,
+    pub ly: Vec<f64>,
+    pub ends: Vec<usize>,
+}
+
+/// Valid `(slope, intercept)` draws per series and per prefix end.
+pub(crate) type Draws = Vec<Vec<Vec<(f64, f64)>>>;
+
+/// Poisson bootstrap shared by several series over the same `n_items`
+/// samples. Returns, per series and per prefix end, the valid
+/// `(slope, intercept)` draws in resample order.
+pub(crate) fn joint_bootstrap(
+    n_items: usize,
+    series: &[BootSeries],
+    boot: &BootstrapOptions,
+) -> Draws {
+    const CHUNK: usize = 32;
+    let n_chunks = boot.resamples.div_ceil(CHUNK);
+    let chunks: Vec<Draws> = (0..n_chunks)
+        .into_par_iter()
+        .map(|c| {
+            let mut out: Draws = series
+                .iter()
+                .map(|s| vec![Vec::with_capacity(CHUNK); s.ends.len()])
+                .collect();
+            let mut w = vec![0.0f64; n_items];
+            for b in c * CHUNK..((c + 1) * CHUNK).min(boot.resamples) {
+                let mut rng = resample_rng(boot.seed, b);
+                for wi in w.iter_mut() {
+                    *wi = poisson1(&mut rng) as f64;
+                }
+                for (s, o) in series.iter().zip(out.iter_mut()) {
+                    prefix_fits(s, &w, o);
+                }
+            }
+            out
+        })
+        .collect();
+    let mut merged: Draws = series
+        .iter()
+        .map(|s| vec![Vec::with_capacity(boot.resamples); s.ends.len()])
+        .collect();
+    for chunk in chunks {
+        for (m, c) in merged.iter_mut().zip(chunk) {
+            for (mm, cc) in m.iter_mut().zip(c) {
+                mm.extend(cc);
+            }
+        }
+    }
+    merged
+}
+
+/// Weighted least squares at each prefix end of `s`, pushing valid fits.
+fn prefix_fits(s: &BootSeries, w: &[f64], out: &mut [Vec<(f64, f64)>]) {
+    // Centre on the first point of the series for numerical stability.
+    let (x0, y0) = match (s.lx.first(), s.ly.first()) {
+        (Some(&x), Some(&y)) => (x, y),
+        _ => return,
+    };
+    let (mut s0, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut i = 0;
+    // visit the prefixes from the shortest to the longest
+    let mut by_len: Vec<usize> = (0..s.ends.len()).collect();
+    by_len.sort_by_key(|&k| s.ends[k]);
+    for k in by_len {
+        let (e, o) = (s.ends[k], &mut out[k]);
+        while i < e {
+            let wi = w[s.rank[i]];
+            if wi > 0.0 {
+                let x = s.lx[i] - x0;
+                let y = s.ly[i] - y0;
+                s0 += wi;
+                sx += wi * x;
+                sy += wi * y;
+                sxx += wi * x * x;
+                sxy += wi * x * y;
+            }
+            i += 1;
+        }
+        if s0 <= 0.0 {
+            continue;
+        }
+        let vxx = sxx - sx * sx / s0;
+        if vxx <= X_SPREAD_TOL * X_SPREAD_TOL * s0 * (1.0 + (x0 + sx / s0).powi(2)) {
+            continue;
+        }
+        let slope = (sxy - sx * sy / s0) / vxx;
+        let intercept = y0 + sy / s0 - slope * (x0 + sx / s0);
+        if slope.is_finite() && intercept.is_finite() {
+            o.push((slope, intercept));
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Threshold law with alpha_0 free.
+
+/// Search range of the exponent in the threshold fit.
+pub const THRESHOLD_GAMMA_BOUNDS: (f64, f64) = (0.02, 3.0);
+
+/// `alpha_c = alpha_0 + A eps^gamma` with `alpha_0` free.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ThresholdFit {
+    /// Fitted threshold `alpha_0`.
+    pub alpha_0: f64,
+    /// Asymptotic standard error of `alpha_0` (Gauss–Newton covariance);
+    /// `None` if that covariance is singular.
+    pub alpha_0_stderr: Option<f64>,
+    /// Bootstrap percentile 95 % interval of `alpha_0`.
+    pub alpha_0_ci95: Option<(f64, f64)>,
+    /// Amplitude `A`.
+    pub amplitude: f64,
+    /// Exponent `gamma`.
+    pub gamma: f64,
+    /// Asymptotic standard error of `gamma`; `None` if singular.
+    pub gamma_stderr: Option<f64>,
+    /// Bootstrap percentile 95 % interval of `gamma`.
+    pub gamma_ci95: Option<(f64, f64)>,
+    /// Residual standard deviation of `alpha_c` (`sqrt(SSR / (n - 3))`).
+    pub residual_std: f64,
+    /// Smallest `alpha_c` in the data (the threshold must lie below it).
+    pub min_alpha_c: f64,
+    /// Points used.
+    pub n: usize,
+    /// Points dropped (non-finite values, or `eps <= 0`).
+    pub dropped: usize,
+    /// How the bootstrap went.
+    pub bootstrap: BootstrapSummary,
+}
+
+/// Weighted data of the threshold fit.
+struct ThresholdData<'a> {
+    ln_eps: &'a [f64],
+    y: &'a [f64],
+    w: Option<&'a [f64]>,
+}
+
+impl ThresholdData<'_> {
+    /// For fixed `gamma`: weighted least squares of `y = a0 + A z`,
+    /// `z = eps^gamma`. Returns `(ssr, a0, A)`.
+    fn profile(&self, gamma: f64) -> (f64, f64, f64) {
+        let (mut s0, mut sz, mut sy, mut szz, mut szy, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for (i, (&le, &y)) in self.ln_eps.iter().zip(self.y).enumerate() {
+            let w = self.w.map_or(1.0, |w| w[i]);
+            if w == 0.0 {
+                continue;
+            }
+            let z = (gamma * le).exp();
+            s0 += w;
+            sz += w * z;
+            sy += w * y;
+            szz += w * z * z;
+            szy += w * z * y;
+            syy += w * y * y;
+        }
+        let vzz = szz - sz * sz / s0;
+        let vzy = szy - sz * sy / s0;
+        let vyy = syy - sy * sy / s0;
+        if vzz.is_nan() || vzz <= 1e-300 {
+            return (vyy.max(0.0), sy / s0, 0.0);
+        }
+        let a = vzy / vzz;
+        let a0 = (sy - a * sz) / s0;
+        ((vyy - a * vzy).max(0.0), a0, a)
+    }
+}
+
+/// Brent's bounded minimisation of `f` on `[a, b]` (golden section with
+/// parabolic steps), to absolute tolerance `tol` in the argument.
+pub(crate) fn brent_min<F: FnMut(f64) -> f64>(mut f: F, mut a: f64, mut b: f64, tol: f64) -> f64 {
+    let g = 0.5 * (3.0 - 5f64.sqrt());
+    let mut x = a + g * (b - a);
+    let (mut w, mut v) = (x, x);
+    let mut fx = f(x);
+    let (mut fw, mut fv) = (fx, fx);
+    let (mut d, mut e) = (0.0f64, 0.0f64);
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        let tol1 = tol + 1e-10 * x.abs();
+        let tol2 = 2.0 * tol1;
+        if (x - m).abs() <= tol2 - 0.5 * (b - a) {
+            break;
+        }
+        let mut golden = true;
+        if e.abs() > tol1 {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            if p.abs() < (0.5 * q * e).abs() && p > q * (a - x) && p < q * (b - x) {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = if x < m { tol1 } else { -tol1 };
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x < m { b - x } else { a - x };
+            d = g * e;
+        }
+        let u = if d.abs() >= tol1 {
+            x + d
+        } else {
+            x + tol1.copysign(d)
+        };
+        let fu = f(u);
+        if fu <= fx {
+            if u < x {
+                b = x;
+            } else {
+                a = x;
+            }
+            (v, fv, w, fw, x, fx) = (w, fw, x, fx, u, fu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                (v, fv, w, fw) = (w, fw, u, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
+        }
+    }
+    x
+}
+
+/// Global search of `gamma` (grid, then Brent around the best node).
+/// Returns `gamma` and whether it sits on the search bound.
+fn search_gamma(data: &ThresholdData<'_>, lo: f64, hi: f64) -> (f64, bool) {
+    const GRID: usize = 60;
+    let h = (hi - lo) / GRID as f64;
+    let mut best = (f64::INFINITY, 0usize);
+    for k in 0..=GRID {
+        let s = data.profile(lo + k as f64 * h).0;
+        if s < best.0 {
+            best = (s, k);
+        }
+    }
+    let a = lo + (best.1.saturating_sub(1)) as f64 * h;
+    let b = (lo + (best.1 + 1) as f64 * h).min(hi);
+    let g = brent_min(|g| data.profile(g).0, a, b, 1e-7);
+    let on_bound = g - lo < 1e-4 * (hi - lo) || hi - g < 1e-4 * (hi - lo);
+    (g, on_bound)
+}
+
+/// Fit `alpha_c = alpha_0 + A eps^gamma` by least squares in `alpha_c`,
+/// with `alpha_0` free.
+///
+/// Method (variable projection): for a fixed `gamma` the model is linear in
+/// `(alpha_0, A)`, which are then solved in closed form; the remaining 1-D
+/// profile of the residual sum of squares is minimised over `gamma` in
+/// [`THRESHOLD_GAMMA_BOUNDS`] by a grid search followed by Brent's method.
+/// This is the same optimum as profiling over `alpha_0`, but the 1-D search
+/// is bounded on both sides and smooth. Residuals are taken in `alpha_c`
+/// itself, not in `ln(alpha_c - alpha_0)`: the log-space sum of squares is
+/// not comparable across `alpha_0` (it tends to zero as `alpha_0 -> -inf`).
+///
+/// Standard errors come from the Gauss–Newton covariance
+/// `s^2 (J^T J)^-1` at the optimum; intervals of `alpha_0` and `gamma` from
+/// the Poisson bootstrap (each resample re-optimised with Brent in a bracket
+/// of +-8 standard errors around the full-data `gamma`, falling back to the
+/// full search when the optimum lands on the bracket).
+///
+/// Needs at least 4 usable points (3 parameters). Points with `eps <= 0` or
+/// non-finite values are dropped and counted.
+pub fn fit_threshold_power_law(
+    eps: &[f64],
+    alpha_c: &[f64],
+    boot: &BootstrapOptions,
+) -> Result<ThresholdFit, FitFailure> {
+    if eps.len() != alpha_c.len() {
+        return Err(FitFailure {
+            kind: FailureKind::LengthMismatch {
+                x_len: eps.len(),
+                y_len: alpha_c.len(),
+            },
+            n: 0,
+            dropped: 0,
+        });
+    }
+    let mut ln_eps = Vec::with_capacity(eps.len());
+    let mut y = Vec::with_capacity(eps.len());
+    let mut dropped = 0;
+    for (&e, &a) in eps.iter().zip(alpha_c) {
+        if e.is_finite() && e > 0.0 && a.is_finite() {
+            ln_eps.push(e.ln());
+            y.push(a);
+        } else {
+            dropped += 1;
+        }
+    }
+    let n = ln_eps.len();
+    let fail = |kind| FitFailure { kind, n, dropped };
+    if n == 0 {
+        return Err(fail(FailureKind::Empty));
+    }
+    if n < 4 {
+        return Err(fail(FailureKind::TooFewPoints { needed: 4 }));
+    }
+    let mx = ln_eps.iter().sum::<f64>() / n as f64;
+    let sxx: f64 = ln_eps.iter().map(|v| (v - mx).powi(2)).sum();
+    if sxx <= X_SPREAD_TOL * X_SPREAD_TOL * n as f64 * (1.0 + mx * mx) {
+        return Err(fail(FailureKind::AllXEqual { x: mx.exp() }));
+    }
+    let (lo, hi) = THRESHOLD_GAMMA_BOUNDS;
+    let data = ThresholdData {
+        ln_eps: &ln_eps,
+        y: &y,
+        w: None,
+    };
+    let (gamma, on_bound) = search_gamma(&data, lo, hi);
+    let (ssr, alpha_0, amplitude) = data.profile(gamma);
+    if on_bound {
+        return Err(fail(FailureKind::BoundaryOptimum {
+            parameter: "gamma".into(),
+            value: gamma,
+        }));
+    }
+    if amplitude.is_nan() || amplitude <= 0.0 {
+        return Err(fail(FailureKind::NonPositiveAmplitude { amplitude }));
+    }
+    let s2 = ssr / (n - 3) as f64;
+    let scale = 1.0 + y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if s2.sqrt() <= 1e-12 * scale {
+        return Err(fail(FailureKind::ZeroResidualVariance { exponent: gamma }));
+    }
+    // Gauss–Newton covariance, parameters (alpha_0, A, gamma).
+    let mut jtj = nalgebra::Matrix3::<f64>::zeros();
+    for &le in &ln_eps {
+        let z = (gamma * le).exp();
+        let j = nalgebra::Vector3::new(1.0, z, amplitude * z * le);
+        jtj += j * j.transpose();
+    }
+    let (alpha_0_stderr, gamma_stderr) = match jtj.try_inverse() {
+        Some(c) if c[(0, 0)] >= 0.0 && c[(2, 2)] >= 0.0 => (
+            Some((s2 * c[(0, 0)]).sqrt()).filter(|v| v.is_finite()),
+            Some((s2 * c[(2, 2)]).sqrt()).filter(|v| v.is_finite()),
+        ),
+        _ => (None, None),
+    };
+    let half = gamma_stderr.map_or(hi - lo, |se| (8.0 * se).max(0.02));
+    let (blo, bhi) = ((gamma - half).max(lo), (gamma + half).min(hi));
+    let draws: Vec<(f64, f64)> = (0..boot.resamples)
+        .into_par_iter()
+        .filter_map(|b| {
+            let mut rng = resample_rng(boot.seed ^ 0xa1fa_0000, b);
+            let w: Vec<f64> = (0..n).map(|_| poisson1(&mut rng) as f64).collect();
+            let d = ThresholdData {
+                ln_eps: &ln_eps,
+                y: &y,
+                w: Some(&w),
+            };
+            let distinct = {
+                let mut first = None;
+                ln_eps
+                    .iter()
+                    .zip(&w)
+                    .filter(|(_, &wi)| wi > 0.0)
+                    .any(|(&x, _)| *first.get_or_insert(x) != x)
+            };
+            let total: f64 = w.iter().sum();
+            if !distinct || total < 4.0 {
+                return None;
+            }
+            let mut g = brent_min(|g| d.profile(g).0, blo, bhi, 1e-6);
+            let edge = 1e-4 * (bhi - blo);
+            if (g - blo < edge && blo > lo) || (bhi - g < edge && bhi < hi) {
+                g = search_gamma(&d, lo, hi).0;
+            }
+            let (_, a0, a) = d.profile(g);
+            let edge_full = 1e-4 * (hi - lo);
+            (a > 0.0 && a0.is_finite() && g - lo > edge_full && hi - g > edge_full)
+                .then_some((a0, g))
+        })
+        .collect();
+    let (alpha_0_ci95, gamma_ci95, note) = match interval_gate(draws.len(), boot.resamples) {
+        Some(note) => (None, None, Some(note)),
+        None => {
+            let mut a: Vec<f64> = draws.iter().map(|d| d.0).collect();
+            let mut g: Vec<f64> = draws.iter().map(|d| d.1).collect();
+            (
+                percentile_interval(&mut a),
+                percentile_interval(&mut g),
+                None,
+            )
+        }
+    };
+    Ok(ThresholdFit {
+        alpha_0,
+        alpha_0_stderr,
+        alpha_0_ci95,
+        amplitude,
+        gamma,
+        gamma_stderr,
+        gamma_ci95,
+        residual_std: s2.sqrt(),
+        min_alpha_c: y.iter().copied().fold(f64::INFINITY, f64::min),
+        n,
+        dropped,
+        bootstrap: BootstrapSummary {
+            requested: boot.resamples,
+            valid: draws.len(),
+            note,
+        },
+    })
+}

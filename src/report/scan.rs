@@ -1,0 +1,432 @@
+//! The four scaling laws against `eps`, fitted on `1/eps > (1/eps)_lb` for a
+//! scan of lower bounds, and the near-threshold boundary.
+//!
+//! # The scan grid
+//!
+//! Lower bounds are `0` and then the sorted distinct `1/eps` values of the
+//! longitudinal samples, each kept while at least `min_points` samples have a
+//! strictly larger `1/eps` (a lower bound equal to a sample's `1/eps`
+//! excludes that sample). When more than `max_lower_bounds` such values
+//! exist, `max_lower_bounds` of them are taken at evenly spaced ranks, so
+//! that each step removes about the same number of samples. The grid is
+//! common to all quantities, so `gamma` and `delta` are compared at the same
+//! lower bounds.
+//!
+//! # The near-threshold boundary
+//!
+//! [`NT_RULE`] states the rule; [`nt_boundary`] applies it.
+
+use serde::Serialize;
+
+use super::fit::{assemble_fit, joint_bootstrap, ols_line, BootSeries, FailureKind, FitFailure};
+use super::{ReportOptions, SampleRecord};
+
+/// Exponent of `alpha_c - alpha_0` predicted by near-threshold theory.
+pub const NT_GAMMA: f64 = 0.5;
+/// Exponent of `lambda / L` predicted by near-threshold theory.
+pub const NT_DELTA: f64 = 0.25;
+
+/// The rule of [`nt_boundary`], as printed in the report.
+pub const NT_RULE: &str = "nt_boundary is the smallest lower bound (1/eps)_lb of the scan at \
+which (a) both the gamma fit (alpha_c - 24 ~ eps^gamma) and the delta fit \
+(lambda/L ~ eps^delta) are valid and their bootstrap 95 % intervals contain 1/2 and 1/4 \
+respectively, and (b) at every larger lower bound of the scan, each of gamma and delta that \
+has a valid fit with an interval still contains its near-threshold value (null fits there \
+are skipped). It is null if no lower bound qualifies.";
+
+/// The fitted quantities.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    /// `alpha_c - alpha_0 ~ eps^gamma` (`alpha_0 = 24` unless set otherwise).
+    AlphaC,
+    /// `lambda_over_l ~ eps^delta`.
+    Lambda,
+    /// `-sigma_c_over_t ~ eps^gamma_prime`.
+    SigmaC,
+    /// `-sigma0_over_t` at the largest buckled stress confinement
+    /// `~ eps^gamma_prime_res` (see [`residual_stress_point`]).
+    SigmaRes,
+}
+
+impl Quantity {
+    /// All quantities, in report order.
+    pub const ALL: [Quantity; 4] = [
+        Quantity::AlphaC,
+        Quantity::Lambda,
+        Quantity::SigmaC,
+        Quantity::SigmaRes,
+    ];
+
+    /// Name used in `fits.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::AlphaC => "alpha_c",
+            Quantity::Lambda => "lambda",
+            Quantity::SigmaC => "sigma_c",
+            Quantity::SigmaRes => "sigma_res",
+        }
+    }
+
+    /// Name of the exponent.
+    pub fn exponent_name(self) -> &'static str {
+        match self {
+            Quantity::AlphaC => "gamma",
+            Quantity::Lambda => "delta",
+            Quantity::SigmaC => "gamma_prime",
+            Quantity::SigmaRes => "gamma_prime_res",
+        }
+    }
+
+    /// The law, as printed.
+    pub fn law(self) -> &'static str {
+        match self {
+            Quantity::AlphaC => "alpha_c - 24 ~ eps^gamma",
+            Quantity::Lambda => "lambda/L ~ eps^delta",
+            Quantity::SigmaC => "-sigma_c(0)/T ~ eps^gamma'",
+            Quantity::SigmaRes => "-sigma_res(0)/T ~ eps^gamma'_res",
+        }
+    }
+
+    /// The fitted `y` of one sample (before the fitter drops non-positive
+    /// values), `None` when the sample has no such measurement.
+    pub fn value(self, s: &SampleRecord, alpha_0: f64) -> Option<f64> {
+        match self {
+            Quantity::AlphaC => s.alpha_c.map(|a| a - alpha_0),
+            Quantity::Lambda => s.lambda_over_l,
+            Quantity::SigmaC => s.sigma_c_over_t.map(|v| -v),
+            Quantity::SigmaRes => residual_stress_point(s).map(|p| -p.sigma0_over_t),
+        }
+    }
+}
+
+/// The stress point that defines the residual stress of a sample: among the
+/// recorded stress points with `buckled == true` and a finite `alpha`, the
+/// one with the largest confinement `alpha` (the deepest into the wrinkled
+/// branch). `None` if the sample has no buckled stress point.
+pub fn residual_stress_point(s: &SampleRecord) -> Option<&super::StressPoint> {
+    s.stress
+        .iter()
+        .filter(|p| p.buckled && p.alpha.is_finite())
+        .max_by(|a, b| a.alpha.total_cmp(&b.alpha))
+}
+
+/// A sample left out of the longitudinal fits.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Exclusion {
+    /// Job id of the sample.
+    pub job_id: String,
+    /// Its recorded phase.
+    pub phase: String,
+    /// Why it was left out.
+    pub reason: String,
+}
+
+/// Split samples into those entering the longitudinal fits (phase exactly
+/// `"longitudinal"` and a finite, positive `1/eps`) and the excluded ones.
+pub fn partition(samples: &[SampleRecord]) -> (Vec<&SampleRecord>, Vec<Exclusion>) {
+    let mut used = Vec::new();
+    let mut excluded = Vec::new();
+    for s in samples {
+        let reason = if s.phase != "longitudinal" {
+            Some(format!(
+                "phase \"{}\" is not \"longitudinal\" (first instability is not a longitudinal wrinkle)",
+                s.phase
+            ))
+        } else if !(s.inv_eps.is_finite() && s.inv_eps > 0.0) {
+            Some(format!("1/eps = {} is not finite and positive", s.inv_eps))
+        } else {
+            None
+        };
+        match reason {
+            Some(reason) => excluded.push(Exclusion {
+                job_id: s.job_id.clone(),
+                phase: s.phase.clone(),
+                reason,
+            }),
+            None => used.push(s),
+        }
+    }
+    (used, excluded)
+}
+
+/// The lower bounds of the scan (see the module documentation).
+pub fn lower_bounds(inv_eps: &[f64], min_points: usize, max_lower_bounds: usize) -> Vec<f64> {
+    let mut v: Vec<f64> = inv_eps
+        .iter()
+        .copied()
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .collect();
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    let mut candidates = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let mut j = i;
+        while j + 1 < n && v[j + 1] == v[i] {
+            j += 1;
+        }
+        // samples strictly above v[i]
+        if n - (j + 1) >= min_points.max(1) {
+            candidates.push(v[i]);
+        }
+        i = j + 1;
+    }
+    let mut out = vec![0.0];
+    let k = candidates.len();
+    if k <= max_lower_bounds {
+        out.extend(candidates);
+    } else if max_lower_bounds == 1 {
+        out.push(candidates[0]);
+    } else if max_lower_bounds > 1 {
+        let mut last = usize::MAX;
+        for j in 0..max_lower_bounds {
+            let r = (j as f64 * (k - 1) as f64 / (max_lower_bounds - 1) as f64).round() as usize;
+            if r != last {
+                out.push(candidates[r]);
+                last = r;
+            }
+        }
+    }
+    out
+}
+
+/// One fit of the scan. `None` fields are `null` in JSON: the fit is
+/// degenerate (see `note`) or the bootstrap gave no interval.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScanRow {
+    /// `alpha_c`, `lambda`, `sigma_c` or `sigma_res`.
+    pub quantity: &'static str,
+    /// `gamma`, `delta`, `gamma_prime` or `gamma_prime_res`.
+    pub exponent_name: &'static str,
+    /// Samples with `1/eps > lower_bound` enter.
+    pub lower_bound: f64,
+    /// Fitted exponent.
+    pub exponent: Option<f64>,
+    /// Least-squares standard error of the exponent.
+    pub stderr: Option<f64>,
+    /// Bootstrap percentile 95 % interval of the exponent.
+    pub ci95_low: Option<f64>,
+    pub ci95_high: Option<f64>,
+    /// Prefactor `A` of `y = A eps^p`.
+    pub prefactor: Option<f64>,
+    /// Bootstrap percentile 95 % interval of the prefactor.
+    pub prefactor_ci95_low: Option<f64>,
+    pub prefactor_ci95_high: Option<f64>,
+    /// Standard error of `ln A`.
+    pub ln_prefactor_stderr: Option<f64>,
+    /// Residual standard deviation of `ln y`.
+    pub residual_std: Option<f64>,
+    /// Points in the fit.
+    pub n: usize,
+    /// Samples in range whose value could not be logged (dropped).
+    pub dropped: usize,
+    /// Samples in range without this measurement.
+    pub missing: usize,
+    /// Valid bootstrap resamples.
+    pub bootstrap_valid: usize,
+    /// `"ok"`, or what is degenerate / was dropped.
+    pub note: String,
+}
+
+impl ScanRow {
+    /// Valid fit with an interval.
+    pub fn interval(&self) -> Option<(f64, f64)> {
+        self.ci95_low.zip(self.ci95_high)
+    }
+}
+
+/// The whole scan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Scan {
+    /// The lower bounds, ascending (the first is 0).
+    pub lower_bounds: Vec<f64>,
+    /// Rows, quantity-major in [`Quantity::ALL`] order, then by lower bound.
+    pub rows: Vec<ScanRow>,
+}
+
+impl Scan {
+    /// The row of `q` at lower bound index `k`.
+    pub fn row(&self, q: Quantity, k: usize) -> Option<&ScanRow> {
+        let qi = Quantity::ALL.iter().position(|&x| x == q)?;
+        self.rows.get(qi * self.lower_bounds.len() + k)
+    }
+
+    /// The rows of `q`, by lower bound.
+    pub fn rows_of(&self, q: Quantity) -> &[ScanRow] {
+        let qi = Quantity::ALL.iter().position(|&x| x == q).unwrap_or(0);
+        let m = self.lower_bounds.len();
+        &self.rows[qi * m..(qi + 1) * m]
+    }
+}
+
+/// Fit every quantity at every lower bound. `used` are the longitudinal
+/// samples (see [`partition`]).
+pub fn run_scan(used: &[&SampleRecord], opts: &ReportOptions) -> Scan {
+    let inv: Vec<f64> = used.iter().map(|s| s.inv_eps).collect();
+    let lbs = lower_bounds(&inv, opts.min_points, opts.max_lower_bounds);
+    // Samples by decreasing 1/eps: every lower bound selects a prefix.
+    let mut order: Vec<usize> = (0..used.len()).collect();
+    order.sort_by(|&a, &b| used[b].inv_eps.total_cmp(&used[a].inv_eps));
+    let sorted: Vec<&SampleRecord> = order.iter().map(|&i| used[i]).collect();
+    // Prefix end (in samples) of each lower bound, in scan order.
+    let sample_ends: Vec<usize> = lbs
+        .iter()
+        .map(|&lb| sorted.iter().take_while(|s| s.inv_eps > lb).count())
+        .collect();
+
+    struct Counts {
+        dropped: Vec<usize>,
+        missing: Vec<usize>,
+    }
+    let (series, counts): (Vec<BootSeries>, Vec<Counts>) = Quantity::ALL
+        .iter()
+        .map(|&q| {
+            let mut series = BootSeries {
+                rank: Vec::new(),
+                lx: Vec::new(),
+                ly: Vec::new(),
+                ends: Vec::new(),
+            };
+            let mut dropped_at = Vec::with_capacity(sorted.len());
+            let mut missing_at = Vec::with_capacity(sorted.len());
+            let (mut dropped, mut missing) = (0, 0);
+            let mut point_end = Vec::with_capacity(sorted.len() + 1);
+            point_end.push(0);
+            for (r, s) in sorted.iter().enumerate() {
+                match q.value(s, opts.alpha_0) {
+                    None => missing += 1,
+                    Some(y) if y.is_finite() && y > 0.0 => {
+                        series.rank.push(r);
+                        series.lx.push((1.0 / s.inv_eps).ln());
+                        series.ly.push(y.ln());
+                    }
+                    Some(_) => dropped += 1,
+                }
+                dropped_at.push(dropped);
+                missing_at.push(missing);
+                point_end.push(series.lx.len());
+            }
+            series.ends = sample_ends.iter().map(|&e| point_end[e]).collect();
+            let at = |v: &Vec<usize>, e: usize| if e == 0 { 0 } else { v[e - 1] };
+            let counts = Counts {
+                dropped: sample_ends.iter().map(|&e| at(&dropped_at, e)).collect(),
+                missing: sample_ends.iter().map(|&e| at(&missing_at, e)).collect(),
+            };
+            (series, counts)
+        })
+        .unzip();
+    let draws = joint_bootstrap(sorted.len(), &series, &opts.bootstrap);
+
+    let mut rows = Vec::with_capacity(Quantity::ALL.len() * lbs.len());
+    for (qi, &q) in Quantity::ALL.iter().enumerate() {
+        let (p, c) = (&series[qi], &counts[qi]);
+        for (k, &lb) in lbs.iter().enumerate() {
+            let e = p.ends[k];
+            let (dropped, missing) = (c.dropped[k], c.missing[k]);
+            let mut notes = Vec::new();
+            if missing > 0 {
+                notes.push(format!(
+                    "{missing} sample(s) in range without this measurement"
+                ));
+            }
+            let mut row = ScanRow {
+                quantity: q.name(),
+                exponent_name: q.exponent_name(),
+                lower_bound: lb,
+                exponent: None,
+                stderr: None,
+                ci95_low: None,
+                ci95_high: None,
+                prefactor: None,
+                prefactor_ci95_low: None,
+                prefactor_ci95_high: None,
+                ln_prefactor_stderr: None,
+                residual_std: None,
+                n: e,
+                dropped,
+                missing,
+                bootstrap_valid: 0,
+                note: String::new(),
+            };
+            let result = if e == 0 {
+                Err(FitFailure {
+                    kind: FailureKind::Empty,
+                    n: 0,
+                    dropped,
+                })
+            } else if e < opts.min_points.max(3) {
+                Err(FitFailure {
+                    kind: FailureKind::TooFewPoints {
+                        needed: opts.min_points.max(3),
+                    },
+                    n: e,
+                    dropped,
+                })
+            } else {
+                ols_line(&p.lx[..e], &p.ly[..e]).map_err(|kind| FitFailure {
+                    kind,
+                    n: e,
+                    dropped,
+                })
+            };
+            match result {
+                Err(f) => notes.insert(0, format!("no fit: {f}")),
+                Ok(line) => {
+                    let fit =
+                        assemble_fit(line, e, dropped, &draws[qi][k], opts.bootstrap.resamples);
+                    row.exponent = Some(fit.exponent);
+                    row.stderr = Some(fit.exponent_stderr);
+                    row.ci95_low = fit.exponent_ci95.map(|c| c.0);
+                    row.ci95_high = fit.exponent_ci95.map(|c| c.1);
+                    row.prefactor = Some(fit.prefactor).filter(|v| v.is_finite());
+                    row.prefactor_ci95_low = fit.prefactor_ci95.map(|c| c.0);
+                    row.prefactor_ci95_high = fit.prefactor_ci95.map(|c| c.1);
+                    row.ln_prefactor_stderr = Some(fit.ln_prefactor_stderr);
+                    row.residual_std = Some(fit.residual_std);
+                    row.bootstrap_valid = fit.bootstrap.valid;
+                    if dropped > 0 {
+                        notes.push(format!(
+                            "{dropped} sample(s) dropped: value not positive or not finite, cannot be logged"
+                        ));
+                    }
+                    if let Some(n) = fit.bootstrap.note {
+                        notes.push(n);
+                    }
+                }
+            }
+            row.note = if notes.is_empty() {
+                "ok".to_string()
+            } else {
+                notes.join("; ")
+            };
+            rows.push(row);
+        }
+    }
+    Scan {
+        lower_bounds: lbs,
+        rows,
+    }
+}
+
+/// Apply [`NT_RULE`] to a scan.
+pub fn nt_boundary(scan: &Scan) -> Option<f64> {
+    let m = scan.lower_bounds.len();
+    let contains = |r: &ScanRow, v: f64| r.interval().map(|(lo, hi)| lo <= v && v <= hi);
+    let gamma = scan.rows_of(Quantity::AlphaC);
+    let delta = scan.rows_of(Quantity::Lambda);
+    // ok_tail[k]: condition (b) holds for every index > k.
+    let mut tail_ok = true;
+    let mut best = None;
+    for k in (0..m).rev() {
+        let g = contains(&gamma[k], NT_GAMMA);
+        let d = contains(&delta[k], NT_DELTA);
+        if tail_ok && g == Some(true) && d == Some(true) {
+            best = Some(scan.lower_bounds[k]);
+        }
+        if g == Some(false) || d == Some(false) {
+            tail_ok = false;
+        }
+    }
+    best
+}

@@ -1,0 +1,371 @@
+//! Unit tests of the fitter and the scan.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::fit::*;
+use super::scan::*;
+use super::synthetic::*;
+use super::*;
+
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u: f64 = 1.0 - rng.random::<f64>();
+    let v: f64 = rng.random();
+    (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+}
+
+/// `n` points `y = a x^p exp(noise N(0,1))`, `x` log-uniform in 1e-4..1e-1.
+fn power_data(seed: u64, n: usize, a: f64, p: f64, noise: f64) -> (Vec<f64>, Vec<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let x: Vec<f64> = (0..n)
+        .map(|_| 10f64.powf(-4.0 + 3.0 * rng.random::<f64>()))
+        .collect();
+    let y = x
+        .iter()
+        .map(|&x| a * x.powf(p) * (noise * normal(&mut rng)).exp())
+        .collect();
+    (x, y)
+}
+
+fn boot(resamples: usize, seed: u64) -> BootstrapOptions {
+    BootstrapOptions { resamples, seed }
+}
+
+#[test]
+fn recovers_exponent_and_prefactor() {
+    let (x, y) = power_data(7, 60, 3.0, 0.5, 0.1);
+    let f = fit_power_law(&x, &y, &boot(2000, 1)).unwrap();
+    assert_eq!(f.n, 60);
+    assert_eq!(f.dropped, 0);
+    assert!((f.exponent - 0.5).abs() < 4.0 * f.exponent_stderr, "{f:?}");
+    assert!(f.exponent_stderr > 0.0 && f.exponent_stderr < 0.05);
+    assert!((f.ln_prefactor - 3f64.ln()).abs() < 4.0 * f.ln_prefactor_stderr);
+    assert!((f.residual_std - 0.1).abs() < 0.04);
+    let (lo, hi) = f.exponent_ci95.unwrap();
+    assert!(lo < f.exponent && f.exponent < hi);
+    // the bootstrap interval is close to +-1.96 standard errors
+    let width = hi - lo;
+    assert!(
+        (width / (2.0 * 1.96 * f.exponent_stderr) - 1.0).abs() < 0.35,
+        "{width}"
+    );
+    assert!(f.bootstrap.valid == 2000);
+    let (plo, phi) = f.prefactor_ci95.unwrap();
+    assert!(plo < f.prefactor && f.prefactor < phi);
+    let v = f.prefactor * 0.01f64.powf(f.exponent);
+    assert!((f.eval(0.01) - v).abs() < 1e-9 * v);
+}
+
+#[test]
+fn bootstrap_is_reproducible_and_seeded() {
+    let (x, y) = power_data(3, 30, 1.0, 0.25, 0.2);
+    let a = fit_power_law(&x, &y, &boot(500, 9)).unwrap();
+    let b = fit_power_law(&x, &y, &boot(500, 9)).unwrap();
+    let c = fit_power_law(&x, &y, &boot(500, 10)).unwrap();
+    assert_eq!(a.exponent_ci95, b.exponent_ci95);
+    assert_ne!(a.exponent_ci95, c.exponent_ci95);
+}
+
+/// Coverage of the bootstrap 95 % interval over 200 independent data sets.
+#[test]
+fn interval_coverage_over_many_seeds() {
+    let (mut covered, mut covered_se, trials) = (0, 0, 200);
+    for seed in 0..trials {
+        let (x, y) = power_data(1000 + seed, 40, 2.0, 0.5, 0.15);
+        let f = fit_power_law(&x, &y, &boot(1000, seed)).unwrap();
+        let (lo, hi) = f.exponent_ci95.unwrap();
+        if lo <= 0.5 && 0.5 <= hi {
+            covered += 1;
+        }
+        if (f.exponent - 0.5).abs() <= 2.02 * f.exponent_stderr {
+            covered_se += 1;
+        }
+    }
+    let cov = covered as f64 / trials as f64;
+    let cov_se = covered_se as f64 / trials as f64;
+    println!("bootstrap coverage {cov:.3}, t-interval coverage {cov_se:.3}");
+    assert!((0.88..=0.99).contains(&cov), "coverage {cov}");
+    assert!((0.88..=0.99).contains(&cov_se), "t coverage {cov_se}");
+}
+
+#[test]
+fn degenerate_inputs_give_typed_reasons() {
+    let b = boot(200, 1);
+    let e = fit_power_law(&[], &[], &b).unwrap_err();
+    assert_eq!(e.kind, FailureKind::Empty);
+    assert_eq!(e.to_string(), "no points");
+
+    let e = fit_power_law(&[1.0, 2.0], &[1.0, 2.0], &b).unwrap_err();
+    assert_eq!(e.kind, FailureKind::TooFewPoints { needed: 3 });
+    assert!(e.to_string().contains("only 2 usable points"));
+
+    // negative and non-finite values are dropped and counted
+    let x = [1.0, 2.0, 3.0, 4.0, -1.0, f64::NAN];
+    let y = [1.0, -2.0, 0.0, 4.0, 1.0, 1.0];
+    let e = fit_power_law(&x, &y, &b).unwrap_err();
+    assert_eq!((e.n, e.dropped), (2, 4));
+    assert!(e.to_string().contains("4 points dropped"), "{e}");
+    let x = [1.0, 2.0, 3.0, 4.0, 5.0, -1.0];
+    let y = [1.0, 2.1, 2.9, 4.2, 5.0, 1.0];
+    let f = fit_power_law(&x, &y, &b).unwrap();
+    assert_eq!((f.n, f.dropped), (5, 1));
+
+    let e = fit_power_law(&[2.0; 5], &[1.0, 2.0, 3.0, 4.0, 5.0], &b).unwrap_err();
+    assert!(matches!(e.kind, FailureKind::AllXEqual { .. }), "{e:?}");
+    assert!(e.to_string().contains("same x"));
+
+    let x = [1.0, 2.0, 4.0, 8.0];
+    let y: Vec<f64> = x.iter().map(|v: &f64| 3.0 * v.powf(0.5)).collect();
+    let e = fit_power_law(&x, &y, &b).unwrap_err();
+    match e.kind {
+        FailureKind::ZeroResidualVariance { exponent } => assert!((exponent - 0.5).abs() < 1e-9),
+        k => panic!("{k:?}"),
+    }
+
+    let e = fit_power_law(&[1.0], &[1.0, 2.0], &b).unwrap_err();
+    assert!(matches!(e.kind, FailureKind::LengthMismatch { .. }));
+
+    // no bootstrap: a fit but no interval, and a note saying why
+    let (x, y) = power_data(1, 10, 1.0, 1.0, 0.1);
+    let f = fit_power_law(&x, &y, &boot(0, 1)).unwrap();
+    assert!(f.exponent_ci95.is_none() && f.bootstrap.note.is_some());
+}
+
+#[test]
+fn three_points_have_an_interval_or_a_reason() {
+    let (x, y) = power_data(5, 3, 1.0, 0.5, 0.1);
+    let f = fit_power_law(&x, &y, &boot(2000, 2)).unwrap();
+    assert!(f.exponent.is_finite() && f.exponent_stderr.is_finite());
+    // with 3 points many Poisson resamples leave < 2 distinct x
+    assert!(f.bootstrap.valid < 2000);
+    match f.exponent_ci95 {
+        Some((lo, hi)) => assert!(lo.is_finite() && hi.is_finite() && lo <= hi),
+        None => assert!(f.bootstrap.note.is_some()),
+    }
+}
+
+#[test]
+fn brent_finds_minimum() {
+    let x = brent_min(|x| (x - 0.3).powi(2) + 1.0, 0.0, 2.0, 1e-9);
+    assert!((x - 0.3).abs() < 1e-7);
+    let x = brent_min(|x| (x - 5.0).powi(2), 0.0, 2.0, 1e-9);
+    assert!((x - 2.0).abs() < 1e-6);
+}
+
+fn alpha_data(seed: u64, n: usize, noise: f64) -> (Vec<f64>, Vec<f64>) {
+    let laws = SyntheticLaws {
+        rel_noise: noise,
+        non_longitudinal_fraction: 0.0,
+        ..Default::default()
+    };
+    let s = synthetic_campaign(seed, n, &laws);
+    (
+        s.iter().map(|r| 1.0 / r.inv_eps).collect(),
+        s.iter().map(|r| r.alpha_c.unwrap()).collect(),
+    )
+}
+
+#[test]
+fn threshold_fit_recovers_alpha_0() {
+    let (eps, a) = alpha_data(11, 96, 0.05);
+    let f = fit_threshold_power_law(&eps, &a, &boot(1000, 3)).unwrap();
+    println!("{f:?}");
+    assert!((f.alpha_0 - 24.0).abs() < 1.0, "{f:?}");
+    assert!((f.gamma - 0.5).abs() < 0.1, "{f:?}");
+    assert!(f.alpha_0 < f.min_alpha_c);
+    let (lo, hi) = f.alpha_0_ci95.unwrap();
+    assert!(lo < f.alpha_0 && f.alpha_0 < hi);
+    let (glo, ghi) = f.gamma_ci95.unwrap();
+    assert!(glo < f.gamma && f.gamma < ghi);
+    assert!(f.alpha_0_stderr.unwrap() > 0.0);
+}
+
+#[test]
+fn threshold_interval_coverage() {
+    let (mut cov, trials) = (0, 60);
+    for seed in 0..trials {
+        let (eps, a) = alpha_data(500 + seed, 96, 0.05);
+        let f = fit_threshold_power_law(&eps, &a, &boot(500, seed)).unwrap();
+        let (lo, hi) = f.alpha_0_ci95.unwrap();
+        if lo <= 24.0 && 24.0 <= hi {
+            cov += 1;
+        }
+    }
+    let c = cov as f64 / trials as f64;
+    println!("alpha_0 interval coverage {c:.3}");
+    assert!((0.8..=1.0).contains(&c), "{c}");
+}
+
+#[test]
+fn threshold_fit_degenerate() {
+    let b = boot(100, 1);
+    let e = fit_threshold_power_law(&[0.1, 0.2, 0.3], &[25.0, 26.0, 27.0], &b).unwrap_err();
+    assert_eq!(e.kind, FailureKind::TooFewPoints { needed: 4 });
+    let e =
+        fit_threshold_power_law(&[0.1; 6], &[25.0, 26.0, 27.0, 28.0, 29.0, 30.0], &b).unwrap_err();
+    assert!(matches!(e.kind, FailureKind::AllXEqual { .. }));
+    let e = fit_threshold_power_law(&[], &[], &b).unwrap_err();
+    assert_eq!(e.kind, FailureKind::Empty);
+    // decreasing data: no threshold law
+    let eps = [0.01, 0.02, 0.05, 0.1, 0.2, 0.3];
+    let a: Vec<f64> = eps.iter().map(|e: &f64| 30.0 - 10.0 * e.sqrt()).collect();
+    let mut a2 = a.clone();
+    a2[2] += 0.01;
+    let e = fit_threshold_power_law(&eps, &a2, &b).unwrap_err();
+    assert!(
+        matches!(
+            e.kind,
+            FailureKind::NonPositiveAmplitude { .. } | FailureKind::BoundaryOptimum { .. }
+        ),
+        "{e:?}"
+    );
+}
+
+#[test]
+fn lower_bound_grid() {
+    let inv = [1.0, 2.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+    let lbs = lower_bounds(&inv, 4, 40);
+    // above 1: 7, above 2: 5, above 3: 4, above 4: 3 (stop)
+    assert_eq!(lbs, vec![0.0, 1.0, 2.0, 3.0]);
+    let inv: Vec<f64> = (1..=1000).map(|v| v as f64).collect();
+    let lbs = lower_bounds(&inv, 4, 10);
+    assert_eq!(lbs.len(), 11);
+    assert_eq!(lbs[1], 1.0);
+    assert_eq!(*lbs.last().unwrap(), 996.0);
+    assert!(lbs.windows(2).all(|w| w[0] < w[1]));
+    assert_eq!(lower_bounds(&[], 4, 10), vec![0.0]);
+}
+
+#[test]
+fn partition_and_residual_point() {
+    let mut s = synthetic_campaign(1, 20, &SyntheticLaws::default());
+    s[3].phase = "edge".into();
+    s[5].inv_eps = f64::NAN;
+    let (used, ex) = partition(&s);
+    let n_trans = s.iter().filter(|r| r.phase == "transverse").count();
+    assert_eq!(used.len(), 20 - 2 - n_trans);
+    assert_eq!(ex.len(), 2 + n_trans);
+    assert!(ex
+        .iter()
+        .any(|e| e.job_id == s[3].job_id && e.reason.contains("edge")));
+    assert!(ex
+        .iter()
+        .any(|e| e.job_id == s[5].job_id && e.reason.contains("1/eps")));
+
+    let r = SampleRecord {
+        stress: vec![
+            StressPoint {
+                alpha: 30.0,
+                sigma0_over_t: -0.25,
+                buckled: false,
+            },
+            StressPoint {
+                alpha: 50.0,
+                sigma0_over_t: -0.1,
+                buckled: true,
+            },
+            StressPoint {
+                alpha: 40.0,
+                sigma0_over_t: -0.2,
+                buckled: true,
+            },
+            StressPoint {
+                alpha: 60.0,
+                sigma0_over_t: -1.5,
+                buckled: false,
+            },
+        ],
+        ..s[0].clone()
+    };
+    let p = residual_stress_point(&r).unwrap();
+    assert_eq!(p.alpha, 50.0);
+    assert_eq!(Quantity::SigmaRes.value(&r, 24.0), Some(0.1));
+}
+
+fn opts(resamples: usize) -> ReportOptions {
+    ReportOptions {
+        bootstrap: boot(resamples, 42),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn scan_recovers_laws() {
+    let s = synthetic_campaign(2, 300, &SyntheticLaws::default());
+    let (used, _) = partition(&s);
+    let scan = run_scan(&used, &opts(500));
+    let m = scan.lower_bounds.len();
+    assert_eq!(scan.rows.len(), 4 * m);
+    assert_eq!(scan.lower_bounds[0], 0.0);
+    for (q, p) in [
+        (Quantity::AlphaC, 0.5),
+        (Quantity::Lambda, 0.25),
+        (Quantity::SigmaC, 0.5),
+        (Quantity::SigmaRes, 0.35),
+    ] {
+        let r = scan.row(q, 0).unwrap();
+        assert_eq!(r.quantity, q.name());
+        let e = r.exponent.unwrap();
+        assert!((e - p).abs() < 4.0 * r.stderr.unwrap(), "{r:?}");
+        let (lo, hi) = r.interval().unwrap();
+        assert!(lo < e && e < hi);
+    }
+    // lambda rows record the missing wavelengths
+    assert!(scan.row(Quantity::Lambda, 0).unwrap().missing > 0);
+    // the last lower bound still has at least min_points samples for alpha_c
+    assert!(scan.rows_of(Quantity::AlphaC)[m - 1].n >= 4);
+    // sigma_res: samples with alpha_c above every stress confinement have no value
+    let r = scan.row(Quantity::SigmaRes, 0).unwrap();
+    assert_eq!(r.n + r.missing + r.dropped, used.len());
+}
+
+#[test]
+fn nt_boundary_finds_the_crossover() {
+    // exponents shifted by +0.5 far from threshold (eps >> 0.02): the NT
+    // values hold only at large 1/eps.
+    let laws = SyntheticLaws {
+        shift: 0.5,
+        crossover_eps: 0.02,
+        rel_noise: 0.05,
+        tension_range: (1e-3, 0.5),
+        ..Default::default()
+    };
+    let s = synthetic_campaign(4, 600, &laws);
+    let (used, _) = partition(&s);
+    let scan = run_scan(&used, &opts(400));
+    let nt = nt_boundary(&scan).expect("a boundary");
+    assert!(nt > 50.0, "nt_boundary {nt}");
+    assert!(nt < *scan.lower_bounds.last().unwrap());
+    // the rule holds at and above it
+    for (k, &lb) in scan.lower_bounds.iter().enumerate() {
+        if lb >= nt {
+            for (q, v) in [(Quantity::AlphaC, 0.5), (Quantity::Lambda, 0.25)] {
+                if let Some((lo, hi)) = scan.row(q, k).unwrap().interval() {
+                    assert!(lo <= v && v <= hi, "{lb} {q:?}");
+                }
+            }
+        }
+    }
+    // wrong exponents everywhere: no boundary
+    let laws = SyntheticLaws {
+        gamma: 0.9,
+        rel_noise: 0.02,
+        ..Default::default()
+    };
+    let s = synthetic_campaign(5, 300, &laws);
+    let (used, _) = partition(&s);
+    assert_eq!(nt_boundary(&run_scan(&used, &opts(300))), None);
+}
+
+#[test]
+fn scan_of_nothing_is_null_not_nan() {
+    let scan = run_scan(&[], &opts(100));
+    assert_eq!(scan.lower_bounds, vec![0.0]);
+    assert!(scan
+        .rows
+        .iter()
+        .all(|r| r.exponent.is_none() && r.note.contains("no points")));
+    assert_eq!(nt_boundary(&scan), None);
+    let j = serde_json::to_string(&scan).unwrap();
+    assert!(!j.contains("NaN"));
+}
