@@ -8,13 +8,22 @@
 //!   seeded (Poisson) bootstrap; the threshold law with `alpha_0` free.
 //! * [`scan`]: the four laws against `eps` for a scan of lower bounds on
 //!   `1/eps`, exclusions, and the near-threshold boundary.
+//! * [`figures`]: every figure as PNG and SVG (plotters, embedded font).
+//! * [`html`]: the self-contained `report.html`.
 //! * [`synthetic`]: campaigns drawn from known laws, for tests and benchmarks.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+pub mod figures;
 pub mod fit;
+pub mod html;
 pub mod scan;
 pub mod synthetic;
+
+pub use figures::FigureFile;
 
 pub use fit::{
     fit_power_law, fit_threshold_power_law, BootstrapOptions, FailureKind, FitFailure, PowerLawFit,
@@ -87,6 +96,230 @@ impl Default for ReportOptions {
             title: "ribbon report".to_string(),
         }
     }
+}
+
+/// How the residual stress of a sample is chosen (printed in the report).
+pub const RESIDUAL_STRESS_RULE: &str = "sigma_res(0)/T of a sample is the recorded \
+sigma_yy(0)/T at the largest confinement alpha among its stress points marked buckled (the \
+point deepest into the wrinkled branch); samples with no buckled stress point have no \
+residual stress and are counted as missing for that fit.";
+
+/// What can go wrong while writing a report.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A file or directory could not be written or read.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// `fits.json` could not be serialised.
+    #[error("fits.json: {0}")]
+    Json(#[from] serde_json::Error),
+    /// A figure could not be drawn.
+    #[error("figure: {0}")]
+    Plot(String),
+}
+
+impl ReportError {
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> Self {
+        ReportError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// Wall time of the stages of [`write_report`], in seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Timings {
+    pub fits: f64,
+    pub figures: f64,
+    pub html: f64,
+    pub total: f64,
+}
+
+/// What [`write_report`] wrote and found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReportSummary {
+    /// `fits.json`.
+    pub fits_json: PathBuf,
+    /// `report.html`.
+    pub report_html: PathBuf,
+    /// Every figure (PNG and SVG).
+    pub figures: Vec<FigureFile>,
+    /// Samples given.
+    pub n_samples: usize,
+    /// Samples in the longitudinal fits.
+    pub n_longitudinal: usize,
+    /// Samples excluded from them.
+    pub n_excluded: usize,
+    /// The near-threshold boundary.
+    pub nt_boundary: Option<f64>,
+    /// Fitted `alpha_0` of the threshold-free fit, if it succeeded.
+    pub alpha_0_free: Option<f64>,
+    /// Number of scan rows that are null.
+    pub null_fits: usize,
+    /// Stage timings.
+    pub timings: Timings,
+}
+
+#[derive(Serialize)]
+struct BootstrapInfo {
+    method: &'static str,
+    interval: &'static str,
+    confidence: f64,
+    resamples: usize,
+    seed: u64,
+    generator: &'static str,
+}
+
+#[derive(Serialize)]
+struct Alpha0Free<'a> {
+    law: &'static str,
+    fit: Option<&'a ThresholdFit>,
+    error: Option<String>,
+}
+
+#[derive(Serialize)]
+struct NtBoundary {
+    value: Option<f64>,
+    rule: &'static str,
+    gamma_nt: f64,
+    delta_nt: f64,
+}
+
+#[derive(Serialize)]
+struct FitsJson<'a> {
+    schema: &'static str,
+    n_samples: usize,
+    n_longitudinal: usize,
+    n_excluded: usize,
+    excluded: &'a [Exclusion],
+    options: &'a ReportOptions,
+    bootstrap: BootstrapInfo,
+    residual_stress_rule: &'static str,
+    lower_bounds: &'a [f64],
+    rows: &'a [ScanRow],
+    alpha0_free: Alpha0Free<'a>,
+    nt_boundary: NtBoundary,
+    thresholded_figure_lower_bound: f64,
+    figures: Vec<String>,
+}
+
+/// Fit, draw and write the whole report into `out_dir` (created if needed):
+/// `fits.json`, every figure as `<name>.png` and `<name>.svg`, and
+/// `report.html`.
+///
+/// Only samples with `phase == "longitudinal"` (and a finite positive
+/// `1/eps`) enter the fits; the others are listed with the reason.
+/// Degenerate fits are `null` with a message, never NaN.
+pub fn write_report(
+    samples: &[SampleRecord],
+    out_dir: &Path,
+    opts: &ReportOptions,
+) -> Result<ReportSummary, ReportError> {
+    let t0 = Instant::now();
+    std::fs::create_dir_all(out_dir).map_err(|e| ReportError::io(out_dir, e))?;
+    let (used, excluded) = partition(samples);
+    let scan = run_scan(&used, opts);
+    let nt = nt_boundary(&scan);
+    let (eps, alpha): (Vec<f64>, Vec<f64>) = used
+        .iter()
+        .filter_map(|s| Some((1.0 / s.inv_eps, s.alpha_c?)))
+        .unzip();
+    let threshold = fit_threshold_power_law(&eps, &alpha, &opts.bootstrap);
+    let threshold_index = match nt {
+        Some(v) => scan.lower_bounds.iter().position(|&b| b == v).unwrap_or(0),
+        None => scan.lower_bounds.len() / 2,
+    };
+    let t_fits = t0.elapsed().as_secs_f64();
+
+    let figs = figures::write_figures(
+        &figures::FigureInput {
+            used: &used,
+            scan: &scan,
+            threshold: threshold.as_ref().ok(),
+            nt_boundary: nt,
+            threshold_index,
+            alpha_0: opts.alpha_0,
+        },
+        out_dir,
+    )?;
+    let t_figs = t0.elapsed().as_secs_f64();
+
+    let json = FitsJson {
+        schema: "ribbon.report.fits/1",
+        n_samples: samples.len(),
+        n_longitudinal: used.len(),
+        n_excluded: excluded.len(),
+        excluded: &excluded,
+        options: opts,
+        bootstrap: BootstrapInfo {
+            method: "poisson (independent Poisson(1) weight per sample and resample, shared by all quantities and lower bounds)",
+            interval: "percentile",
+            confidence: fit::CI_LEVEL,
+            resamples: opts.bootstrap.resamples,
+            seed: opts.bootstrap.seed,
+            generator: "rand_chacha::ChaCha8Rng::seed_from_u64(seed), stream = resample index",
+        },
+        residual_stress_rule: RESIDUAL_STRESS_RULE,
+        lower_bounds: &scan.lower_bounds,
+        rows: &scan.rows,
+        alpha0_free: Alpha0Free {
+            law: "alpha_c = alpha_0 + A eps^gamma (least squares in alpha_c)",
+            fit: threshold.as_ref().ok(),
+            error: threshold.as_ref().err().map(|e| e.to_string()),
+        },
+        nt_boundary: NtBoundary {
+            value: nt,
+            rule: NT_RULE,
+            gamma_nt: scan::NT_GAMMA,
+            delta_nt: scan::NT_DELTA,
+        },
+        thresholded_figure_lower_bound: scan
+            .lower_bounds
+            .get(threshold_index)
+            .copied()
+            .unwrap_or(0.0),
+        figures: figs.iter().map(|f| f.name.clone()).collect(),
+    };
+    let fits_json = out_dir.join("fits.json");
+    let text = serde_json::to_string_pretty(&json)?;
+    std::fs::write(&fits_json, text).map_err(|e| ReportError::io(&fits_json, e))?;
+
+    let report_html = html::write_html(
+        &html::HtmlInput {
+            opts,
+            n_samples: samples.len(),
+            n_used: used.len(),
+            excluded: &excluded,
+            scan: &scan,
+            threshold: &threshold,
+            nt_boundary: nt,
+            figures: &figs,
+        },
+        out_dir,
+    )?;
+    let total = t0.elapsed().as_secs_f64();
+    Ok(ReportSummary {
+        fits_json,
+        report_html,
+        n_samples: samples.len(),
+        n_longitudinal: used.len(),
+        n_excluded: excluded.len(),
+        nt_boundary: nt,
+        alpha_0_free: threshold.as_ref().ok().map(|t| t.alpha_0),
+        null_fits: scan.rows.iter().filter(|r| r.exponent.is_none()).count(),
+        figures: figs,
+        timings: Timings {
+            fits: t_fits,
+            figures: t_figs - t_fits,
+            html: total - t_figs,
+            total,
+        },
+    })
 }
 
 #[cfg(test)]

@@ -1,0 +1,1226 @@
+//! The report's figures, each written as PNG and SVG with plotters.
+//!
+//! Text is drawn with the DejaVu Sans font embedded in the binary
+//! (`assets/fonts/DejaVuSans.ttf`, Bitstream Vera license in
+//! `assets/fonts/DejaVuSans-LICENSE.txt`), registered as plotters'
+//! `sans-serif`, so no system font library is needed.
+//!
+//! Conventions: every quantity is dimensionless (stresses in units of `E h`,
+//! lengths in the ribbon's own `W`, `h` or `L`); power laws are drawn on
+//! log–log axes; samples are coloured and shaped by ribbon (`h/W`, `W`);
+//! the legend goes in the corner of the frame with the fewest points.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::coord::CoordTranslate;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::fit::ThresholdFit;
+use super::scan::{Quantity, Scan, ScanRow, NT_DELTA, NT_GAMMA};
+use super::{ReportError, SampleRecord};
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+const FONT_FAMILY: &str = "sans-serif";
+
+fn ensure_font() -> Result<(), ReportError> {
+    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
+    DONE.get_or_init(|| {
+        plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, FONT)
+            .map_err(|_| "embedded DejaVu Sans font could not be parsed".to_string())
+    })
+    .clone()
+    .map_err(ReportError::Plot)
+}
+
+/// One written figure.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FigureFile {
+    /// File stem (`DIR/<name>.png`, `DIR/<name>.svg`).
+    pub name: String,
+    /// Title shown above the figure in the HTML page.
+    pub title: String,
+    /// What is drawn, and how.
+    pub caption: String,
+    /// PNG path.
+    pub png: PathBuf,
+    /// SVG path.
+    pub svg: PathBuf,
+}
+
+/// Everything the figures draw.
+pub struct FigureInput<'a> {
+    /// Longitudinal samples.
+    pub used: &'a [&'a SampleRecord],
+    /// The lower-bound scan.
+    pub scan: &'a Scan,
+    /// The fit with `alpha_0` free.
+    pub threshold: Option<&'a ThresholdFit>,
+    /// The near-threshold boundary.
+    pub nt_boundary: Option<f64>,
+    /// Index into `scan.lower_bounds` of the thresholded-fit figure.
+    pub threshold_index: usize,
+    /// Threshold subtracted from `alpha_c`.
+    pub alpha_0: f64,
+}
+
+struct PlotError(String);
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotError {
+    fn from(e: DrawingAreaErrorKind<E>) -> Self {
+        PlotError(e.to_string())
+    }
+}
+
+type PResult = Result<(), PlotError>;
+
+// ---------------------------------------------------------------------------
+// Declarative plot description.
+
+#[derive(Clone, Copy, PartialEq)]
+enum Shape {
+    Circle,
+    Triangle,
+    Square,
+    Diamond,
+    InvTriangle,
+    Pentagon,
+}
+
+const SHAPES: [Shape; 6] = [
+    Shape::Circle,
+    Shape::Square,
+    Shape::Triangle,
+    Shape::Diamond,
+    Shape::InvTriangle,
+    Shape::Pentagon,
+];
+
+/// Okabe–Ito colours (colour-blind safe), then dark grey.
+const PALETTE: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),
+    RGBColor(230, 159, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(213, 94, 0),
+    RGBColor(60, 60, 60),
+];
+const GREY: RGBColor = RGBColor(120, 120, 120);
+
+fn desaturate(c: RGBColor) -> RGBColor {
+    let m = |v: u8| (v as f64 + 0.72 * (255.0 - v as f64)).round() as u8;
+    RGBColor(m(c.0), m(c.1), m(c.2))
+}
+
+#[derive(Clone, Copy)]
+struct Marker {
+    shape: Shape,
+    color: RGBColor,
+    filled: bool,
+    size: i32,
+}
+
+enum Layer {
+    Points {
+        label: Option<String>,
+        marker: Marker,
+        pts: Vec<(f64, f64)>,
+    },
+    Line {
+        label: Option<String>,
+        color: RGBColor,
+        width: u32,
+        dashed: bool,
+        pts: Vec<(f64, f64)>,
+    },
+    /// Vertical error bars `(x, low, high)`.
+    Bars {
+        color: RGBColor,
+        bars: Vec<(f64, f64, f64)>,
+    },
+}
+
+struct Panel {
+    title: String,
+    x_label: String,
+    y_label: String,
+    x_log: bool,
+    y_log: bool,
+    layers: Vec<Layer>,
+    /// Clip the automatic y range to this interval.
+    y_clip: Option<(f64, f64)>,
+}
+
+/// Marker outline in pixel offsets (`None` for a circle).
+fn marker_outline(m: Marker) -> Option<Vec<(i32, i32)>> {
+    let s = m.size;
+    Some(match m.shape {
+        Shape::Circle => return None,
+        Shape::Square => {
+            let h = (s as f64 * 0.9) as i32;
+            vec![(-h, -h), (h, -h), (h, h), (-h, h)]
+        }
+        Shape::Triangle => vec![(0, -s - 1), (s + 1, s), (-s - 1, s)],
+        Shape::InvTriangle => vec![(0, s + 1), (s + 1, -s), (-s - 1, -s)],
+        Shape::Diamond => vec![(0, -s - 2), (s + 1, 0), (0, s + 2), (-s - 1, 0)],
+        Shape::Pentagon => {
+            let r = s as f64 + 1.0;
+            (0..5)
+                .map(|k| {
+                    let a = -std::f64::consts::FRAC_PI_2 + k as f64 * std::f64::consts::TAU / 5.0;
+                    ((r * a.cos()).round() as i32, (r * a.sin()).round() as i32)
+                })
+                .collect()
+        }
+    })
+}
+
+fn marker_style(m: Marker) -> ShapeStyle {
+    if m.filled {
+        ShapeStyle::from(m.color).filled()
+    } else {
+        ShapeStyle::from(m.color).stroke_width(2)
+    }
+}
+
+/// Draw `pts` with marker `m` (and register a legend entry if labelled).
+/// Three concrete element types (circle, filled polygon, open outline),
+/// because plotters' boxed elements would require a `'static` backend.
+fn draw_markers<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    pts: &[(f64, f64)],
+    m: Marker,
+    label: Option<&str>,
+) -> PResult
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    let style = marker_style(m);
+    match marker_outline(m) {
+        None => {
+            let s = m.size;
+            let a = chart.draw_series(
+                pts.iter()
+                    .map(|&c| EmptyElement::at(c) + Circle::new((0, 0), s, style)),
+            )?;
+            if let Some(l) = label {
+                a.label(l).legend(move |(x, y)| {
+                    EmptyElement::at((x + 10, y)) + Circle::new((0, 0), s, style)
+                });
+            }
+        }
+        Some(outline) if m.filled => {
+            let o = outline.clone();
+            let a = chart.draw_series(
+                pts.iter()
+                    .map(|&c| EmptyElement::at(c) + Polygon::new(o.clone(), style)),
+            )?;
+            if let Some(l) = label {
+                a.label(l).legend(move |(x, y)| {
+                    EmptyElement::at((x + 10, y)) + Polygon::new(outline.clone(), style)
+                });
+            }
+        }
+        Some(mut outline) => {
+            outline.push(outline[0]);
+            let o = outline.clone();
+            let a = chart.draw_series(
+                pts.iter()
+                    .map(|&c| EmptyElement::at(c) + PathElement::new(o.clone(), style)),
+            )?;
+            if let Some(l) = label {
+                a.label(l).legend(move |(x, y)| {
+                    EmptyElement::at((x + 10, y)) + PathElement::new(outline.clone(), style)
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Tick label: plain decimals for moderate magnitudes, `a×10ⁿ` otherwise.
+fn fmt_num(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return "0".into();
+    }
+    let a = v.abs();
+    if (1e-3..1e4).contains(&a) {
+        let dec = (2 - a.log10().floor() as i32).clamp(0, 6) as usize;
+        let s = format!("{v:.dec$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        let e = a.log10().floor() as i32;
+        let m = v / 10f64.powi(e);
+        let sup: String = e
+            .to_string()
+            .chars()
+            .map(|c| match c {
+                '-' => '⁻',
+                '0' => '⁰',
+                '1' => '¹',
+                '2' => '²',
+                '3' => '³',
+                '4' => '⁴',
+                '5' => '⁵',
+                '6' => '⁶',
+                '7' => '⁷',
+                '8' => '⁸',
+                _ => '⁹',
+            })
+            .collect();
+        if (m.abs() - 1.0).abs() < 1e-6 {
+            format!("{}10{sup}", if m < 0.0 { "-" } else { "" })
+        } else {
+            format!("{}×10{sup}", fmt_num(m))
+        }
+    }
+}
+
+fn range_of(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals {
+        if v.is_finite() && (!log || v > 0.0) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if lo > hi {
+        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        let span = (hi / lo).ln().max(0.2);
+        let pad = (0.06 * span).exp();
+        (lo / pad, hi * pad)
+    } else {
+        let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+        (lo - 0.06 * span, hi + 0.06 * span)
+    }
+}
+
+impl Panel {
+    fn new(title: &str, x_label: &str, y_label: &str, x_log: bool, y_log: bool) -> Self {
+        Panel {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            x_log,
+            y_log,
+            layers: Vec::new(),
+            y_clip: None,
+        }
+    }
+
+    fn xs(&self) -> impl Iterator<Item = f64> + '_ {
+        self.layers
+            .iter()
+            .flat_map(|l| -> Box<dyn Iterator<Item = f64> + '_> {
+                match l {
+                    Layer::Points { pts, .. } | Layer::Line { pts, .. } => {
+                        Box::new(pts.iter().map(|p| p.0))
+                    }
+                    Layer::Bars { bars, .. } => Box::new(bars.iter().map(|b| b.0)),
+                }
+            })
+    }
+
+    fn ys(&self) -> impl Iterator<Item = f64> + '_ {
+        self.layers
+            .iter()
+            .flat_map(|l| -> Box<dyn Iterator<Item = f64> + '_> {
+                match l {
+                    Layer::Points { pts, .. } | Layer::Line { pts, .. } => {
+                        Box::new(pts.iter().map(|p| p.1))
+                    }
+                    Layer::Bars { bars, .. } => Box::new(bars.iter().flat_map(|b| [b.1, b.2])),
+                }
+            })
+    }
+
+    fn ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let xr = range_of(self.xs(), self.x_log);
+        let mut yr = range_of(self.ys(), self.y_log);
+        if let Some((lo, hi)) = self.y_clip {
+            yr = (yr.0.max(lo), yr.1.min(hi));
+        }
+        (xr, yr)
+    }
+
+    /// The corner whose legend-sized box holds the fewest data points.
+    fn legend_corner(&self, n_entries: usize) -> SeriesLabelPosition {
+        let ((x0, x1), (y0, y1)) = self.ranges();
+        let norm = |v: f64, lo: f64, hi: f64, log: bool| {
+            if log {
+                (v.ln() - lo.ln()) / (hi.ln() - lo.ln())
+            } else {
+                (v - lo) / (hi - lo)
+            }
+        };
+        let h = (0.07 * n_entries as f64 + 0.04).min(0.9);
+        let w = 0.45;
+        let corners = [
+            (SeriesLabelPosition::UpperLeft, 0.0, 1.0 - h),
+            (SeriesLabelPosition::UpperRight, 1.0 - w, 1.0 - h),
+            (SeriesLabelPosition::LowerRight, 1.0 - w, 0.0),
+            (SeriesLabelPosition::LowerLeft, 0.0, 0.0),
+        ];
+        let mut counts = [0usize; 4];
+        for l in &self.layers {
+            let pts: Vec<(f64, f64)> = match l {
+                Layer::Points { pts, .. } => pts.clone(),
+                // lines count as a few points along their length
+                Layer::Line { pts, .. } => pts
+                    .windows(2)
+                    .flat_map(|p| {
+                        (0..=8).map(move |k| {
+                            let t = k as f64 / 8.0;
+                            (
+                                p[0].0 * (1.0 - t) + p[1].0 * t,
+                                p[0].1 * (1.0 - t) + p[1].1 * t,
+                            )
+                        })
+                    })
+                    .collect(),
+                Layer::Bars { bars, .. } => bars.iter().map(|b| (b.0, 0.5 * (b.1 + b.2))).collect(),
+            };
+            for (x, y) in pts {
+                let (u, v) = (norm(x, x0, x1, self.x_log), norm(y, y0, y1, self.y_log));
+                for (k, &(_, cx, cy)) in corners.iter().enumerate() {
+                    if u >= cx && u <= cx + w && v >= cy && v <= cy + h {
+                        counts[k] += 1;
+                    }
+                }
+            }
+        }
+        let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(0);
+        corners[best].0.clone()
+    }
+}
+
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> PResult
+where
+    DB::ErrorType: 'static,
+{
+    let ((x0, x1), (y0, y1)) = p.ranges();
+    match (p.x_log, p.y_log) {
+        (true, true) => draw_in(area, p, (x0..x1).log_scale(), (y0..y1).log_scale()),
+        (true, false) => draw_in(area, p, (x0..x1).log_scale(), y0..y1),
+        (false, true) => draw_in(area, p, x0..x1, (y0..y1).log_scale()),
+        (false, false) => draw_in(area, p, x0..x1, y0..y1),
+    }
+}
+
+fn draw_in<DB, X, Y>(area: &DrawingArea<DB, Shift>, p: &Panel, xr: X, yr: Y) -> PResult
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+    X: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
+    Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
+    X::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
+    Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.title, (FONT_FAMILY, 20))
+        .margin(12)
+        .margin_right(24)
+        .x_label_area_size(52)
+        .y_label_area_size(78)
+        .build_cartesian_2d(xr, yr)?;
+    chart
+        .configure_mesh()
+        .x_desc(p.x_label.as_str())
+        .y_desc(p.y_label.as_str())
+        .x_label_formatter(&|v| fmt_num(*v))
+        .y_label_formatter(&|v| fmt_num(*v))
+        .x_labels(8)
+        .y_labels(8)
+        .label_style((FONT_FAMILY, 14))
+        .axis_desc_style((FONT_FAMILY, 16))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(RGBColor(245, 245, 245))
+        .draw()?;
+    let mut n_labels = 0;
+    for l in &p.layers {
+        match l {
+            Layer::Points { label, marker, pts } => {
+                if label.is_some() {
+                    n_labels += 1;
+                }
+                draw_markers(&mut chart, pts, *marker, label.as_deref())?;
+            }
+            Layer::Line {
+                label,
+                color,
+                width,
+                dashed,
+                pts,
+            } => {
+                let style = ShapeStyle::from(*color).stroke_width(*width);
+                let s = if *dashed {
+                    chart.draw_series(DashedLineSeries::new(pts.iter().copied(), 9, 6, style))?
+                } else {
+                    chart.draw_series(LineSeries::new(pts.iter().copied(), style))?
+                };
+                if let Some(label) = label {
+                    n_labels += 1;
+                    let d = *dashed;
+                    s.label(label.as_str()).legend(move |(x, y)| {
+                        let (a, b) = if d {
+                            (vec![(0, 0), (8, 0)], vec![(13, 0), (21, 0)])
+                        } else {
+                            (vec![(0, 0), (21, 0)], vec![(21, 0), (21, 0)])
+                        };
+                        EmptyElement::at((x, y))
+                            + PathElement::new(a, style)
+                            + PathElement::new(b, style)
+                    });
+                }
+            }
+            Layer::Bars { color, bars } => {
+                let style = ShapeStyle::from(*color).stroke_width(2);
+                chart.draw_series(
+                    bars.iter()
+                        .map(|&(x, lo, hi)| PathElement::new(vec![(x, lo), (x, hi)], style)),
+                )?;
+                for end in [1, 2] {
+                    chart.draw_series(bars.iter().map(|&b| {
+                        let y = if end == 1 { b.1 } else { b.2 };
+                        EmptyElement::at((b.0, y)) + PathElement::new(vec![(-5, 0), (5, 0)], style)
+                    }))?;
+                }
+            }
+        }
+    }
+    if n_labels > 0 {
+        chart
+            .configure_series_labels()
+            .position(p.legend_corner(n_labels))
+            .margin(10)
+            .legend_area_size(30)
+            .label_font((FONT_FAMILY, 14))
+            .background_style(WHITE.mix(0.88))
+            .border_style(RGBColor(160, 160, 160))
+            .draw()?;
+    }
+    Ok(())
+}
+
+fn render(out_dir: &Path, name: &str, panels: &[Panel]) -> Result<(PathBuf, PathBuf), ReportError> {
+    let size = (820 * panels.len() as u32, 620);
+    let png = out_dir.join(format!("{name}.png"));
+    let svg = out_dir.join(format!("{name}.svg"));
+    let plot = |e: PlotError| ReportError::Plot(format!("{name}: {}", e.0));
+    {
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        draw_all(&root, panels).map_err(plot)?;
+    }
+    {
+        let root = SVGBackend::new(&svg, size).into_drawing_area();
+        draw_all(&root, panels).map_err(plot)?;
+    }
+    Ok((png, svg))
+}
+
+fn draw_all<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel]) -> PResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let areas = root.split_evenly((1, panels.len().max(1)));
+    for (a, p) in areas.iter().zip(panels) {
+        draw_panel(a, p)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
+// The figures.
+
+/// Ribbons `(h/W, W)` in a fixed order, with their marker.
+struct Ribbons {
+    keys: Vec<(f64, f64)>,
+}
+
+impl Ribbons {
+    fn new(used: &[&SampleRecord]) -> Self {
+        let mut keys: Vec<(f64, f64)> = Vec::new();
+        for s in used {
+            if !keys.contains(&(s.h_over_w, s.width)) {
+                keys.push((s.h_over_w, s.width));
+            }
+        }
+        keys.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.total_cmp(&b.0)));
+        Ribbons { keys }
+    }
+
+    fn marker(&self, k: usize) -> Marker {
+        Marker {
+            shape: SHAPES[k % SHAPES.len()],
+            color: PALETTE[k % PALETTE.len()],
+            filled: true,
+            size: 4,
+        }
+    }
+
+    fn label(&self, k: usize) -> String {
+        let (h, w) = self.keys[k];
+        format!("h/W = {}, W = {} cm", fmt_num(h), fmt_num(w * 100.0))
+    }
+
+    /// One points layer per ribbon of `f(sample)` (skipping `None`).
+    fn layers(
+        &self,
+        used: &[&SampleRecord],
+        f: impl Fn(&SampleRecord) -> Option<(f64, f64)>,
+        labelled: bool,
+        keep: impl Fn(&SampleRecord) -> bool,
+    ) -> Vec<Layer> {
+        let mut out = Vec::new();
+        for k in 0..self.keys.len() {
+            let mut inc = Vec::new();
+            let mut exc = Vec::new();
+            for s in used
+                .iter()
+                .filter(|s| (s.h_over_w, s.width) == self.keys[k])
+            {
+                if let Some(p) = f(s) {
+                    if keep(s) {
+                        inc.push(p);
+                    } else {
+                        exc.push(p);
+                    }
+                }
+            }
+            let m = self.marker(k);
+            if !exc.is_empty() {
+                out.push(Layer::Points {
+                    label: None,
+                    marker: Marker {
+                        color: desaturate(m.color),
+                        ..m
+                    },
+                    pts: exc,
+                });
+            }
+            out.push(Layer::Points {
+                label: labelled.then(|| self.label(k)),
+                marker: m,
+                pts: inc,
+            });
+        }
+        out
+    }
+}
+
+fn pos(v: f64) -> Option<f64> {
+    (v.is_finite() && v > 0.0).then_some(v)
+}
+
+fn eps_of(s: &SampleRecord) -> f64 {
+    1.0 / s.inv_eps
+}
+
+fn fit_line(row: &ScanRow, x_lo: f64, x_hi: f64, label: String, color: RGBColor) -> Option<Layer> {
+    let (p, a) = (row.exponent?, row.prefactor?);
+    Some(Layer::Line {
+        label: Some(label),
+        color,
+        width: 2,
+        dashed: false,
+        pts: vec![(x_lo, a * x_lo.powf(p)), (x_hi, a * x_hi.powf(p))],
+    })
+}
+
+/// A line of slope `p` (log–log) through the centroid of `pts`.
+fn slope_line(pts: &[(f64, f64)], p: f64, label: String, color: RGBColor) -> Option<Layer> {
+    let pts: Vec<(f64, f64)> = pts
+        .iter()
+        .filter(|q| pos(q.0).is_some() && pos(q.1).is_some())
+        .map(|q| (q.0.ln(), q.1.ln()))
+        .collect();
+    if pts.is_empty() || !p.is_finite() {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|q| q.0).sum::<f64>() / n,
+        pts.iter().map(|q| q.1).sum::<f64>() / n,
+    );
+    let (lo, hi) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+            (a.min(q.0), b.max(q.0))
+        });
+    Some(Layer::Line {
+        label: Some(label),
+        color,
+        width: 2,
+        dashed: true,
+        pts: [lo, hi]
+            .iter()
+            .map(|&x| (x.exp(), (my + p * (x - mx)).exp()))
+            .collect(),
+    })
+}
+
+fn ci_text(r: &ScanRow) -> String {
+    match (r.exponent, r.interval()) {
+        (Some(e), Some((lo, hi))) => format!("{e:.3} [{lo:.3}, {hi:.3}]"),
+        (Some(e), None) => format!("{e:.3}"),
+        _ => "no fit".into(),
+    }
+}
+
+fn x_range(pts: &[(f64, f64)]) -> (f64, f64) {
+    pts.iter()
+        .filter(|p| p.0 > 0.0 && p.0.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        })
+}
+
+const EPS_LABEL: &str = "ε = (h/W)²/T (dimensionless)";
+const FIT_COLOR: RGBColor = RGBColor(0, 0, 0);
+const NT_COLOR: RGBColor = RGBColor(200, 30, 30);
+const ADJ_COLOR: RGBColor = RGBColor(110, 60, 170);
+
+/// Draw every figure into `out_dir`.
+pub fn write_figures(
+    inp: &FigureInput<'_>,
+    out_dir: &Path,
+) -> Result<Vec<FigureFile>, ReportError> {
+    ensure_font()?;
+    let used = inp.used;
+    let rib = Ribbons::new(used);
+    let scan = inp.scan;
+    let all = |_: &SampleRecord| true;
+    let mut figs = Vec::new();
+    let mut emit = |name: &str, title: &str, caption: String, panels: Vec<Panel>| {
+        let (png, svg) = render(out_dir, name, &panels)?;
+        figs.push(FigureFile {
+            name: name.into(),
+            title: title.into(),
+            caption,
+            png,
+            svg,
+        });
+        Ok::<(), ReportError>(())
+    };
+
+    // 1. alpha_c against T, alpha_0 = 24 line.
+    let mut p = Panel::new(
+        "Onset against tension (older normalisation)",
+        "T = F/(E h W) (dimensionless)",
+        "α_c (dimensionless)",
+        true,
+        false,
+    );
+    p.layers = rib.layers(used, |s| Some((pos(s.tension)?, s.alpha_c?)), true, all);
+    let (t_lo, t_hi) = range_of(p.xs(), true);
+    p.layers.push(Layer::Line {
+        label: Some(format!(
+            "α₀ = {} (helicoid centre turns compressive)",
+            fmt_num(inp.alpha_0)
+        )),
+        color: NT_COLOR,
+        width: 2,
+        dashed: true,
+        pts: vec![(t_lo, inp.alpha_0), (t_hi, inp.alpha_0)],
+    });
+    emit(
+        "alpha_c_vs_T",
+        "α_c against T",
+        "Critical confinement α_c = η²/T at the onset of longitudinal wrinkles against the \
+         tension T, one marker per ribbon (h/W, W). The dashed line is the thin-ribbon \
+         threshold α₀ = 24. Each ribbon lies on its own curve: T alone does not collapse the data."
+            .into(),
+        vec![p],
+    )?;
+
+    // 2. alpha_c - 24 against eps with the fit.
+    let row0 = |q| scan.row(q, 0);
+    let mut p = Panel::new(
+        "Onset above threshold against ε",
+        EPS_LABEL,
+        "α_c − 24 (dimensionless)",
+        true,
+        true,
+    );
+    let a0 = inp.alpha_0;
+    p.layers = rib.layers(
+        used,
+        |s| Some((eps_of(s), pos(s.alpha_c? - a0)?)),
+        true,
+        all,
+    );
+    let pts_a: Vec<(f64, f64)> = used
+        .iter()
+        .filter_map(|s| Some((eps_of(s), pos(s.alpha_c? - a0)?)))
+        .collect();
+    let (e_lo, e_hi) = x_range(&pts_a);
+    if let Some(r) = row0(Quantity::AlphaC) {
+        if let Some(l) = fit_line(r, e_lo, e_hi, format!("fit: γ = {}", ci_text(r)), FIT_COLOR) {
+            p.layers.push(l);
+        }
+    }
+    if let Some(l) = slope_line(&pts_a, NT_GAMMA, "NT: γ = 1/2".into(), NT_COLOR) {
+        p.layers.push(l);
+    }
+    emit(
+        "alpha_c_minus_24_vs_eps",
+        "α_c − 24 against ε",
+        format!(
+            "α_c − {} against the inverse bendability ε = (h/W)²/T (log–log), all longitudinal \
+             samples. Solid: least-squares power-law fit over all samples (exponent with its \
+             bootstrap 95 % interval). Dashed: the near-threshold slope 1/2 through the centroid \
+             of the points (in log–log). Samples with α_c ≤ 24 cannot be shown on a log axis.",
+            fmt_num(a0)
+        ),
+        vec![p],
+    )?;
+
+    // 3. lambda / sqrt(hW) against T.
+    let mut p = Panel::new(
+        "Wavelength against tension (older normalisation)",
+        "T = F/(E h W) (dimensionless)",
+        "λ/√(hW) (dimensionless)",
+        true,
+        true,
+    );
+    p.layers = rib.layers(
+        used,
+        |s| {
+            let lam = s.lambda_over_l? * s.length;
+            let h = s.h_over_w * s.width;
+            Some((pos(s.tension)?, pos(lam / (h * s.width).sqrt())?))
+        },
+        true,
+        all,
+    );
+    emit(
+        "lambda_over_sqrt_hw_vs_T",
+        "λ/√(hW) against T",
+        "Longitudinal wrinkle wavelength λ normalised by √(hW), the scale of the classical \
+         tension-field estimate, against the tension T (log–log), one marker per ribbon."
+            .into(),
+        vec![p],
+    )?;
+
+    // 4. lambda / L against eps with fit, NT and adjusted lines.
+    let mut p = Panel::new(
+        "Wavelength against ε",
+        EPS_LABEL,
+        "λ/L (dimensionless)",
+        true,
+        true,
+    );
+    p.layers = rib.layers(
+        used,
+        |s| Some((eps_of(s), pos(s.lambda_over_l?)?)),
+        true,
+        all,
+    );
+    let pts_l: Vec<(f64, f64)> = used
+        .iter()
+        .filter_map(|s| Some((eps_of(s), pos(s.lambda_over_l?)?)))
+        .collect();
+    let (e_lo, e_hi) = x_range(&pts_l);
+    if let Some(r) = row0(Quantity::Lambda) {
+        if let Some(l) = fit_line(r, e_lo, e_hi, format!("fit: δ = {}", ci_text(r)), FIT_COLOR) {
+            p.layers.push(l);
+        }
+    }
+    if let Some(l) = slope_line(&pts_l, NT_DELTA, "NT: δ = 1/4".into(), NT_COLOR) {
+        p.layers.push(l);
+    }
+    let gamma0 = row0(Quantity::AlphaC).and_then(|r| r.exponent);
+    if let Some(g) = gamma0 {
+        if let Some(l) = slope_line(
+            &pts_l,
+            g / 2.0,
+            format!("adjusted: δ = γ/2 = {:.3}", g / 2.0),
+            ADJ_COLOR,
+        ) {
+            p.layers.push(l);
+        }
+    }
+    emit(
+        "lambda_over_l_vs_eps",
+        "λ/L against ε",
+        "Wavelength over length against ε (log–log). Solid: power-law fit over all samples. \
+         Dashed red: near-threshold prediction δ = 1/4; dashed purple: the adjusted exponent \
+         δ = γ/2 with γ fitted from α_c − 24; both are drawn through the centroid of the points."
+            .into(),
+        vec![p],
+    )?;
+
+    // 5. sigma_c(0) against (W/h) T.
+    let mut p = Panel::new(
+        "Critical stress against (W/h)T (older normalisation)",
+        "(W/h) T (dimensionless)",
+        "−σ_c(0)/(E h) (dimensionless)",
+        true,
+        true,
+    );
+    p.layers = rib.layers(
+        used,
+        |s| {
+            Some((
+                pos(s.tension / s.h_over_w)?,
+                pos(-s.sigma_c_over_t? * s.tension)?,
+            ))
+        },
+        true,
+        all,
+    );
+    emit(
+        "sigma_c_vs_WhT",
+        "σ_c(0) against (W/h)T",
+        "Centreline longitudinal stress at onset, −σ_c(0) in units of E h (compressive, so \
+         plotted with a minus sign), against (W/h)T (log–log), one marker per ribbon. \
+         Non-compressive values cannot be shown on a log axis."
+            .into(),
+        vec![p],
+    )?;
+
+    // 6. -sigma_c(0)/T against eps.
+    let mut p = Panel::new(
+        "Critical stress against ε",
+        EPS_LABEL,
+        "−σ_c(0)/T (dimensionless)",
+        true,
+        true,
+    );
+    p.layers = rib.layers(
+        used,
+        |s| Some((eps_of(s), pos(-s.sigma_c_over_t?)?)),
+        true,
+        all,
+    );
+    let pts_s: Vec<(f64, f64)> = used
+        .iter()
+        .filter_map(|s| Some((eps_of(s), pos(-s.sigma_c_over_t?)?)))
+        .collect();
+    let (e_lo, e_hi) = x_range(&pts_s);
+    if let Some(r) = row0(Quantity::SigmaC) {
+        if let Some(l) = fit_line(
+            r,
+            e_lo,
+            e_hi,
+            format!("fit: γ′ = {}", ci_text(r)),
+            FIT_COLOR,
+        ) {
+            p.layers.push(l);
+        }
+    }
+    emit(
+        "sigma_c_over_t_vs_eps",
+        "−σ_c(0)/T against ε",
+        "Critical centreline stress over tension against ε (log–log), with the power-law fit \
+         over all samples."
+            .into(),
+        vec![p],
+    )?;
+
+    // 7. stress at the four confinements against eps.
+    let mut alphas: Vec<f64> = used
+        .iter()
+        .flat_map(|s| s.stress.iter().map(|p| p.alpha))
+        .filter(|a| a.is_finite())
+        .collect();
+    alphas.sort_by(|a, b| a.total_cmp(b));
+    alphas.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs().max(1.0));
+    let mut p = Panel::new(
+        "Centreline stress at the recorded confinements",
+        EPS_LABEL,
+        "σ_yy(0)/T (dimensionless)",
+        true,
+        false,
+    );
+    let many = alphas.len() > PALETTE.len();
+    for (k, &a) in alphas.iter().enumerate() {
+        let color = if many {
+            GREY
+        } else {
+            PALETTE[k % PALETTE.len()]
+        };
+        for buckled in [false, true] {
+            let pts: Vec<(f64, f64)> = used
+                .iter()
+                .flat_map(|s| {
+                    s.stress
+                        .iter()
+                        .filter(move |q| {
+                            q.buckled == buckled && (q.alpha - a).abs() <= 1e-9 * a.abs().max(1.0)
+                        })
+                        .map(move |q| (eps_of(s), q.sigma0_over_t))
+                })
+                .filter(|q| q.1.is_finite())
+                .collect();
+            p.layers.push(Layer::Points {
+                label: (buckled && !many).then(|| format!("α = {}", fmt_num(a))),
+                marker: Marker {
+                    shape: Shape::Circle,
+                    color,
+                    filled: buckled,
+                    size: 4,
+                },
+                pts,
+            });
+        }
+    }
+    for (filled, text) in [
+        (false, "open: before buckling"),
+        (true, "filled: after (residual)"),
+    ] {
+        p.layers.push(Layer::Points {
+            label: Some(text.into()),
+            marker: Marker {
+                shape: Shape::Circle,
+                color: GREY,
+                filled,
+                size: 4,
+            },
+            pts: vec![],
+        });
+    }
+    emit(
+        "stress_vs_eps",
+        "Stress at the four confinements against ε",
+        "Centreline longitudinal stress σ_yy(0)/T at each recorded confinement α (colour), \
+         against ε. Open markers: the ribbon had not buckled yet (helicoid value 1 − α/24); \
+         filled markers: after buckling, the residual stress. The residual-stress fit uses, for \
+         each sample, the buckled point at the largest α."
+            .into(),
+        vec![p],
+    )?;
+
+    // 8. gamma and delta against the lower bound.
+    let lbs = &scan.lower_bounds;
+    let first_pos = lbs.iter().copied().find(|&v| v > 0.0).unwrap_or(1.0);
+    let zero_at = first_pos / 1.6;
+    let xpos = |lb: f64| if lb > 0.0 { lb } else { zero_at };
+    let mut p = Panel::new(
+        "Exponents against the lower bound of 1/ε",
+        "(1/ε)_lb: fits use 1/ε > (1/ε)_lb (dimensionless)",
+        "exponent (dimensionless)",
+        true,
+        false,
+    );
+    for (q, color, shift, name) in [
+        (Quantity::AlphaC, PALETTE[0], 1.0, "γ (α_c − 24)"),
+        (Quantity::Lambda, PALETTE[5], 1.06, "δ (λ/L)"),
+    ] {
+        let rows = scan.rows_of(q);
+        let bars: Vec<(f64, f64, f64)> = rows
+            .iter()
+            .filter_map(|r| Some((xpos(r.lower_bound) * shift, r.ci95_low?, r.ci95_high?)))
+            .collect();
+        p.layers.push(Layer::Bars { color, bars });
+        p.layers.push(Layer::Points {
+            label: Some(format!("{name}, 95 % bootstrap interval")),
+            marker: Marker {
+                shape: if q == Quantity::AlphaC {
+                    Shape::Circle
+                } else {
+                    Shape::Square
+                },
+                color,
+                filled: true,
+                size: 4,
+            },
+            pts: rows
+                .iter()
+                .filter_map(|r| Some((xpos(r.lower_bound) * shift, r.exponent?)))
+                .collect(),
+        });
+    }
+    let x_hi = lbs.last().copied().unwrap_or(1.0).max(zero_at) * 1.08;
+    for (v, color, text) in [
+        (NT_GAMMA, PALETTE[0], "γ = 1/2 (NT)"),
+        (NT_DELTA, PALETTE[5], "δ = 1/4 (NT)"),
+    ] {
+        p.layers.push(Layer::Line {
+            label: Some(text.into()),
+            color,
+            width: 1,
+            dashed: true,
+            pts: vec![(zero_at / 1.05, v), (x_hi, v)],
+        });
+    }
+    // a sensible y range: the exponents and intervals of fits with enough points
+    let vals: Vec<f64> = scan
+        .rows
+        .iter()
+        .filter(|r| matches!(r.quantity, "alpha_c" | "lambda") && r.n >= 8)
+        .flat_map(|r| [r.exponent, r.ci95_low, r.ci95_high])
+        .flatten()
+        .chain([0.0, 0.6])
+        .collect();
+    let (ylo, yhi) = range_of(vals.into_iter(), false);
+    p.y_clip = Some((ylo.max(-1.0), yhi.min(2.5)));
+    if let Some(nt) = inp.nt_boundary {
+        let x = xpos(nt);
+        p.layers.push(Layer::Line {
+            label: Some(format!("nt_boundary = {}", fmt_num(nt))),
+            color: GREY,
+            width: 2,
+            dashed: false,
+            pts: vec![(x, ylo.max(-1.0)), (x, yhi.min(2.5))],
+        });
+    }
+    emit(
+        "exponents_vs_lower_bound",
+        "γ and δ against the lower bound (1/ε)_lb",
+        format!(
+            "Fitted exponents γ (α_c − 24 ~ ε^γ) and δ (λ/L ~ ε^δ) using only the samples with \
+             1/ε > (1/ε)_lb, with bootstrap 95 % intervals (δ drawn slightly to the right for \
+             legibility). Dashed: the near-threshold values 1/2 and 1/4. The lower bound 0 \
+             (all samples) is drawn at x = {}. The vertical line marks nt_boundary, if any. \
+             Intervals of fits with fewer than 8 points may run outside the frame.",
+            fmt_num(zero_at)
+        ),
+        vec![p],
+    )?;
+
+    // 9. the three thresholded fits.
+    let k = inp.threshold_index.min(lbs.len().saturating_sub(1));
+    let lb = lbs.get(k).copied().unwrap_or(0.0);
+    let keep = move |s: &SampleRecord| s.inv_eps > lb;
+    let mut panels = Vec::new();
+    type Getter = fn(&SampleRecord, f64) -> Option<f64>;
+    let specs: [(Quantity, &str, &str, Getter, &str); 3] = [
+        (
+            Quantity::AlphaC,
+            "α_c − 24 ~ ε^γ",
+            "α_c − 24 (dimensionless)",
+            |s, a0| pos(s.alpha_c? - a0),
+            "γ",
+        ),
+        (
+            Quantity::Lambda,
+            "λ/L ~ ε^δ",
+            "λ/L (dimensionless)",
+            |s, _| pos(s.lambda_over_l?),
+            "δ",
+        ),
+        (
+            Quantity::SigmaC,
+            "−σ_c(0)/T ~ ε^γ′",
+            "−σ_c(0)/T (dimensionless)",
+            |s, _| pos(-s.sigma_c_over_t?),
+            "γ′",
+        ),
+    ];
+    for (q, law, ylab, f, sym) in specs {
+        let mut p = Panel::new(
+            &format!("{law}, 1/ε > {}", fmt_num(lb)),
+            EPS_LABEL,
+            ylab,
+            true,
+            true,
+        );
+        p.layers = rib.layers(
+            used,
+            |s| Some((eps_of(s), f(s, a0)?)),
+            panels.is_empty(),
+            keep,
+        );
+        let inc: Vec<(f64, f64)> = used
+            .iter()
+            .filter(|s| keep(s))
+            .filter_map(|s| Some((eps_of(s), f(s, a0)?)))
+            .collect();
+        let (lo, hi) = x_range(&inc);
+        if let Some(r) = scan.row(q, k) {
+            if let Some(l) = fit_line(r, lo, hi, format!("fit: {sym} = {}", ci_text(r)), FIT_COLOR)
+            {
+                p.layers.push(l);
+            }
+        }
+        p.layers.push(Layer::Points {
+            label: Some(format!("excluded: 1/ε ≤ {}", fmt_num(lb))),
+            marker: Marker {
+                shape: Shape::Circle,
+                color: desaturate(GREY),
+                filled: true,
+                size: 4,
+            },
+            pts: vec![],
+        });
+        panels.push(p);
+    }
+    let why = match inp.nt_boundary {
+        Some(_) => "the near-threshold boundary nt_boundary".to_string(),
+        None => "the middle of the scan (nt_boundary is null)".to_string(),
+    };
+    emit(
+        "thresholded_fits",
+        "Thresholded fits",
+        format!(
+            "The fits of α_c − 24, λ/L and −σ_c(0)/T restricted to 1/ε > {} ({why}). Samples \
+             below the bound are drawn desaturated and do not enter the fit; the line spans the \
+             samples that do.",
+            fmt_num(lb)
+        ),
+        panels,
+    )?;
+
+    // threshold-free fit is reported in the tables; draw it with figure 2's data
+    if let Some(t) = inp.threshold {
+        let mut p = Panel::new(
+            "Onset with the threshold α₀ free",
+            EPS_LABEL,
+            "α_c (dimensionless)",
+            true,
+            false,
+        );
+        p.layers = rib.layers(used, |s| Some((eps_of(s), s.alpha_c?)), true, all);
+        let (lo, hi) = x_range(
+            &used
+                .iter()
+                .filter_map(|s| Some((eps_of(s), s.alpha_c?)))
+                .collect::<Vec<_>>(),
+        );
+        if lo < hi {
+            let n = 60;
+            let pts = (0..=n)
+                .map(|i| {
+                    let x = (lo.ln() + (hi / lo).ln() * i as f64 / n as f64).exp();
+                    (x, t.alpha_0 + t.amplitude * x.powf(t.gamma))
+                })
+                .collect();
+            p.layers.push(Layer::Line {
+                label: Some(format!("fit: α₀ = {:.2}, γ = {:.3}", t.alpha_0, t.gamma)),
+                color: FIT_COLOR,
+                width: 2,
+                dashed: false,
+                pts,
+            });
+            p.layers.push(Layer::Line {
+                label: Some(format!("α₀ = {}", fmt_num(a0))),
+                color: NT_COLOR,
+                width: 2,
+                dashed: true,
+                pts: vec![(lo, a0), (hi, a0)],
+            });
+        }
+        emit(
+            "alpha_c_threshold_free",
+            "α_c with the threshold free",
+            "α_c against ε (log ε, linear α_c) with the least-squares fit α_c = α₀ + A ε^γ, \
+             α₀ free; the dashed line is α₀ = 24."
+                .into(),
+            vec![p],
+        )?;
+    }
+    Ok(figs)
+}
