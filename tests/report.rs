@@ -90,7 +90,8 @@ fn report_on_a_synthetic_campaign() {
     }
     let gamma = rows[0]["exponent"].as_f64().unwrap();
     assert!((gamma - 0.5).abs() < 0.1, "{gamma}");
-    let a0 = v["alpha0_free"]["fit"]["alpha_0"].as_f64().unwrap();
+    let a0 = v["alpha0_free"][0]["fit"]["alpha_0"].as_f64().unwrap();
+    assert_eq!(v["alpha0_free"][0]["lower_bound"], 0.0);
     assert!((a0 - 24.0).abs() < 2.0, "{a0}");
     assert_eq!(v["bootstrap"]["resamples"], 500);
     assert!(v["nt_boundary"]["rule"]
@@ -163,8 +164,8 @@ fn degenerate_campaigns_give_null_fits_and_valid_json() {
         assert!(gamma0["ci95_low"].is_null());
         let note = gamma0["note"].as_str().unwrap();
         assert!(note.starts_with("no fit:"), "{name}: {note}");
-        assert!(v["alpha0_free"]["fit"].is_null());
-        assert!(v["alpha0_free"]["error"].is_string());
+        assert!(v["alpha0_free"][0]["fit"].is_null());
+        assert!(v["alpha0_free"][0]["error"].is_string());
         assert!(v["nt_boundary"]["value"].is_null());
         match name {
             "negative values" => {
@@ -220,10 +221,11 @@ fn bench_write_report_10000() {
     let s = write_report(&samples, dir.path(), &ReportOptions::default()).unwrap();
     let dt = t.elapsed().as_secs_f64();
     println!(
-        "write_report on {} samples, {} resamples: {dt:.2} s (fits {:.2} s, figures {:.2} s, html {:.2} s); {} rayon threads",
+        "write_report on {} samples, {} resamples: {dt:.2} s (scan {:.2} s, alpha_0-free fits {:.2} s, figures {:.2} s, html {:.2} s); {} rayon threads",
         s.n_samples,
         ReportOptions::default().bootstrap.resamples,
-        s.timings.fits,
+        s.timings.scan,
+        s.timings.threshold_fits,
         s.timings.figures,
         s.timings.html,
         rayon::current_num_threads()

@@ -16,10 +16,10 @@ use std::sync::OnceLock;
 use plotters::coord::CoordTranslate;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::fit::ThresholdFit;
 use super::scan::{Quantity, Scan, ScanRow, NT_DELTA, NT_GAMMA};
-use super::{ReportError, SampleRecord};
+use super::{ReportError, SampleRecord, ThresholdFree};
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 const FONT_FAMILY: &str = "sans-serif";
@@ -55,8 +55,8 @@ pub struct FigureInput<'a> {
     pub used: &'a [&'a SampleRecord],
     /// The lower-bound scan.
     pub scan: &'a Scan,
-    /// The fit with `alpha_0` free.
-    pub threshold: Option<&'a ThresholdFit>,
+    /// The fits with `alpha_0` free.
+    pub threshold: &'a [ThresholdFree],
     /// The near-threshold boundary.
     pub nt_boundary: Option<f64>,
     /// Index into `scan.lower_bounds` of the thresholded-fit figure.
@@ -135,6 +135,8 @@ enum Layer {
         dashed: bool,
         pts: Vec<(f64, f64)>,
     },
+    /// A note centred just above `at`.
+    Text { at: (f64, f64), text: String },
     /// Vertical error bars `(x, low, high)`.
     Bars {
         color: RGBColor,
@@ -327,6 +329,7 @@ impl Panel {
                         Box::new(pts.iter().map(|p| p.0))
                     }
                     Layer::Bars { bars, .. } => Box::new(bars.iter().map(|b| b.0)),
+                    Layer::Text { at, .. } => Box::new(std::iter::once(at.0)),
                 }
             })
     }
@@ -340,6 +343,7 @@ impl Panel {
                         Box::new(pts.iter().map(|p| p.1))
                     }
                     Layer::Bars { bars, .. } => Box::new(bars.iter().flat_map(|b| [b.1, b.2])),
+                    Layer::Text { at, .. } => Box::new(std::iter::once(at.1)),
                 }
             })
     }
@@ -389,6 +393,7 @@ impl Panel {
                     })
                     .collect(),
                 Layer::Bars { bars, .. } => bars.iter().map(|b| (b.0, 0.5 * (b.1 + b.2))).collect(),
+                Layer::Text { at, .. } => vec![*at],
             };
             for (x, y) in pts {
                 let (u, v) = (norm(x, x0, x1, self.x_log), norm(y, y0, y1, self.y_log));
@@ -482,6 +487,14 @@ where
                             + PathElement::new(b, style)
                     });
                 }
+            }
+            Layer::Text { at, text } => {
+                let style = TextStyle::from((FONT_FAMILY, 14).into_font())
+                    .color(&BLACK)
+                    .pos(Pos::new(HPos::Center, VPos::Bottom));
+                chart.draw_series(std::iter::once(
+                    EmptyElement::at(*at) + Text::new(text.clone(), (0, -6), style),
+                ))?;
             }
             Layer::Bars { color, bars } => {
                 let style = ShapeStyle::from(*color).stroke_width(2);
@@ -968,7 +981,7 @@ pub fn write_figures(
             p.layers.push(Layer::Points {
                 label: (buckled && !many).then(|| format!("α = {}", fmt_num(a))),
                 marker: Marker {
-                    shape: Shape::Circle,
+                    shape: SHAPES[k % SHAPES.len()],
                     color,
                     filled: buckled,
                     size: 4,
@@ -996,7 +1009,7 @@ pub fn write_figures(
         "stress_vs_eps",
         "Stress at the four confinements against ε",
         "Centreline longitudinal stress σ_yy(0)/T at each recorded confinement α (colour), \
-         against ε. Open markers: the ribbon had not buckled yet (helicoid value 1 − α/24); \
+         against ε, one colour and marker shape per confinement. Open markers: the ribbon had not buckled yet (helicoid value 1 − α/24); \
          filled markers: after buckling, the residual stress. The residual-stress fit uses, for \
          each sample, the buckled point at the largest α."
             .into(),
@@ -1051,7 +1064,7 @@ pub fn write_figures(
         p.layers.push(Layer::Line {
             label: Some(text.into()),
             color,
-            width: 1,
+            width: 2,
             dashed: true,
             pts: vec![(zero_at / 1.05, v), (x_hi, v)],
         });
@@ -1065,7 +1078,19 @@ pub fn write_figures(
         .flatten()
         .chain([0.0, 0.6])
         .collect();
-    let (ylo, yhi) = range_of(vals.into_iter(), false);
+    // label the lower bound 0 above its highest interval
+    let top0 = [Quantity::AlphaC, Quantity::Lambda]
+        .iter()
+        .filter_map(|&q| scan.row(q, 0))
+        .filter_map(|r| r.ci95_high.or(r.exponent))
+        .fold(f64::NEG_INFINITY, f64::max);
+    if top0.is_finite() {
+        p.layers.push(Layer::Text {
+            at: (zero_at * 1.03, top0),
+            text: "lb = 0".into(),
+        });
+    }
+    let (ylo, yhi) = range_of(vals.into_iter().chain([top0 + 0.05]), false);
     p.y_clip = Some((ylo.max(-1.0), yhi.min(2.5)));
     if let Some(nt) = inp.nt_boundary {
         let x = xpos(nt);
@@ -1175,7 +1200,12 @@ pub fn write_figures(
     )?;
 
     // threshold-free fit is reported in the tables; draw it with figure 2's data
-    if let Some(t) = inp.threshold {
+    let fits: Vec<(f64, &super::fit::ThresholdFit)> = inp
+        .threshold
+        .iter()
+        .filter_map(|t| Some((t.lower_bound, t.result.as_ref().ok()?)))
+        .collect();
+    if !fits.is_empty() {
         let mut p = Panel::new(
             "Onset with the threshold α₀ free",
             EPS_LABEL,
@@ -1191,20 +1221,29 @@ pub fn write_figures(
                 .collect::<Vec<_>>(),
         );
         if lo < hi {
-            let n = 60;
-            let pts = (0..=n)
-                .map(|i| {
-                    let x = (lo.ln() + (hi / lo).ln() * i as f64 / n as f64).exp();
-                    (x, t.alpha_0 + t.amplitude * x.powf(t.gamma))
-                })
-                .collect();
-            p.layers.push(Layer::Line {
-                label: Some(format!("fit: α₀ = {:.2}, γ = {:.3}", t.alpha_0, t.gamma)),
-                color: FIT_COLOR,
-                width: 2,
-                dashed: false,
-                pts,
-            });
+            for (k, (lb, t)) in fits.iter().enumerate() {
+                // each curve over the samples of its fit
+                let top = if *lb > 0.0 { hi.min(1.0 / lb) } else { hi };
+                let n = 60;
+                let pts = (0..=n)
+                    .map(|i| {
+                        let x = (lo.ln() + (top / lo).ln() * i as f64 / n as f64).exp();
+                        (x, t.alpha_0 + t.amplitude * x.powf(t.gamma))
+                    })
+                    .collect();
+                p.layers.push(Layer::Line {
+                    label: Some(format!(
+                        "1/ε > {}: α₀ = {:.2}, γ = {:.3}",
+                        fmt_num(*lb),
+                        t.alpha_0,
+                        t.gamma
+                    )),
+                    color: if k == 0 { FIT_COLOR } else { ADJ_COLOR },
+                    width: if k == 0 { 2 } else { 3 },
+                    dashed: false,
+                    pts,
+                });
+            }
             p.layers.push(Layer::Line {
                 label: Some(format!("α₀ = {}", fmt_num(a0))),
                 color: NT_COLOR,
@@ -1216,8 +1255,11 @@ pub fn write_figures(
         emit(
             "alpha_c_threshold_free",
             "α_c with the threshold free",
-            "α_c against ε (log ε, linear α_c) with the least-squares fit α_c = α₀ + A ε^γ, \
-             α₀ free; the dashed line is α₀ = 24."
+            "α_c against ε (log ε, linear α_c) with the least-squares fits α_c = α₀ + A ε^γ, \
+             α₀ free, over all samples and over the samples above the thresholded-fit bound \
+             (each curve spans the samples of its fit); the dashed line is α₀ = 24. An \
+             unweighted fit in α_c is dominated by the largest α_c, so the fit over all samples \
+             tests the threshold only if one law holds across the whole range."
                 .into(),
             vec![p],
         )?;

@@ -533,16 +533,93 @@ pub struct ThresholdFit {
 }
 
 /// Weighted data of the threshold fit.
-struct ThresholdData<'a> {
-    ln_eps: &'a [f64],
-    y: &'a [f64],
-    w: Option<&'a [f64]>,
+pub(crate) struct ThresholdData<'a> {
+    pub(crate) ln_eps: &'a [f64],
+    pub(crate) y: &'a [f64],
+    pub(crate) w: Option<&'a [f64]>,
 }
 
 impl ThresholdData<'_> {
+    /// The profile sum of squares `S(gamma)` (as in [`Self::profile`]) and
+    /// its first two derivatives in `gamma`, from one pass over the data.
+    pub(crate) fn profile_derivs(&self, gamma: f64) -> (f64, f64, f64) {
+        let mut a = [0.0f64; 12];
+        // s0 sz sy szz szy syy sz1 sz2 szz1 szz2 szy1 szy2
+        for (i, (&le, &y)) in self.ln_eps.iter().zip(self.y).enumerate() {
+            let w = self.w.map_or(1.0, |w| w[i]);
+            if w == 0.0 {
+                continue;
+            }
+            let z = (gamma * le).exp();
+            let (wz, wzz) = (w * z, w * z * z);
+            a[0] += w;
+            a[1] += wz;
+            a[2] += w * y;
+            a[3] += wzz;
+            a[4] += wz * y;
+            a[5] += w * y * y;
+            a[6] += wz * le;
+            a[7] += wz * le * le;
+            a[8] += 2.0 * wzz * le;
+            a[9] += 4.0 * wzz * le * le;
+            a[10] += wz * y * le;
+            a[11] += wz * y * le * le;
+        }
+        let [s0, sz, sy, szz, szy, syy, sz1, sz2, szz1, szz2, szy1, szy2] = a;
+        let vzz = szz - sz * sz / s0;
+        let vzz1 = szz1 - 2.0 * sz * sz1 / s0;
+        let vzz2 = szz2 - 2.0 * (sz1 * sz1 + sz * sz2) / s0;
+        let vzy = szy - sz * sy / s0;
+        let vzy1 = szy1 - sz1 * sy / s0;
+        let vzy2 = szy2 - sz2 * sy / s0;
+        let vyy = syy - sy * sy / s0;
+        let s = vyy - vzy * vzy / vzz;
+        let d1 = -2.0 * vzy * vzy1 / vzz + vzy * vzy * vzz1 / (vzz * vzz);
+        let d2 = -2.0 * (vzy1 * vzy1 + vzy * vzy2) / vzz
+            + 4.0 * vzy * vzy1 * vzz1 / (vzz * vzz)
+            + vzy * vzy * vzz2 / (vzz * vzz)
+            - 2.0 * vzy * vzy * vzz1 * vzz1 / (vzz * vzz * vzz);
+        (s, d1, d2)
+    }
+
+    /// Newton's method on the profile from `g0`, kept inside `[lo, hi]`;
+    /// `None` when it does not converge to a local minimum there (the
+    /// caller then falls back to Brent's method).
+    pub(crate) fn newton_gamma(&self, g0: f64, lo: f64, hi: f64) -> Option<f64> {
+        let mut g = g0;
+        let (mut s, mut d1, mut d2) = self.profile_derivs(g);
+        for _ in 0..30 {
+            if !(d2.is_finite() && d2 > 0.0 && d1.is_finite()) {
+                return None;
+            }
+            let step = -d1 / d2;
+            if step.abs() < 1e-8 {
+                return (g > lo && g < hi).then_some(g);
+            }
+            let mut t = 1.0;
+            let mut accepted = false;
+            for _ in 0..12 {
+                let gn = (g + t * step).clamp(lo, hi);
+                let (sn, d1n, d2n) = self.profile_derivs(gn);
+                // accept any step that does not raise S beyond rounding
+                if sn.is_finite() && sn <= s * (1.0 + 1e-12) {
+                    g = gn;
+                    (s, d1, d2) = (sn, d1n, d2n);
+                    accepted = true;
+                    break;
+                }
+                t *= 0.5;
+            }
+            if !accepted {
+                return None;
+            }
+        }
+        None
+    }
+
     /// For fixed `gamma`: weighted least squares of `y = a0 + A z`,
     /// `z = eps^gamma`. Returns `(ssr, a0, A)`.
-    fn profile(&self, gamma: f64) -> (f64, f64, f64) {
+    pub(crate) fn profile(&self, gamma: f64) -> (f64, f64, f64) {
         let (mut s0, mut sz, mut sy, mut szz, mut szy, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         for (i, (&le, &y)) in self.ln_eps.iter().zip(self.y).enumerate() {
             let w = self.w.map_or(1.0, |w| w[i]);
@@ -672,8 +749,10 @@ fn search_gamma(data: &ThresholdData<'_>, lo: f64, hi: f64) -> (f64, bool) {
 /// Standard errors come from the Gauss–Newton covariance
 /// `s^2 (J^T J)^-1` at the optimum; intervals of `alpha_0` and `gamma` from
 /// the Poisson bootstrap (each resample re-optimised with Brent in a bracket
-/// of +-8 standard errors around the full-data `gamma`, falling back to the
-/// full search when the optimum lands on the bracket).
+/// of +-8 standard errors around the full-data `gamma`: Newton's method on
+/// the profile with analytic derivatives from the full-data `gamma`, then
+/// Brent's method if Newton fails, then the full search when the optimum
+/// lands on the bracket).
 ///
 /// Needs at least 4 usable points (3 parameters). Points with `eps <= 0` or
 /// non-finite values are dropped and counted.
@@ -776,7 +855,10 @@ pub fn fit_threshold_power_law(
             if !distinct || total < 4.0 {
                 return None;
             }
-            let mut g = brent_min(|g| d.profile(g).0, blo, bhi, 1e-6);
+            let mut g = match d.newton_gamma(gamma, blo, bhi) {
+                Some(g) => g,
+                None => brent_min(|g| d.profile(g).0, blo, bhi, 1e-6),
+            };
             let edge = 1e-4 * (bhi - blo);
             if (g - blo < edge && blo > lo) || (bhi - g < edge && bhi < hi) {
                 g = search_gamma(&d, lo, hi).0;

@@ -8,9 +8,9 @@ use std::path::Path;
 use base64::Engine as _;
 
 use super::figures::FigureFile;
-use super::fit::{FitFailure, ThresholdFit, CI_LEVEL};
+use super::fit::CI_LEVEL;
 use super::scan::{Exclusion, Quantity, Scan, ScanRow, NT_RULE};
-use super::{ReportError, ReportOptions, RESIDUAL_STRESS_RULE};
+use super::{ReportError, ReportOptions, ThresholdFree, RESIDUAL_STRESS_RULE};
 
 /// Everything on the page.
 pub struct HtmlInput<'a> {
@@ -19,7 +19,7 @@ pub struct HtmlInput<'a> {
     pub n_used: usize,
     pub excluded: &'a [Exclusion],
     pub scan: &'a Scan,
-    pub threshold: &'a Result<ThresholdFit, FitFailure>,
+    pub threshold: &'a [ThresholdFree],
     pub nt_boundary: Option<f64>,
     pub figures: &'a [FigureFile],
 }
@@ -141,14 +141,16 @@ pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::Path
 
     // alpha_0 free
     h.push_str("<h2>Onset with the threshold α<sub>0</sub> free</h2>\n");
-    match inp.threshold {
-        Ok(t) => {
-            let ci = |c: Option<(f64, f64)>| {
-                c.map_or("null".to_string(), |(a, b)| format!("[{a:.4}, {b:.4}]"))
-            };
-            let _ = writeln!(
-                h,
-                "<p><code>α_c = α_0 + A ε^γ</code>, least squares in α<sub>c</sub> \
+    for tf in inp.threshold {
+        let _ = writeln!(h, "<h3>1/ε &gt; {}</h3>", num(Some(tf.lower_bound), 4));
+        match &tf.result {
+            Ok(t) => {
+                let ci = |c: Option<(f64, f64)>| {
+                    c.map_or("null".to_string(), |(a, b)| format!("[{a:.4}, {b:.4}]"))
+                };
+                let _ = writeln!(
+                    h,
+                    "<p><code>α_c = α_0 + A ε^γ</code>, least squares in α<sub>c</sub> \
                  (variable projection over γ), n = {}:</p><table>\
                  <tr><th>parameter</th><th>value</th><th>std. error</th><th>95 % interval</th></tr>\
                  <tr><td class=\"l\">α<sub>0</sub></td><td>{:.4}</td><td>{}</td><td>{}</td></tr>\
@@ -156,26 +158,27 @@ pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::Path
                  <tr><td class=\"l\">A</td><td>{:.4}</td><td></td><td></td></tr>\
                  </table><p>Residual std. of α<sub>c</sub>: {:.4}; smallest α<sub>c</sub>: {:.4}; \
                  {} of {} bootstrap resamples valid{}.</p>",
-                t.n,
-                t.alpha_0,
-                num(t.alpha_0_stderr, 4),
-                ci(t.alpha_0_ci95),
-                t.gamma,
-                num(t.gamma_stderr, 4),
-                ci(t.gamma_ci95),
-                t.amplitude,
-                t.residual_std,
-                t.min_alpha_c,
-                t.bootstrap.valid,
-                t.bootstrap.requested,
-                t.bootstrap
-                    .note
-                    .as_ref()
-                    .map_or(String::new(), |n| format!(" ({})", esc(n)))
-            );
-        }
-        Err(e) => {
-            let _ = writeln!(h, "<p class=\"rule\">No fit: {}.</p>", esc(&e.to_string()));
+                    t.n,
+                    t.alpha_0,
+                    num(t.alpha_0_stderr, 4),
+                    ci(t.alpha_0_ci95),
+                    t.gamma,
+                    num(t.gamma_stderr, 4),
+                    ci(t.gamma_ci95),
+                    t.amplitude,
+                    t.residual_std,
+                    t.min_alpha_c,
+                    t.bootstrap.valid,
+                    t.bootstrap.requested,
+                    t.bootstrap
+                        .note
+                        .as_ref()
+                        .map_or(String::new(), |n| format!(" ({})", esc(n)))
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(h, "<p class=\"rule\">No fit: {}.</p>", esc(&e.to_string()));
+            }
         }
     }
 

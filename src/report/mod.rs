@@ -134,7 +134,10 @@ impl ReportError {
 /// Wall time of the stages of [`write_report`], in seconds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Timings {
-    pub fits: f64,
+    /// The lower-bound scan (all four quantities, with bootstrap).
+    pub scan: f64,
+    /// The `alpha_0`-free fits (with bootstrap).
+    pub threshold_fits: f64,
     pub figures: f64,
     pub html: f64,
     pub total: f64,
@@ -157,7 +160,8 @@ pub struct ReportSummary {
     pub n_excluded: usize,
     /// The near-threshold boundary.
     pub nt_boundary: Option<f64>,
-    /// Fitted `alpha_0` of the threshold-free fit, if it succeeded.
+    /// Fitted `alpha_0` of the threshold-free fit over all samples, if it
+    /// succeeded.
     pub alpha_0_free: Option<f64>,
     /// Number of scan rows that are null.
     pub null_fits: usize,
@@ -175,8 +179,18 @@ struct BootstrapInfo {
     generator: &'static str,
 }
 
+/// The `alpha_0`-free fit on the samples with `1/eps > lower_bound`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThresholdFree {
+    /// Lower bound on `1/eps`.
+    pub lower_bound: f64,
+    /// The fit, or why there is none.
+    pub result: Result<ThresholdFit, FitFailure>,
+}
+
 #[derive(Serialize)]
 struct Alpha0Free<'a> {
+    lower_bound: f64,
     law: &'static str,
     fit: Option<&'a ThresholdFit>,
     error: Option<String>,
@@ -202,7 +216,7 @@ struct FitsJson<'a> {
     residual_stress_rule: &'static str,
     lower_bounds: &'a [f64],
     rows: &'a [ScanRow],
-    alpha0_free: Alpha0Free<'a>,
+    alpha0_free: Vec<Alpha0Free<'a>>,
     nt_boundary: NtBoundary,
     thresholded_figure_lower_bound: f64,
     figures: Vec<String>,
@@ -225,22 +239,44 @@ pub fn write_report(
     let (used, excluded) = partition(samples);
     let scan = run_scan(&used, opts);
     let nt = nt_boundary(&scan);
-    let (eps, alpha): (Vec<f64>, Vec<f64>) = used
-        .iter()
-        .filter_map(|s| Some((1.0 / s.inv_eps, s.alpha_c?)))
-        .unzip();
-    let threshold = fit_threshold_power_law(&eps, &alpha, &opts.bootstrap);
+    let t_scan = t0.elapsed().as_secs_f64();
     let threshold_index = match nt {
         Some(v) => scan.lower_bounds.iter().position(|&b| b == v).unwrap_or(0),
         None => scan.lower_bounds.len() / 2,
     };
+    let threshold_lb = scan
+        .lower_bounds
+        .get(threshold_index)
+        .copied()
+        .unwrap_or(0.0);
+    // alpha_0 free: over all samples, and over those above the thresholded
+    // figure's lower bound (nt_boundary when there is one), where the law is
+    // expected to hold near threshold.
+    let mut bounds = vec![0.0];
+    if threshold_lb > 0.0 {
+        bounds.push(threshold_lb);
+    }
+    let threshold_free: Vec<ThresholdFree> = bounds
+        .into_iter()
+        .map(|lb| {
+            let (eps, alpha): (Vec<f64>, Vec<f64>) = used
+                .iter()
+                .filter(|s| s.inv_eps > lb)
+                .filter_map(|s| Some((1.0 / s.inv_eps, s.alpha_c?)))
+                .unzip();
+            ThresholdFree {
+                lower_bound: lb,
+                result: fit_threshold_power_law(&eps, &alpha, &opts.bootstrap),
+            }
+        })
+        .collect();
     let t_fits = t0.elapsed().as_secs_f64();
 
     let figs = figures::write_figures(
         &figures::FigureInput {
             used: &used,
             scan: &scan,
-            threshold: threshold.as_ref().ok(),
+            threshold: &threshold_free,
             nt_boundary: nt,
             threshold_index,
             alpha_0: opts.alpha_0,
@@ -267,22 +303,22 @@ pub fn write_report(
         residual_stress_rule: RESIDUAL_STRESS_RULE,
         lower_bounds: &scan.lower_bounds,
         rows: &scan.rows,
-        alpha0_free: Alpha0Free {
-            law: "alpha_c = alpha_0 + A eps^gamma (least squares in alpha_c)",
-            fit: threshold.as_ref().ok(),
-            error: threshold.as_ref().err().map(|e| e.to_string()),
-        },
+        alpha0_free: threshold_free
+            .iter()
+            .map(|t| Alpha0Free {
+                lower_bound: t.lower_bound,
+                law: "alpha_c = alpha_0 + A eps^gamma (least squares in alpha_c, 1/eps > lower_bound)",
+                fit: t.result.as_ref().ok(),
+                error: t.result.as_ref().err().map(|e| e.to_string()),
+            })
+            .collect(),
         nt_boundary: NtBoundary {
             value: nt,
             rule: NT_RULE,
             gamma_nt: scan::NT_GAMMA,
             delta_nt: scan::NT_DELTA,
         },
-        thresholded_figure_lower_bound: scan
-            .lower_bounds
-            .get(threshold_index)
-            .copied()
-            .unwrap_or(0.0),
+        thresholded_figure_lower_bound: threshold_lb,
         figures: figs.iter().map(|f| f.name.clone()).collect(),
     };
     let fits_json = out_dir.join("fits.json");
@@ -296,7 +332,7 @@ pub fn write_report(
             n_used: used.len(),
             excluded: &excluded,
             scan: &scan,
-            threshold: &threshold,
+            threshold: &threshold_free,
             nt_boundary: nt,
             figures: &figs,
         },
@@ -310,11 +346,12 @@ pub fn write_report(
         n_longitudinal: used.len(),
         n_excluded: excluded.len(),
         nt_boundary: nt,
-        alpha_0_free: threshold.as_ref().ok().map(|t| t.alpha_0),
+        alpha_0_free: threshold_free[0].result.as_ref().ok().map(|t| t.alpha_0),
         null_fits: scan.rows.iter().filter(|r| r.exponent.is_none()).count(),
         figures: figs,
         timings: Timings {
-            fits: t_fits,
+            scan: t_scan,
+            threshold_fits: t_fits - t_scan,
             figures: t_figs - t_fits,
             html: total - t_figs,
             total,

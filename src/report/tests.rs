@@ -152,6 +152,30 @@ fn brent_finds_minimum() {
     assert!((x - 2.0).abs() < 1e-6);
 }
 
+#[test]
+fn profile_derivatives_and_newton() {
+    let (eps, a) = alpha_data(21, 80, 0.05);
+    let le: Vec<f64> = eps.iter().map(|e| e.ln()).collect();
+    let w: Vec<f64> = (0..le.len()).map(|i| (i % 3) as f64).collect();
+    let d = ThresholdData {
+        ln_eps: &le,
+        y: &a,
+        w: Some(&w),
+    };
+    for g in [0.3, 0.5, 0.9] {
+        let (s, d1, d2) = d.profile_derivs(g);
+        assert!((s - d.profile(g).0).abs() < 1e-8 * s.abs());
+        let h = 1e-4;
+        let fd1 = (d.profile(g + h).0 - d.profile(g - h).0) / (2.0 * h);
+        let fd2 = (d.profile(g + h).0 - 2.0 * s + d.profile(g - h).0) / (h * h);
+        assert!((d1 - fd1).abs() < 1e-5 * (1.0 + fd1.abs()), "{d1} {fd1}");
+        assert!((d2 - fd2).abs() < 1e-3 * (1.0 + fd2.abs()), "{d2} {fd2}");
+    }
+    let gn = d.newton_gamma(0.45, 0.1, 1.5).unwrap();
+    let gb = brent_min(|g| d.profile(g).0, 0.1, 1.5, 1e-9);
+    assert!((gn - gb).abs() < 1e-6, "{gn} {gb}");
+}
+
 fn alpha_data(seed: u64, n: usize, noise: f64) -> (Vec<f64>, Vec<f64>) {
     let laws = SyntheticLaws {
         rel_noise: noise,
