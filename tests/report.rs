@@ -193,17 +193,23 @@ fn degenerate_campaigns_give_null_fits_and_valid_json() {
 }
 
 /// Write the demo report of a synthetic campaign with a near-threshold
-/// crossover into `$RIBBON_REPORT_DEMO_DIR` (default: a temporary folder).
+/// crossover (or, with `RIBBON_REPORT_DEMO_PURE` set, pure power laws) into `$RIBBON_REPORT_DEMO_DIR` (default: a temporary folder).
 #[test]
 #[ignore]
 fn demo_report() {
-    let laws = SyntheticLaws {
-        shift: 0.5,
-        crossover_eps: 0.02,
-        tension_range: (1e-3, 0.5),
-        ..Default::default()
+    // RIBBON_REPORT_DEMO_PURE=1: 96 samples on pure power laws instead
+    let pure = std::env::var("RIBBON_REPORT_DEMO_PURE").is_ok();
+    let laws = if pure {
+        SyntheticLaws::default()
+    } else {
+        SyntheticLaws {
+            shift: 0.5,
+            crossover_eps: 0.02,
+            tension_range: (1e-3, 0.5),
+            ..Default::default()
+        }
     };
-    let samples = synthetic_campaign(1, 96 * 3, &laws);
+    let samples = synthetic_campaign(1, if pure { 96 } else { 96 * 3 }, &laws);
     let dir = std::env::var("RIBBON_REPORT_DEMO_DIR")
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|_| std::env::temp_dir().join("ribbon-report-demo"));

@@ -358,7 +358,7 @@ impl Panel {
     }
 
     /// The corner whose legend-sized box holds the fewest data points.
-    fn legend_corner(&self, n_entries: usize) -> SeriesLabelPosition {
+    fn legend_corner(&self, n_entries: usize, max_chars: usize) -> SeriesLabelPosition {
         let ((x0, x1), (y0, y1)) = self.ranges();
         let norm = |v: f64, lo: f64, hi: f64, log: bool| {
             if log {
@@ -367,8 +367,10 @@ impl Panel {
                 (v - lo) / (hi - lo)
             }
         };
-        let h = (0.07 * n_entries as f64 + 0.04).min(0.9);
-        let w = 0.45;
+        // legend size as a fraction of a ~700 x 500 px plotting area
+        // (18 px per entry, ~7.5 px per character plus the glyph)
+        let h = (0.036 * n_entries as f64 + 0.05).min(0.95);
+        let w = ((7.5 * max_chars as f64 + 55.0) / 700.0).min(0.95);
         let corners = [
             (SeriesLabelPosition::UpperLeft, 0.0, 1.0 - h),
             (SeriesLabelPosition::UpperRight, 1.0 - w, 1.0 - h),
@@ -376,31 +378,41 @@ impl Panel {
             (SeriesLabelPosition::LowerLeft, 0.0, 0.0),
         ];
         let mut counts = [0usize; 4];
+        let nx = |x: f64| norm(x, x0, x1, self.x_log);
+        let ny = |y: f64| norm(y, y0, y1, self.y_log);
+        // (u, v, weight) in the unit square of the frame
+        let mut marks: Vec<(f64, f64, usize)> = Vec::new();
+        let segment = |a: (f64, f64), b: (f64, f64), k: usize, w: usize, out: &mut Vec<_>| {
+            for i in 0..=k {
+                let t = i as f64 / k as f64;
+                out.push((a.0 * (1.0 - t) + b.0 * t, a.1 * (1.0 - t) + b.1 * t, w));
+            }
+        };
         for l in &self.layers {
-            let pts: Vec<(f64, f64)> = match l {
-                Layer::Points { pts, .. } => pts.clone(),
-                // lines count as a few points along their length
-                Layer::Line { pts, .. } => pts
-                    .windows(2)
-                    .flat_map(|p| {
-                        (0..=8).map(move |k| {
-                            let t = k as f64 / 8.0;
-                            (
-                                p[0].0 * (1.0 - t) + p[1].0 * t,
-                                p[0].1 * (1.0 - t) + p[1].1 * t,
-                            )
-                        })
-                    })
-                    .collect(),
-                Layer::Bars { bars, .. } => bars.iter().map(|b| (b.0, 0.5 * (b.1 + b.2))).collect(),
-                Layer::Text { at, .. } => vec![*at],
-            };
-            for (x, y) in pts {
-                let (u, v) = (norm(x, x0, x1, self.x_log), norm(y, y0, y1, self.y_log));
-                for (k, &(_, cx, cy)) in corners.iter().enumerate() {
-                    if u >= cx && u <= cx + w && v >= cy && v <= cy + h {
-                        counts[k] += 1;
+            match l {
+                Layer::Points { pts, .. } => {
+                    marks.extend(pts.iter().map(|&(x, y)| (nx(x), ny(y), 1)))
+                }
+                // lines weigh more than points: a legend must not hide them
+                Layer::Line { pts, .. } => {
+                    for w in pts.windows(2) {
+                        let a = (nx(w[0].0), ny(w[0].1));
+                        let b = (nx(w[1].0), ny(w[1].1));
+                        segment(a, b, 40, 3, &mut marks);
                     }
+                }
+                Layer::Bars { bars, .. } => {
+                    for &(x, lo, hi) in bars {
+                        segment((nx(x), ny(lo)), (nx(x), ny(hi)), 10, 1, &mut marks);
+                    }
+                }
+                Layer::Text { at, .. } => marks.push((nx(at.0), ny(at.1), 5)),
+            }
+        }
+        for (u, v, wt) in marks {
+            for (k, &(_, cx, cy)) in corners.iter().enumerate() {
+                if u >= cx && u <= cx + w && v >= cy && v <= cy + h {
+                    counts[k] += wt;
                 }
             }
         }
@@ -452,6 +464,16 @@ where
         .light_line_style(RGBColor(245, 245, 245))
         .draw()?;
     let mut n_labels = 0;
+    let max_chars = p
+        .layers
+        .iter()
+        .filter_map(|l| match l {
+            Layer::Points { label, .. } | Layer::Line { label, .. } => label.as_ref(),
+            _ => None,
+        })
+        .map(|l| l.chars().count())
+        .max()
+        .unwrap_or(0);
     for l in &p.layers {
         match l {
             Layer::Points { label, marker, pts } => {
@@ -514,7 +536,7 @@ where
     if n_labels > 0 {
         chart
             .configure_series_labels()
-            .position(p.legend_corner(n_labels))
+            .position(p.legend_corner(n_labels, max_chars))
             .margin(10)
             .legend_area_size(30)
             .label_font((FONT_FAMILY, 14))
@@ -1206,62 +1228,74 @@ pub fn write_figures(
         .filter_map(|t| Some((t.lower_bound, t.result.as_ref().ok()?)))
         .collect();
     if !fits.is_empty() {
-        let mut p = Panel::new(
-            "Onset with the threshold α₀ free",
-            EPS_LABEL,
-            "α_c (dimensionless)",
-            true,
-            false,
-        );
-        p.layers = rib.layers(used, |s| Some((eps_of(s), s.alpha_c?)), true, all);
-        let (lo, hi) = x_range(
-            &used
-                .iter()
-                .filter_map(|s| Some((eps_of(s), s.alpha_c?)))
-                .collect::<Vec<_>>(),
-        );
-        if lo < hi {
-            for (k, (lb, t)) in fits.iter().enumerate() {
-                // each curve over the samples of its fit
-                let top = if *lb > 0.0 { hi.min(1.0 / lb) } else { hi };
-                let n = 60;
-                let pts = (0..=n)
-                    .map(|i| {
-                        let x = (lo.ln() + (top / lo).ln() * i as f64 / n as f64).exp();
-                        (x, t.alpha_0 + t.amplitude * x.powf(t.gamma))
-                    })
-                    .collect();
-                p.layers.push(Layer::Line {
-                    label: Some(format!(
-                        "1/ε > {}: α₀ = {:.2}, γ = {:.3}",
-                        fmt_num(*lb),
-                        t.alpha_0,
-                        t.gamma
-                    )),
-                    color: if k == 0 { FIT_COLOR } else { ADJ_COLOR },
-                    width: if k == 0 { 2 } else { 3 },
-                    dashed: false,
-                    pts,
-                });
-            }
+        // One panel per fit: alpha_c against eps^gamma (gamma fitted), where
+        // the law is a straight line whose intercept at 0 is alpha_0.
+        let mut panels = Vec::new();
+        for (k, (lb, t)) in fits.iter().enumerate() {
+            let g = t.gamma;
+            let mut p = Panel::new(
+                &format!("1/ε > {}: α_c against ε^γ, γ = {:.3}", fmt_num(*lb), g),
+                &format!("ε^{g:.3} (dimensionless)"),
+                "α_c (dimensionless)",
+                false,
+                false,
+            );
+            let lbv = *lb;
+            p.layers = rib.layers(
+                &used
+                    .iter()
+                    .copied()
+                    .filter(|s| s.inv_eps > lbv)
+                    .collect::<Vec<_>>(),
+                |s| Some((eps_of(s).powf(g), s.alpha_c?)),
+                k == 0,
+                all,
+            );
+            let x_hi = p.xs().filter(|x| x.is_finite()).fold(0.0f64, f64::max);
+            p.layers.push(Layer::Line {
+                label: Some(format!("fit: α₀ + A ε^γ, α₀ = {:.3}", t.alpha_0)),
+                color: FIT_COLOR,
+                width: 2,
+                dashed: false,
+                pts: vec![(0.0, t.alpha_0), (x_hi, t.alpha_0 + t.amplitude * x_hi)],
+            });
             p.layers.push(Layer::Line {
                 label: Some(format!("α₀ = {}", fmt_num(a0))),
                 color: NT_COLOR,
                 width: 2,
                 dashed: true,
-                pts: vec![(lo, a0), (hi, a0)],
+                pts: vec![(0.0, a0), (x_hi, a0)],
             });
+            if let Some((lo, hi)) = t.alpha_0_ci95 {
+                p.layers.push(Layer::Bars {
+                    color: ADJ_COLOR,
+                    bars: vec![(0.0, lo, hi)],
+                });
+                p.layers.push(Layer::Points {
+                    label: Some(format!("α₀ with 95 % interval [{lo:.3}, {hi:.3}]")),
+                    marker: Marker {
+                        shape: Shape::Diamond,
+                        color: ADJ_COLOR,
+                        filled: true,
+                        size: 5,
+                    },
+                    pts: vec![(0.0, t.alpha_0)],
+                });
+            }
+            panels.push(p);
         }
         emit(
             "alpha_c_threshold_free",
             "α_c with the threshold free",
-            "α_c against ε (log ε, linear α_c) with the least-squares fits α_c = α₀ + A ε^γ, \
-             α₀ free, over all samples and over the samples above the thresholded-fit bound \
-             (each curve spans the samples of its fit); the dashed line is α₀ = 24. An \
-             unweighted fit in α_c is dominated by the largest α_c, so the fit over all samples \
-             tests the threshold only if one law holds across the whole range."
+            "The fit α_c = α₀ + A ε^γ with α₀ free (least squares in α_c), drawn against \
+             x = ε^γ with the fitted γ, where it is a straight line whose intercept at x = 0 is \
+             α₀ (purple: α₀ with its bootstrap 95 % interval; dashed red: α₀ = 24). One panel \
+             over all samples and, if the scan has one, one over the samples above the \
+             thresholded-fit bound. An unweighted fit in α_c is dominated by the largest α_c, \
+             so the fit over all samples tests the threshold only if one law holds across the \
+             whole range."
                 .into(),
-            vec![p],
+            panels,
         )?;
     }
     Ok(figs)

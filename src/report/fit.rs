@@ -59,7 +59,7 @@ impl Default for BootstrapOptions {
     fn default() -> Self {
         BootstrapOptions {
             resamples: DEFAULT_RESAMPLES,
-            seed: 0x5eed_0f2b_0b00,
+            seed: 2026,
         }
     }
 }

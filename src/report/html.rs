@@ -142,7 +142,7 @@ pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::Path
     // alpha_0 free
     h.push_str("<h2>Onset with the threshold α<sub>0</sub> free</h2>\n");
     for tf in inp.threshold {
-        let _ = writeln!(h, "<h3>1/ε &gt; {}</h3>", num(Some(tf.lower_bound), 4));
+        let _ = writeln!(h, "<h3>1/ε &gt; {}</h3>", tf.lower_bound);
         match &tf.result {
             Ok(t) => {
                 let ci = |c: Option<(f64, f64)>| {
