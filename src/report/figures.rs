@@ -286,6 +286,39 @@ fn fmt_num(v: f64) -> String {
     }
 }
 
+/// Tick values of a log axis on `[lo, hi]`: 1-2-3-…-9 within a decade, 1-2-5
+/// up to 2.5 decades, every decade up to 7, every other decade beyond, so
+/// that a short range still gets several labels.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    if !(lo > 0.0 && hi > lo && lo.is_finite() && hi.is_finite()) {
+        return vec![];
+    }
+    let decades = (hi / lo).log10();
+    let (mantissas, step): (&[f64], i32) = if decades < 1.0 {
+        (&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], 1)
+    } else if decades < 2.5 {
+        (&[1.0, 2.0, 5.0], 1)
+    } else if decades < 7.0 {
+        (&[1.0], 1)
+    } else {
+        (&[1.0], 2)
+    };
+    let e0 = lo.log10().floor() as i32;
+    let e1 = hi.log10().ceil() as i32;
+    let mut out = Vec::new();
+    let mut e = e0;
+    while e <= e1 {
+        for &m in mantissas {
+            let v = m * 10f64.powi(e);
+            if v >= lo * (1.0 - 1e-12) && v <= hi * (1.0 + 1e-12) {
+                out.push(v);
+            }
+        }
+        e += step;
+    }
+    out
+}
+
 fn range_of(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals {
@@ -426,10 +459,12 @@ where
     DB::ErrorType: 'static,
 {
     let ((x0, x1), (y0, y1)) = p.ranges();
+    let lx = || (x0..x1).log_scale().with_key_points(log_ticks(x0, x1));
+    let ly = || (y0..y1).log_scale().with_key_points(log_ticks(y0, y1));
     match (p.x_log, p.y_log) {
-        (true, true) => draw_in(area, p, (x0..x1).log_scale(), (y0..y1).log_scale()),
-        (true, false) => draw_in(area, p, (x0..x1).log_scale(), y0..y1),
-        (false, true) => draw_in(area, p, x0..x1, (y0..y1).log_scale()),
+        (true, true) => draw_in(area, p, lx(), ly()),
+        (true, false) => draw_in(area, p, lx(), y0..y1),
+        (false, true) => draw_in(area, p, x0..x1, ly()),
         (false, false) => draw_in(area, p, x0..x1, y0..y1),
     }
 }
@@ -443,6 +478,11 @@ where
     X::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
     Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
 {
+    // linear axes: a tick at rounding distance from 0 is 0
+    let ((x0, x1), (y0, y1)) = p.ranges();
+    let xspan = if p.x_log { 0.0 } else { x1 - x0 };
+    let yspan = if p.y_log { 0.0 } else { y1 - y0 };
+    let snap = |v: f64, span: f64| if v.abs() < 1e-9 * span { 0.0 } else { v };
     let mut chart = ChartBuilder::on(area)
         .caption(&p.title, (FONT_FAMILY, 20))
         .margin(12)
@@ -454,8 +494,8 @@ where
         .configure_mesh()
         .x_desc(p.x_label.as_str())
         .y_desc(p.y_label.as_str())
-        .x_label_formatter(&|v| fmt_num(*v))
-        .y_label_formatter(&|v| fmt_num(*v))
+        .x_label_formatter(&|v| fmt_num(snap(*v, xspan)))
+        .y_label_formatter(&|v| fmt_num(snap(*v, yspan)))
         .x_labels(8)
         .y_labels(8)
         .label_style((FONT_FAMILY, 14))
