@@ -66,26 +66,33 @@ fn bootstrap_is_reproducible_and_seeded() {
     assert_ne!(a.exponent_ci95, c.exponent_ci95);
 }
 
-/// Coverage of the bootstrap 95 % interval over 200 independent data sets.
+/// Coverage of the bootstrap 95 % interval over 200 independent data sets,
+/// at 40 points and at the 96 of the reference campaign.
 #[test]
 fn interval_coverage_over_many_seeds() {
-    let (mut covered, mut covered_se, trials) = (0, 0, 200);
-    for seed in 0..trials {
-        let (x, y) = power_data(1000 + seed, 40, 2.0, 0.5, 0.15);
-        let f = fit_power_law(&x, &y, &boot(1000, seed)).unwrap();
-        let (lo, hi) = f.exponent_ci95.unwrap();
-        if lo <= 0.5 && 0.5 <= hi {
-            covered += 1;
+    for n in [40, 96] {
+        let (mut covered, mut covered_se, trials) = (0, 0, 200);
+        for seed in 0..trials {
+            let (x, y) = power_data(1000 + seed, n, 2.0, 0.5, 0.15);
+            let f = fit_power_law(&x, &y, &boot(1000, seed)).unwrap();
+            let (lo, hi) = f.exponent_ci95.unwrap();
+            if lo <= 0.5 && 0.5 <= hi {
+                covered += 1;
+            }
+            // t quantile 0.975 for 38..94 degrees of freedom is 1.99..2.02
+            if (f.exponent - 0.5).abs() <= 2.0 * f.exponent_stderr {
+                covered_se += 1;
+            }
         }
-        if (f.exponent - 0.5).abs() <= 2.02 * f.exponent_stderr {
-            covered_se += 1;
-        }
+        let cov = covered as f64 / trials as f64;
+        let cov_se = covered_se as f64 / trials as f64;
+        println!("n = {n}: bootstrap coverage {cov:.3}, t-interval coverage {cov_se:.3}");
+        assert!((0.88..=0.99).contains(&cov), "n = {n}: coverage {cov}");
+        assert!(
+            (0.88..=0.99).contains(&cov_se),
+            "n = {n}: t coverage {cov_se}"
+        );
     }
-    let cov = covered as f64 / trials as f64;
-    let cov_se = covered_se as f64 / trials as f64;
-    println!("bootstrap coverage {cov:.3}, t-interval coverage {cov_se:.3}");
-    assert!((0.88..=0.99).contains(&cov), "coverage {cov}");
-    assert!((0.88..=0.99).contains(&cov_se), "t coverage {cov_se}");
 }
 
 #[test]
