@@ -619,21 +619,35 @@ where
 // ---------------------------------------------------------------------------
 // The figures.
 
-/// Ribbons `(h/W, W)` in a fixed order, with their marker.
+/// Ribbons `(h/W, W, L)` in a fixed order, with their marker. `L` is named
+/// in the legend only when the campaign has more than one length.
 struct Ribbons {
-    keys: Vec<(f64, f64)>,
+    keys: Vec<(f64, f64, f64)>,
+    several_lengths: bool,
+}
+
+fn ribbon_of(s: &SampleRecord) -> (f64, f64, f64) {
+    (s.h_over_w, s.width, s.length)
 }
 
 impl Ribbons {
     fn new(used: &[&SampleRecord]) -> Self {
-        let mut keys: Vec<(f64, f64)> = Vec::new();
+        let mut keys: Vec<(f64, f64, f64)> = Vec::new();
         for s in used {
-            if !keys.contains(&(s.h_over_w, s.width)) {
-                keys.push((s.h_over_w, s.width));
+            if !keys.contains(&ribbon_of(s)) {
+                keys.push(ribbon_of(s));
             }
         }
-        keys.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.total_cmp(&b.0)));
-        Ribbons { keys }
+        keys.sort_by(|a, b| {
+            b.1.total_cmp(&a.1)
+                .then(a.0.total_cmp(&b.0))
+                .then(a.2.total_cmp(&b.2))
+        });
+        let several_lengths = keys.iter().any(|k| k.2 != keys[0].2);
+        Ribbons {
+            keys,
+            several_lengths,
+        }
     }
 
     fn marker(&self, k: usize) -> Marker {
@@ -646,8 +660,12 @@ impl Ribbons {
     }
 
     fn label(&self, k: usize) -> String {
-        let (h, w) = self.keys[k];
-        format!("h/W = {}, W = {} cm", fmt_num(h), fmt_num(w * 100.0))
+        let (h, w, l) = self.keys[k];
+        let mut s = format!("h/W = {}, W = {} cm", fmt_num(h), fmt_num(w * 100.0));
+        if self.several_lengths {
+            s.push_str(&format!(", L = {} cm", fmt_num(l * 100.0)));
+        }
+        s
     }
 
     /// One points layer per ribbon of `f(sample)` (skipping `None`).
@@ -662,10 +680,7 @@ impl Ribbons {
         for k in 0..self.keys.len() {
             let mut inc = Vec::new();
             let mut exc = Vec::new();
-            for s in used
-                .iter()
-                .filter(|s| (s.h_over_w, s.width) == self.keys[k])
-            {
+            for s in used.iter().filter(|s| ribbon_of(s) == self.keys[k]) {
                 if let Some(p) = f(s) {
                     if keep(s) {
                         inc.push(p);
