@@ -12,6 +12,7 @@ pub mod experiment;
 pub mod mechanics;
 pub mod mesh;
 pub mod queue;
+pub mod report;
 pub mod solver;
 pub mod store;
 pub mod sweep;
