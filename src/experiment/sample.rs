@@ -113,6 +113,8 @@ const SWITCH_OFFSET: f64 = 0.01;
 const ON_HELICOID: f64 = 1e-3;
 /// Amplitude (multiples of the threshold) at which the wrinkled wavelength is read.
 const APPRECIABLE: f64 = 5.0;
+/// Newton iterations above which a wrinkled-branch step is retried with half the increment.
+const MAX_BRANCH_ITERATIONS: usize = 20;
 
 struct Runner<'a> {
     p: &'a SampleParams,
@@ -456,7 +458,7 @@ pub fn run_sample(
         .collect();
     stops.push(alpha_end);
     stops.sort_by(f64::total_cmp);
-    let mut step = p.alpha_step.min(0.05 * alpha_c).max(1e-3);
+    let mut step = p.alpha_step.min(0.02 * alpha_c).max(1e-3);
     let max_step = p.alpha_step;
     let mut all_stable = true;
     let mut amplitude_trace: Vec<(f64, f64)> = vec![
@@ -485,20 +487,29 @@ pub fn run_sample(
             reading = Some(x);
         }
     }
+    // Secant predictor: extrapolate the last two accepted states linearly in
+    // alpha (the wrinkle pattern moves smoothly along the branch; turning the
+    // cross-sections alone would shear it).
+    let mut previous: Option<(f64, Vec<f64>)> = None;
     while alpha < alpha_end - 1e-12 {
-        let next_stop = stops
-            .iter()
-            .copied()
-            .find(|&s| s > alpha + 1e-12)
-            .unwrap_or(alpha_end);
+        let next_stop = stops.iter().copied().find(|&s| s > alpha + 1e-12).unwrap_or(alpha_end);
         let target = (alpha + step).min(next_stop);
         let t0 = Instant::now();
-        let attempt = r.solve(target, &q_w);
+        let predicted: Vec<f64> = match &previous {
+            Some((a_prev, q_prev)) if alpha > *a_prev => {
+                let f = (target - alpha) / (alpha - a_prev);
+                q_w.iter().zip(q_prev).map(|(a, b)| a + f * (a - b)).collect()
+            }
+            _ => q_w.clone(),
+        };
+        // The predictor already carries the new twist: set it first so `solve` turns nothing.
+        let theta = r.theta(target);
+        let rotated_back = r.ribbon.rotate_by(&predicted, r.ribbon.theta - theta);
+        let attempt = r.solve(target, &rotated_back);
         let (qn, report) = match attempt {
-            Ok(x) if x.1.iterations <= 12 => x,
+            Ok(x) if x.1.iterations <= MAX_BRANCH_ITERATIONS => x,
             Ok(_) | Err(_) if step > 1e-3 * alpha_c => {
                 step *= 0.5;
-                // Restore the twist of the last accepted state.
                 let back = r.theta(alpha);
                 r.ribbon.set_twist(back);
                 continue;
@@ -511,11 +522,7 @@ pub fn run_sample(
         let rec = r.record(target, &qn, &report, Some(&eig), "wrinkled", t0);
         on_step(&rec);
         if p.stress_alphas.iter().any(|&s| (s - target).abs() < 1e-12) {
-            stress.push(StressPoint {
-                alpha: target,
-                sigma0_over_t: rec.sigma0_over_t,
-                buckled: true,
-            });
+            stress.push(StressPoint { alpha: target, sigma0_over_t: rec.sigma0_over_t, buckled: true });
         }
         amplitude_trace.push((target, rec.amplitude));
         if let Some(x) = read_observables(&mut r, &qn, target) {
@@ -524,10 +531,13 @@ pub fn run_sample(
                 reading = Some(x);
             }
         }
+        previous = Some((alpha, std::mem::replace(&mut q_w, qn)));
         alpha = target;
-        q_w = qn;
-        if report.iterations <= 5 {
-            step = (step * 1.5).min(max_step);
+        // Aim at about six Newton iterations per step.
+        if report.iterations <= 6 {
+            step = (step * 1.6).min(max_step);
+        } else if report.iterations > 10 {
+            step *= 0.7;
         }
     }
     stress.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
