@@ -6,7 +6,13 @@ use ribbon::experiment::SampleParams;
 
 #[test]
 fn coarse_reference_ribbon_onset_is_bracketed_above_24() {
-    let p = SampleParams { nodes: 1500, alpha_step: 4.0, stress_alphas: vec![20.0, 40.0], alpha_max: 60.0, ..Default::default() };
+    let p = SampleParams {
+        nodes: 1500,
+        alpha_step: 4.0,
+        stress_alphas: vec![20.0, 40.0],
+        alpha_max: 60.0,
+        ..Default::default()
+    };
     let mut steps = 0;
     let res = run_sample(&p, |_| steps += 1).unwrap();
     assert_eq!(steps, res.steps.len());
@@ -21,14 +27,34 @@ fn coarse_reference_ribbon_onset_is_bracketed_above_24() {
     assert!(first_unstable.alpha - alpha_c < 4.0 + 1e-9);
     // Stability is known at every step; the reported wrinkled states are stable and off the helicoid.
     assert!(res.steps.iter().all(|s| s.min_eigenvalue.is_some()));
-    let wrinkled: Vec<_> = res.steps.iter().filter(|s| s.branch == "wrinkled").collect();
+    let wrinkled: Vec<_> = res
+        .steps
+        .iter()
+        .filter(|s| s.branch == "wrinkled")
+        .collect();
     assert!(!wrinkled.is_empty());
-    assert!(wrinkled.iter().all(|s| s.stable == Some(true) && s.amplitude > 0.1));
+    assert!(wrinkled
+        .iter()
+        .all(|s| s.stable == Some(true) && s.amplitude > 0.1));
+    // The helicoid branch keeps its symmetry exactly: no symmetry-breaking deflection.
+    for s in res.steps.iter().filter(|s| s.branch != "wrinkled") {
+        assert!(
+            s.amplitude < 1e-6,
+            "step {} at alpha {}: amplitude {} h",
+            s.step,
+            s.alpha,
+            s.amplitude
+        );
+    }
     // Stress: one point below the onset on the helicoid, one above on the wrinkled branch.
     assert_eq!(res.stress.len(), 2);
     assert!(!res.stress[0].buckled && res.stress[1].buckled);
     // On the helicoid at alpha = 20 the centreline is still in tension: 1 - 20/24 = 1/6.
-    assert!((res.stress[0].sigma0_over_t - 1.0 / 6.0).abs() < 0.05, "{}", res.stress[0].sigma0_over_t);
+    assert!(
+        (res.stress[0].sigma0_over_t - 1.0 / 6.0).abs() < 0.05,
+        "{}",
+        res.stress[0].sigma0_over_t
+    );
     // At onset the centreline is compressed, more than the infinitely thin ribbon's zero.
     assert!(res.sigma_c_over_t.unwrap() < 0.0);
     // The amplitude criterion sees the wrinkles at or after the stability onset.

@@ -42,7 +42,8 @@ pub struct StepRecord {
     pub min_eigenvalue: Option<f64>,
     /// Whether the equilibrium is stable (Hessian positive definite), when checked.
     pub stable: Option<bool>,
-    /// Largest out-of-helicoid deflection over the middle half, in units of `h`.
+    /// Largest symmetry-breaking out-of-helicoid deflection over the middle
+    /// half (see `Ribbon::wrinkle_deflection`), in units of `h`.
     pub amplitude: f64,
     /// Which branch: `helicoid`, `onset` (refinement of the onset) or `wrinkled`.
     pub branch: &'static str,
@@ -225,7 +226,7 @@ pub fn run_twist(
             sigma0_over_t,
             min_eigenvalue: None,
             stable: None,
-            amplitude: super::wrinkles::amplitude(&ribbon.mesh, l, &ribbon.deflection(&q))
+            amplitude: super::wrinkles::amplitude(&ribbon.mesh, l, &ribbon.wrinkle_deflection(&q))
                 / p.h_over_w,
             branch: "helicoid",
             wall_s: t0.elapsed().as_secs_f64(),

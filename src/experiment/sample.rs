@@ -214,7 +214,7 @@ impl Runner<'_> {
             .sigma_yy
             .iter_mut()
             .for_each(|s| *s /= self.p.tension);
-        let w = self.ribbon.deflection(q);
+        let w = self.ribbon.wrinkle_deflection(q);
         let rec = StepRecord {
             step: self.steps.len(),
             eta: units::eta(self.ribbon.theta, 1.0, l),
@@ -416,7 +416,7 @@ pub fn run_sample(
         let start_state: Vec<f64> = q_c.iter().zip(&mode).map(|(a, v)| a + kick * v).collect();
         let (qn, report) = r.solve(alpha, &start_state)?;
         let eig = r.eigen(1e-6)?;
-        let amp = wrinkles::amplitude(&r.ribbon.mesh, l, &r.ribbon.deflection(&qn)) / h;
+        let amp = wrinkles::amplitude(&r.ribbon.mesh, l, &r.ribbon.wrinkle_deflection(&qn)) / h;
         if amp < ON_HELICOID {
             // Fell back onto the helicoid: push harder, a little further past the onset.
             kick *= 4.0;
@@ -470,7 +470,7 @@ pub fn run_sample(
     let read_observables =
         |r: &mut Runner, q: &[f64], alpha: f64| -> Option<(f64, f64, Option<f64>)> {
             let t = Instant::now();
-            let w = r.ribbon.deflection(q);
+            let w = r.ribbon.wrinkle_deflection(q);
             let lam = wrinkles::centreline_wavelength(&r.ribbon.mesh, l, &w);
             let rw = wrinkles::wrinkled_half_width(
                 &r.ribbon.mesh,
@@ -492,13 +492,20 @@ pub fn run_sample(
     // cross-sections alone would shear it).
     let mut previous: Option<(f64, Vec<f64>)> = None;
     while alpha < alpha_end - 1e-12 {
-        let next_stop = stops.iter().copied().find(|&s| s > alpha + 1e-12).unwrap_or(alpha_end);
+        let next_stop = stops
+            .iter()
+            .copied()
+            .find(|&s| s > alpha + 1e-12)
+            .unwrap_or(alpha_end);
         let target = (alpha + step).min(next_stop);
         let t0 = Instant::now();
         let predicted: Vec<f64> = match &previous {
             Some((a_prev, q_prev)) if alpha > *a_prev => {
                 let f = (target - alpha) / (alpha - a_prev);
-                q_w.iter().zip(q_prev).map(|(a, b)| a + f * (a - b)).collect()
+                q_w.iter()
+                    .zip(q_prev)
+                    .map(|(a, b)| a + f * (a - b))
+                    .collect()
             }
             _ => q_w.clone(),
         };
@@ -522,7 +529,11 @@ pub fn run_sample(
         let rec = r.record(target, &qn, &report, Some(&eig), "wrinkled", t0);
         on_step(&rec);
         if p.stress_alphas.iter().any(|&s| (s - target).abs() < 1e-12) {
-            stress.push(StressPoint { alpha: target, sigma0_over_t: rec.sigma0_over_t, buckled: true });
+            stress.push(StressPoint {
+                alpha: target,
+                sigma0_over_t: rec.sigma0_over_t,
+                buckled: true,
+            });
         }
         amplitude_trace.push((target, rec.amplitude));
         if let Some(x) = read_observables(&mut r, &qn, target) {

@@ -212,6 +212,8 @@ pub struct Ribbon {
     pub theta: f64,
     /// Elastic constants.
     pub elasticity: Elasticity,
+    /// Each node's mirror image under `x -> -x` (mirror-symmetric meshes).
+    pub mirror: Option<Vec<usize>>,
 }
 
 impl Ribbon {
@@ -219,6 +221,7 @@ impl Ribbon {
     pub fn new(mesh: Mesh, stretch: StretchModel, elasticity: Elasticity, tension: f64) -> Ribbon {
         let model = build(&mesh, stretch, &elasticity, Grip::Clamped, tension, false);
         let rod = model.n_unknowns - 1;
+        let mirror = mesh.mirror_map();
         Ribbon {
             mesh,
             model,
@@ -226,6 +229,7 @@ impl Ribbon {
             tension,
             theta: 0.0,
             elasticity,
+            mirror,
         }
     }
 
@@ -336,6 +340,22 @@ impl Ribbon {
                 -p.x * f.sin() + p.z * f.cos()
             })
             .collect()
+    }
+
+    /// The symmetry-breaking part of the deflection, `(w(x) + w(-x)) / 2`.
+    ///
+    /// The helicoid branch is invariant under `x -> -x` combined with a half
+    /// turn about the long axis, which maps a deflection `w(x)` to `-w(-x)`:
+    /// its deflection is odd in `x` (cross-sections bow slightly, by ~1 h on
+    /// coarse meshes). Longitudinal wrinkles are even. The even part is thus
+    /// exactly zero on the helicoid branch and measures the wrinkles alone.
+    /// Without a mirror map (non-mirrored meshes) the whole deflection is returned.
+    pub fn wrinkle_deflection(&self, q: &[f64]) -> Vec<f64> {
+        let w = self.deflection(q);
+        match &self.mirror {
+            Some(m) => (0..w.len()).map(|i| 0.5 * (w[i] + w[m[i]])).collect(),
+            None => w,
+        }
     }
 
     /// Normal component of a mode `v` (in unknowns) at the configuration `q`,
