@@ -13,6 +13,7 @@ pub mod mechanics;
 pub mod mesh;
 pub mod queue;
 pub mod report;
+pub mod runner;
 pub mod solver;
 pub mod store;
 pub mod sweep;

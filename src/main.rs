@@ -16,6 +16,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => cli::bench::run(a),
         Command::Plan(a) => ok(cli::plan::run(a)),
         Command::Enqueue(a) => ok(cli::enqueue::run(a)),
+        Command::Run(a) => cli::run::run(a),
         Command::Status(a) => ok(cli::status::run(a)),
         Command::Sql(a) => ok(cli::sql::run(a)),
     };

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod enqueue;
 pub mod plan;
+pub mod run;
 pub mod simulate;
 pub mod sql;
 pub mod status;
@@ -35,6 +36,8 @@ pub enum Command {
     Plan(plan::PlanArgs),
     /// Check a sweep and add its jobs to the database without running them.
     Enqueue(enqueue::EnqueueArgs),
+    /// Enqueue a sweep and run its jobs until none is left; run again to resume.
+    Run(run::RunArgs),
     /// Counts per state, running and failed jobs, throughput and ETA.
     Status(status::StatusArgs),
     /// Run one read-only SQL query on the database.

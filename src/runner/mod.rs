@@ -1,0 +1,730 @@
+//! The campaign runner: a pool of worker threads running samples, one writer
+//! thread owning the database connection, progress and signals.
+//!
+//! # Shape
+//!
+//! - **Workers** are plain `std::thread`s, one per `--workers`. A simulation
+//!   is pure, CPU-bound, single-threaded computation, so an async runtime
+//!   would only wrap it in `spawn_blocking`; plain threads plus channels are
+//!   the whole need. Each worker runs its samples inside its own one-thread
+//!   rayon pool, so the element assembly of two workers does not fight over
+//!   the cores.
+//! - **One writer thread** owns the only write connection. Workers send it
+//!   messages ([`Msg`]) over one channel: claim requests, finished steps
+//!   (with their stress profiles), completions, failures. The writer takes
+//!   whatever has arrived (up to [`MAX_BATCH`] messages), applies it in one
+//!   `BEGIN IMMEDIATE` transaction with the queue's fenced calls (each in its
+//!   own savepoint, so a [`QueueError::LeaseLost`] of one job rolls back that
+//!   one write only and leaves the other jobs alone), commits, and only then
+//!   answers the claims. It also renews every lease it handed out (heartbeat
+//!   every `lease / 6`, 10 s for the default 60 s lease): while this process
+//!   is alive its running jobs keep their leases; when it dies (SIGKILL,
+//!   power cut), the renewals stop and the leases expire, and the next
+//!   `ribbon run` reclaims the jobs (spending an attempt).
+//! - A job whose lease is lost (reclaimed by another process after an expiry)
+//!   is cancelled: its worker aborts at the next step and its further
+//!   messages are dropped.
+//!
+//! # Failures
+//!
+//! A simulation that returns `Err` is recorded with [`queue::fail`] and its
+//! message (which names the step, `alpha` and `eta` where Newton failed); a
+//! simulation that panics is caught (`catch_unwind`) and recorded the same
+//! way as `panic: MESSAGE`. The queue requeues a failed job while it has
+//! attempts left (then it is run again in this same run), else marks it
+//! `failed`. The other workers go on either way.
+//!
+//! # Resume
+//!
+//! This runner restarts an interrupted job **from zero** when it is
+//! reclaimed: [`queue::prepare_resume`] deletes the steps stored by the
+//! earlier attempt, and the new attempt rewrites them (the simulation is
+//! deterministic, so the result equals an uninterrupted run).
+//! Checkpoint-based resume (the `checkpoints` table) needs the simulation to
+//! expose and accept its solver state, which `experiment::sample` does not
+//! do yet; it is not implemented here.
+//!
+//! # Stopping
+//!
+//! When the stop flag is raised (Ctrl-C or SIGTERM, see `cli::run`), workers
+//! stop claiming and abort their sample at its next step; the writer applies
+//! what has arrived, then **gives back** the leases of the jobs still running
+//! ([`give_back`]: requeued at once, the interrupted attempt not counted
+//! against `max_attempts`), commits and returns. The simulation threads are
+//! not waited for.
+
+mod progress;
+
+use std::collections::HashMap;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::Arc;
+use std::thread;
+use std::time::{Duration, Instant};
+
+use rusqlite::{params, Connection};
+
+use progress::Progress;
+pub use progress::ProgressMode;
+
+use crate::experiment::protocol::{SampleError, StepRecord};
+use crate::experiment::sample::{run_sample, SampleResult};
+use crate::experiment::SampleParams;
+use crate::queue::{self, Lease, Provenance, QueueError};
+use crate::store::{self, JobState, ProfileRow, ResultRow, StepRow, StressPoint};
+
+/// Default lease of a claimed job.
+pub const DEFAULT_LEASE: Duration = Duration::from_secs(60);
+
+/// Most messages the writer applies in one transaction.
+pub const MAX_BATCH: usize = 1024;
+
+/// The simulation a worker runs: [`run_sample`] in production; tests may
+/// put a function that panics here.
+pub type Simulate =
+    fn(&SampleParams, &mut dyn FnMut(&StepRecord)) -> Result<SampleResult, SampleError>;
+
+/// [`run_sample`] as a [`Simulate`].
+pub fn simulate_sample(
+    p: &SampleParams,
+    on_step: &mut dyn FnMut(&StepRecord),
+) -> Result<SampleResult, SampleError> {
+    run_sample(p, on_step)
+}
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Worker threads (at least 1).
+    pub workers: usize,
+    /// Lease of a claimed job; renewed every `lease / 6`.
+    pub lease: Duration,
+    /// Progress display.
+    pub progress: ProgressMode,
+    /// The simulation.
+    pub simulate: Simulate,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            workers: default_workers(),
+            lease: DEFAULT_LEASE,
+            progress: ProgressMode::Quiet,
+            simulate: simulate_sample,
+        }
+    }
+}
+
+/// Available cores (1 if unknown).
+pub fn default_workers() -> usize {
+    thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct RunSummary {
+    /// Jobs completed by this run.
+    pub done: usize,
+    /// Jobs this run marked `failed` (attempts spent).
+    pub failed: usize,
+    /// Failed attempts that were requeued (attempts left).
+    pub retried: usize,
+    /// Jobs whose lease this run lost (reclaimed by another process).
+    pub lost: usize,
+    /// Running jobs given back to the queue on a stop.
+    pub given_back: usize,
+    /// Whether the run was stopped by the stop flag.
+    pub interrupted: bool,
+    /// Wall time of the run in seconds.
+    pub wall_s: f64,
+}
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The database failed (not a lost lease: those are per job).
+    #[error(transparent)]
+    Queue(#[from] QueueError),
+    /// A thread could not be started.
+    #[error("starting a thread: {0}")]
+    Spawn(std::io::Error),
+}
+
+impl From<rusqlite::Error> for RunError {
+    fn from(e: rusqlite::Error) -> Self {
+        RunError::Queue(e.into())
+    }
+}
+
+/// A message from a worker to the writer.
+enum Msg {
+    Claim {
+        worker: usize,
+        reply: Sender<Option<Claimed>>,
+    },
+    Step {
+        job_id: String,
+        token: String,
+        step: StepRow,
+        profile: Vec<ProfileRow>,
+    },
+    Complete {
+        job_id: String,
+        token: String,
+        result: Box<ResultRow>,
+        stress: Vec<StressPoint>,
+        line: String,
+    },
+    Fail {
+        job_id: String,
+        token: String,
+        reason: String,
+    },
+    Exit,
+}
+
+/// A claim handed to a worker: the lease and its cancel flag.
+struct Claimed {
+    lease: Lease,
+    cancel: Arc<AtomicBool>,
+}
+
+/// Panic payload a worker uses to abort a sample from its step callback.
+struct Cancelled;
+
+/// Map a step of the simulation onto its rows. `amplitude` is stored in
+/// units of `W` (the record has it in `h`), `contraction` is minus the
+/// record's end-to-end extension `u / L`. Profile bins without a value
+/// (NaN: no triangle in the bin on a coarse mesh) are left out.
+pub fn step_rows(p: &SampleParams, rec: &StepRecord) -> (StepRow, Vec<ProfileRow>) {
+    let step = rec.step as u32;
+    let row = StepRow {
+        step,
+        eta: rec.eta,
+        alpha: rec.alpha,
+        energy_stretch: rec.energy_stretch,
+        energy_bend: rec.energy_bend,
+        energy_total: rec.energy_total,
+        min_eigenvalue: rec.min_eigenvalue,
+        amplitude: Some(rec.amplitude * p.h_over_w),
+        contraction: Some(-rec.extension),
+        sigma0_over_t: Some(rec.sigma0_over_t),
+        newton_iterations: rec.newton_iterations as u32,
+        wall_s: rec.wall_s,
+    };
+    let profile = rec
+        .profile
+        .x
+        .iter()
+        .zip(&rec.profile.sigma_yy)
+        .enumerate()
+        .filter(|(_, (x, s))| x.is_finite() && s.is_finite())
+        .map(|(bin, (&x, &s))| ProfileRow {
+            step,
+            bin: bin as u32,
+            x_over_w: x,
+            sigma_yy_over_t: s,
+        })
+        .collect();
+    (row, profile)
+}
+
+/// Map a finished sample onto its result row and stress points.
+/// `result_json` is the whole [`SampleResult`] without its steps (they are
+/// in `samples`), plus `step_count`, the number of steps stored.
+pub fn result_rows(res: &SampleResult) -> (ResultRow, Vec<StressPoint>) {
+    let mut json = serde_json::to_value(res).unwrap_or(serde_json::Value::Null);
+    if let Some(obj) = json.as_object_mut() {
+        obj.remove("steps");
+        obj.insert("step_count".into(), res.steps.len().into());
+    }
+    let row = ResultRow {
+        inv_eps: res.inv_eps,
+        alpha_c: res.alpha_c,
+        alpha_c_amplitude: res.alpha_c_amplitude,
+        lambda_over_l: res.lambda_over_l,
+        lambda_over_l_onset: res.lambda_over_l_onset,
+        r_wr_over_w: res.r_wr_over_w,
+        sigma_c_over_t: res.sigma_c_over_t,
+        phase: res.phase.as_str().to_string(),
+        nodes: res.nodes,
+        solves: res.solves as u64,
+        wall_s: res.wall_s,
+        result_json: json.to_string(),
+    };
+    let stress = res
+        .stress
+        .iter()
+        .map(|s| StressPoint {
+            alpha: s.alpha,
+            sigma0_over_t: s.sigma0_over_t,
+            buckled: s.buckled,
+        })
+        .collect();
+    (row, stress)
+}
+
+/// Give a running job's lease back: the job is queued again at once and the
+/// interrupted attempt does not count against `max_attempts` (it is closed
+/// with outcome `failed`, error `interrupted: lease given back`). Fenced by
+/// the token like the queue's own writes; returns false (changing nothing)
+/// when the lease was no longer held.
+pub fn give_back(conn: &Connection, job_id: &str, token: &str) -> Result<bool, QueueError> {
+    let now = store::now();
+    let n = conn.execute(
+        "UPDATE jobs SET state = 'queued', attempts = max(attempts - 1, 0), lease_token = NULL,
+             lease_expires_at = NULL, last_error = 'interrupted (lease given back)',
+             updated_at = ?3
+          WHERE id = ?1 AND state = 'running' AND lease_token = ?2",
+        params![job_id, token, now],
+    )?;
+    if n == 1 {
+        conn.execute(
+            "UPDATE attempts SET ended_at = ?2, outcome = 'failed',
+                 error = 'interrupted: lease given back'
+              WHERE job_id = ?1 AND ended_at IS NULL",
+            params![job_id, now],
+        )?;
+    }
+    Ok(n == 1)
+}
+
+/// Jobs of a campaign that this run may still do (queued or running).
+fn open_jobs(conn: &Connection, campaign: &str) -> Result<u64, QueueError> {
+    let s = queue::status(conn, Some(campaign))?;
+    Ok(s.counts.queued + s.counts.running)
+}
+
+/// Run the campaign's claimable jobs until none is left (or `stop` is
+/// raised), on `opts.workers` threads, writing through `conn`. The
+/// campaign must already be enqueued.
+pub fn run(
+    conn: Connection,
+    campaign: &str,
+    opts: &RunOptions,
+    stop: Arc<AtomicBool>,
+) -> Result<RunSummary, RunError> {
+    let start = Instant::now();
+    let workers = opts.workers.max(1);
+    let todo = open_jobs(&conn, campaign)?;
+    let progress = Progress::new(opts.progress, workers, todo);
+    let (tx, rx) = mpsc::channel::<Msg>();
+    let mut handles = Vec::new();
+    for w in 0..workers {
+        let tx = tx.clone();
+        let stop = stop.clone();
+        let bar = progress.worker(w);
+        let simulate = opts.simulate;
+        let h = thread::Builder::new()
+            .name(format!("ribbon-worker-{w}"))
+            .spawn(move || worker(w, tx, stop, simulate, bar))
+            .map_err(RunError::Spawn)?;
+        handles.push(h);
+    }
+    drop(tx);
+    let mut writer = Writer {
+        conn,
+        campaign: campaign.to_string(),
+        prov: Provenance::current(),
+        lease: opts.lease,
+        active: HashMap::new(),
+        summary: RunSummary::default(),
+        progress,
+    };
+    let result = writer.serve(rx, workers, &stop);
+    if result.is_err() {
+        // Hand the running jobs back rather than leave them to expire.
+        stop.store(true, Ordering::SeqCst);
+        if writer.conn.is_autocommit() && writer.conn.execute_batch("BEGIN IMMEDIATE").is_ok() {
+            for (job_id, a) in writer.active.drain() {
+                a.cancel.store(true, Ordering::SeqCst);
+                let _ = give_back(&writer.conn, &job_id, &a.token);
+            }
+            let _ = writer.conn.execute_batch("COMMIT");
+        }
+    }
+    writer.progress.finish();
+    let mut summary = writer.summary;
+    summary.wall_s = start.elapsed().as_secs_f64();
+    result?;
+    if !summary.interrupted {
+        for h in handles {
+            let _ = h.join();
+        }
+    }
+    Ok(summary)
+}
+
+struct ActiveJob {
+    token: String,
+    worker: usize,
+    cancel: Arc<AtomicBool>,
+}
+
+struct Writer {
+    conn: Connection,
+    campaign: String,
+    prov: Provenance,
+    lease: Duration,
+    active: HashMap<String, ActiveJob>,
+    summary: RunSummary,
+    progress: Progress,
+}
+
+impl Writer {
+    fn serve(
+        &mut self,
+        rx: Receiver<Msg>,
+        workers: usize,
+        stop: &AtomicBool,
+    ) -> Result<(), RunError> {
+        let heartbeat = (self.lease / 6).max(Duration::from_millis(50));
+        let mut next_heartbeat = Instant::now() + heartbeat;
+        let mut exited = 0;
+        loop {
+            let wait = next_heartbeat
+                .saturating_duration_since(Instant::now())
+                .min(Duration::from_millis(100));
+            let mut batch = Vec::new();
+            match rx.recv_timeout(wait) {
+                Ok(m) => batch.push(m),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => exited = workers,
+            }
+            while batch.len() < MAX_BATCH {
+                match rx.try_recv() {
+                    Ok(m) => batch.push(m),
+                    Err(_) => break,
+                }
+            }
+            let stopping = stop.load(Ordering::SeqCst);
+            let beat = Instant::now() >= next_heartbeat;
+            if beat {
+                next_heartbeat = Instant::now() + heartbeat;
+            }
+            if !batch.is_empty() || beat || stopping {
+                exited += batch.iter().filter(|m| matches!(m, Msg::Exit)).count();
+                self.apply(batch, beat, stopping)?;
+            }
+            if stopping {
+                self.summary.interrupted = true;
+                return Ok(());
+            }
+            if exited >= workers {
+                return Ok(());
+            }
+        }
+    }
+
+    /// One transaction: the messages, then the heartbeats (if due), then,
+    /// when stopping, the give-backs. Claims are answered after the commit.
+    fn apply(&mut self, batch: Vec<Msg>, beat: bool, stopping: bool) -> Result<(), RunError> {
+        self.conn.execute_batch("BEGIN IMMEDIATE")?;
+        let mut replies = Vec::new();
+        let mut lines = Vec::new();
+        let mut finished = 0;
+        let mut outcome = Ok(());
+        for m in batch {
+            if let Err(e) = self.handle(m, stopping, &mut replies, &mut lines, &mut finished) {
+                outcome = Err(e);
+                break;
+            }
+        }
+        if outcome.is_ok() && beat {
+            outcome = self.heartbeats();
+        }
+        if outcome.is_ok() && stopping {
+            let active: Vec<(String, ActiveJob)> = self.active.drain().collect();
+            for (job_id, a) in active {
+                a.cancel.store(true, Ordering::SeqCst);
+                match give_back(&self.conn, &job_id, &a.token) {
+                    Ok(true) => self.summary.given_back += 1,
+                    Ok(false) => {}
+                    Err(e) => {
+                        outcome = Err(e.into());
+                        break;
+                    }
+                }
+            }
+        }
+        if let Err(e) = self.conn.execute_batch("COMMIT") {
+            let _ = self.conn.execute_batch("ROLLBACK");
+            return Err(e.into());
+        }
+        for (reply, claimed) in replies {
+            let _ = reply.send(claimed);
+        }
+        for line in lines {
+            self.progress.println(&line);
+        }
+        self.progress.inc(finished);
+        outcome
+    }
+
+    fn handle(
+        &mut self,
+        m: Msg,
+        stopping: bool,
+        replies: &mut Vec<(Sender<Option<Claimed>>, Option<Claimed>)>,
+        lines: &mut Vec<String>,
+        finished: &mut u64,
+    ) -> Result<(), RunError> {
+        match m {
+            Msg::Exit => {}
+            Msg::Claim { worker, reply } => {
+                if stopping {
+                    replies.push((reply, None));
+                    return Ok(());
+                }
+                let claimed =
+                    match queue::claim(&self.conn, Some(&self.campaign), &self.prov, self.lease)? {
+                        None => None,
+                        Some(lease) => {
+                            // Restart from zero: earlier steps are deleted and rewritten.
+                            queue::prepare_resume(&self.conn, &lease.job_id, &lease.token)?;
+                            let cancel = Arc::new(AtomicBool::new(false));
+                            self.active.insert(
+                                lease.job_id.clone(),
+                                ActiveJob {
+                                    token: lease.token.clone(),
+                                    worker,
+                                    cancel: cancel.clone(),
+                                },
+                            );
+                            Some(Claimed { lease, cancel })
+                        }
+                    };
+                replies.push((reply, claimed));
+            }
+            Msg::Step {
+                job_id,
+                token,
+                step,
+                profile,
+            } => {
+                if self.holds(&job_id, &token) {
+                    let r = queue::write_steps(
+                        &self.conn,
+                        &job_id,
+                        &token,
+                        std::slice::from_ref(&step),
+                        &profile,
+                    );
+                    self.fenced(&job_id, r)?;
+                }
+            }
+            Msg::Complete {
+                job_id,
+                token,
+                result,
+                stress,
+                line,
+            } => {
+                if self.holds(&job_id, &token) {
+                    let r = queue::complete(&self.conn, &job_id, &token, &result, &stress);
+                    if self.fenced(&job_id, r)?.is_some() {
+                        self.active.remove(&job_id);
+                        self.summary.done += 1;
+                        *finished += 1;
+                        lines.push(line);
+                    }
+                }
+            }
+            Msg::Fail {
+                job_id,
+                token,
+                reason,
+            } => {
+                if self.holds(&job_id, &token) {
+                    let r = queue::fail(&self.conn, &job_id, &token, &reason);
+                    if let Some(state) = self.fenced(&job_id, r)? {
+                        self.active.remove(&job_id);
+                        let short = short_id(&job_id);
+                        if state == JobState::Failed {
+                            self.summary.failed += 1;
+                            *finished += 1;
+                            lines.push(format!("failed {short}: {reason}"));
+                        } else {
+                            self.summary.retried += 1;
+                            lines.push(format!("retry  {short} (attempt failed: {reason})"));
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn holds(&self, job_id: &str, token: &str) -> bool {
+        self.active.get(job_id).is_some_and(|a| a.token == token)
+    }
+
+    /// A fenced write's outcome: a lost lease cancels that job only.
+    fn fenced<T>(&mut self, job_id: &str, r: Result<T, QueueError>) -> Result<Option<T>, RunError> {
+        match r {
+            Ok(v) => Ok(Some(v)),
+            Err(QueueError::LeaseLost { .. }) => {
+                self.lose(job_id);
+                Ok(None)
+            }
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    fn lose(&mut self, job_id: &str) {
+        if let Some(a) = self.active.remove(job_id) {
+            a.cancel.store(true, Ordering::SeqCst);
+            self.summary.lost += 1;
+            self.progress.println(&format!(
+                "lost   {} (worker {}): its lease was reclaimed elsewhere",
+                short_id(job_id),
+                a.worker + 1
+            ));
+        }
+    }
+
+    fn heartbeats(&mut self) -> Result<(), RunError> {
+        let jobs: Vec<(String, String)> = self
+            .active
+            .iter()
+            .map(|(j, a)| (j.clone(), a.token.clone()))
+            .collect();
+        for (job_id, token) in jobs {
+            let r = queue::heartbeat(&self.conn, &job_id, &token, self.lease);
+            self.fenced(&job_id, r)?;
+        }
+        Ok(())
+    }
+}
+
+/// The first 12 characters of a job id.
+pub fn short_id(job_id: &str) -> &str {
+    &job_id[..job_id.len().min(12)]
+}
+
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "(no message)".to_string()
+    }
+}
+
+fn worker(
+    w: usize,
+    tx: Sender<Msg>,
+    stop: Arc<AtomicBool>,
+    simulate: Simulate,
+    bar: progress::WorkerBar,
+) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .thread_name(move |_| format!("ribbon-worker-{w}-rayon"))
+        .build();
+    loop {
+        if stop.load(Ordering::SeqCst) {
+            break;
+        }
+        let (rtx, rrx) = mpsc::channel();
+        if tx
+            .send(Msg::Claim {
+                worker: w,
+                reply: rtx,
+            })
+            .is_err()
+        {
+            break;
+        }
+        let Ok(Some(claimed)) = rrx.recv() else {
+            break;
+        };
+        let msg = match &pool {
+            Ok(pool) => pool.install(|| run_job(&claimed, &tx, &stop, simulate, &bar)),
+            Err(_) => run_job(&claimed, &tx, &stop, simulate, &bar),
+        };
+        if let Some(m) = msg {
+            if tx.send(m).is_err() {
+                break;
+            }
+        }
+        bar.idle();
+    }
+    bar.done();
+    let _ = tx.send(Msg::Exit);
+}
+
+/// Run one claimed job; the message that ends it (none when cancelled).
+fn run_job(
+    claimed: &Claimed,
+    tx: &Sender<Msg>,
+    stop: &AtomicBool,
+    simulate: Simulate,
+    bar: &progress::WorkerBar,
+) -> Option<Msg> {
+    let lease = &claimed.lease;
+    let p = &lease.params;
+    let short = short_id(&lease.job_id);
+    bar.start(short);
+    let started = Instant::now();
+    let mut sent = 0usize;
+    let mut on_step = |rec: &StepRecord| {
+        if claimed.cancel.load(Ordering::SeqCst) || stop.load(Ordering::SeqCst) {
+            resume_unwind(Box::new(Cancelled));
+        }
+        let (step, profile) = step_rows(p, rec);
+        let _ = tx.send(Msg::Step {
+            job_id: lease.job_id.clone(),
+            token: lease.token.clone(),
+            step,
+            profile,
+        });
+        sent += 1;
+        bar.step(short, rec.step, rec.alpha, rec.branch);
+    };
+    let outcome = catch_unwind(AssertUnwindSafe(|| simulate(p, &mut on_step)));
+    let fail = |reason: String| Msg::Fail {
+        job_id: lease.job_id.clone(),
+        token: lease.token.clone(),
+        reason,
+    };
+    match outcome {
+        Ok(Ok(res)) => {
+            if res.steps.len() != sent {
+                return Some(fail(format!(
+                    "the simulation reported {} steps but called back {sent} times",
+                    res.steps.len()
+                )));
+            }
+            let (result, stress) = result_rows(&res);
+            let alpha_c = res
+                .alpha_c
+                .map_or_else(|| "none".to_string(), |a| format!("{a:.4}"));
+            let line = format!(
+                "done   {short} h/W={} T={} 1/eps={:.4}: alpha_c={alpha_c} phase={} ({} steps, {:.1} s)",
+                p.h_over_w,
+                p.tension,
+                res.inv_eps,
+                res.phase.as_str(),
+                res.steps.len(),
+                started.elapsed().as_secs_f64()
+            );
+            Some(Msg::Complete {
+                job_id: lease.job_id.clone(),
+                token: lease.token.clone(),
+                result: Box::new(result),
+                stress,
+                line,
+            })
+        }
+        Ok(Err(e)) => Some(fail(e.to_string())),
+        Err(payload) if payload.is::<Cancelled>() => None,
+        Err(payload) => Some(fail(format!("panic: {}", panic_message(&*payload)))),
+    }
+}
+
+#[cfg(test)]
+mod tests;
