@@ -1,0 +1,577 @@
+//! End-to-end tests of `ribbon run` on tiny real sweeps: completion, rerun,
+//! crash safety under SIGKILL, failing jobs, readers during a run.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rand::{Rng, SeedableRng};
+use rusqlite::Connection;
+
+fn ribbon() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ribbon"))
+}
+
+struct Out {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn run(args: &[&str], dir: &Path) -> Out {
+    let out = ribbon().args(args).current_dir(dir).output().unwrap();
+    Out {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8(out.stdout).unwrap(),
+        stderr: String::from_utf8(out.stderr).unwrap(),
+    }
+}
+
+/// Four quick jobs (no onset below alpha = 40 on these coarse meshes).
+const SMALL: &str = r#"campaign = "small"
+[fixed]
+nodes = 400
+alpha_max = 40
+alpha_step = 5
+stress_alphas = [30]
+[grid]
+h_over_w = { values = [0.01, 0.02] }
+width = 0.0254
+tension = { values = [0.004, 0.016] }
+"#;
+
+/// Like SMALL, plus a job whose first twist step is too large for Newton.
+const WITH_FAILURE: &str = r#"campaign = "fails"
+[fixed]
+nodes = 400
+alpha_max = 40
+alpha_step = 5
+stress_alphas = [30]
+[[ribbon]]
+h_over_w = 0.02
+width = 0.0254
+tension = { values = [0.004, 0.016] }
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.05
+alpha_step = 40
+"#;
+
+/// Slower jobs (about 5 s in all on 2 workers) so that kills land mid-job.
+const CRASH: &str = r#"campaign = "crash"
+[fixed]
+nodes = 800
+alpha_max = 40
+alpha_step = 2
+stress_alphas = [30]
+[grid]
+h_over_w = 0.02
+width = 0.0254
+tension = { values = [0.002, 0.003, 0.004, 0.005] }
+"#;
+
+fn write_sweep(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn db(path: &Path) -> Connection {
+    ribbon::store::open_read_only(path).unwrap()
+}
+
+fn count(conn: &Connection, sql: &str) -> i64 {
+    conn.query_row(sql, [], |r| r.get(0)).unwrap()
+}
+
+/// Every done job has one result, and its steps are exactly 0..n-1 with
+/// n = the result's `step_count`; no job has steps beyond its count.
+fn check_steps(conn: &Connection) {
+    let mut stmt = conn
+        .prepare(
+            "SELECT j.id, CAST(json_extract(r.result_json, '$.step_count') AS INTEGER),
+                    (SELECT count(*) FROM samples s WHERE s.job_id = j.id),
+                    (SELECT min(step) FROM samples s WHERE s.job_id = j.id),
+                    (SELECT max(step) FROM samples s WHERE s.job_id = j.id)
+               FROM jobs j JOIN results r ON r.job_id = j.id WHERE j.state = 'done'",
+        )
+        .unwrap();
+    let rows: Vec<(String, i64, i64, i64, i64)> = stmt
+        .query_map([], |r| {
+            Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))
+        })
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    assert!(!rows.is_empty());
+    for (id, n, rows, min, max) in rows {
+        assert!(n > 0, "{id}: no steps");
+        assert_eq!((rows, min, max), (n, 0, n - 1), "{id}: steps not 0..{n}");
+    }
+}
+
+/// The results that must not depend on how the run went, by job.
+type Key = (
+    Option<f64>,
+    Option<f64>,
+    Option<f64>,
+    Option<f64>,
+    Option<f64>,
+    String,
+    i64,
+    i64,
+);
+
+fn results(conn: &Connection) -> BTreeMap<String, Key> {
+    let mut stmt = conn
+        .prepare(
+            "SELECT job_id, alpha_c, alpha_c_amplitude, lambda_over_l, r_wr_over_w,
+                    sigma_c_over_t, phase, nodes, solves FROM results ORDER BY job_id",
+        )
+        .unwrap();
+    stmt.query_map([], |r| {
+        Ok((
+            r.get(0)?,
+            (
+                r.get(1)?,
+                r.get(2)?,
+                r.get(3)?,
+                r.get(4)?,
+                r.get(5)?,
+                r.get(6)?,
+                r.get(7)?,
+                r.get(8)?,
+            ),
+        ))
+    })
+    .unwrap()
+    .map(Result::unwrap)
+    .collect()
+}
+
+/// Every stored step's physics (not its wall time), by job and step.
+fn samples(conn: &Connection) -> Vec<(String, i64, f64, f64, f64, i64)> {
+    let mut stmt = conn
+        .prepare(
+            "SELECT job_id, step, alpha, energy_total, sigma0_over_t, newton_iterations
+               FROM samples ORDER BY job_id, step",
+        )
+        .unwrap();
+    stmt.query_map([], |r| {
+        Ok((
+            r.get(0)?,
+            r.get(1)?,
+            r.get(2)?,
+            r.get(3)?,
+            r.get(4)?,
+            r.get(5)?,
+        ))
+    })
+    .unwrap()
+    .map(Result::unwrap)
+    .collect()
+}
+
+#[test]
+fn a_run_finishes_every_job_and_a_rerun_adds_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(dir.path(), "small.toml", SMALL);
+    let sweep = sweep.to_str().unwrap();
+    let out = run(
+        &["run", sweep, "--db", "r.sqlite", "--workers", "2"],
+        dir.path(),
+    );
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("finished: 4 done, 0 failed"),
+        "{}",
+        out.stderr
+    );
+    // Not a terminal: one line per finished job.
+    assert_eq!(out.stderr.matches("\ndone   ").count(), 4, "{}", out.stderr);
+
+    let conn = db(&dir.path().join("r.sqlite"));
+    assert_eq!(
+        count(&conn, "SELECT count(*) FROM jobs WHERE state = 'done'"),
+        4
+    );
+    assert_eq!(count(&conn, "SELECT count(*) FROM results_view"), 4);
+    assert_eq!(
+        count(&conn, "SELECT count(DISTINCT job_id) FROM results_view"),
+        4
+    );
+    assert_eq!(
+        count(&conn, "SELECT count(*) FROM stress_points WHERE alpha = 30"),
+        4
+    );
+    assert!(count(&conn, "SELECT count(*) FROM profiles") > 0);
+    assert_eq!(
+        count(
+            &conn,
+            "SELECT count(*) FROM results WHERE json_extract(result_json, '$.steps') IS NOT NULL"
+        ),
+        0
+    );
+    assert_eq!(
+        count(
+            &conn,
+            "SELECT count(*) FROM results_view WHERE phase = 'stable'"
+        ),
+        4,
+        "no sample of this coarse sweep wrinkles below alpha = 40"
+    );
+    check_steps(&conn);
+    let before = (results(&conn), samples(&conn));
+    let attempts = count(&conn, "SELECT count(*) FROM attempts");
+    assert_eq!(attempts, 4);
+    drop(conn);
+
+    let t = Instant::now();
+    let again = run(&["run", sweep, "--db", "r.sqlite"], dir.path());
+    assert_eq!(again.code, 0, "{}", again.stderr);
+    assert!(again.stderr.contains("0 new"), "{}", again.stderr);
+    assert!(again.stderr.contains("0 to run"), "{}", again.stderr);
+    assert!(
+        again.stderr.contains("finished: 0 done, 0 failed"),
+        "{}",
+        again.stderr
+    );
+    assert!(t.elapsed() < Duration::from_secs(5));
+    let conn = db(&dir.path().join("r.sqlite"));
+    assert_eq!(count(&conn, "SELECT count(*) FROM attempts"), attempts);
+    assert_eq!((results(&conn), samples(&conn)), before);
+}
+
+#[test]
+fn a_failing_job_is_recorded_failed_while_the_others_finish() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(dir.path(), "fails.toml", WITH_FAILURE);
+    let sweep = sweep.to_str().unwrap();
+    let out = run(
+        &[
+            "run",
+            sweep,
+            "--db",
+            "f.sqlite",
+            "--workers",
+            "2",
+            "--max-attempts",
+            "2",
+        ],
+        dir.path(),
+    );
+    assert_eq!(
+        out.code, 1,
+        "failed jobs make the exit status 1: {}",
+        out.stderr
+    );
+    assert!(
+        out.stderr.contains("finished: 2 done, 1 failed"),
+        "{}",
+        out.stderr
+    );
+    assert!(
+        out.stderr.contains("retry  "),
+        "one retry first: {}",
+        out.stderr
+    );
+    let conn = db(&dir.path().join("f.sqlite"));
+    assert_eq!(
+        count(&conn, "SELECT count(*) FROM jobs WHERE state = 'done'"),
+        2
+    );
+    let (reason, tension, attempts): (String, f64, i64) = conn
+        .query_row(
+            "SELECT last_error, tension, attempts FROM jobs WHERE state = 'failed'",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+        )
+        .unwrap();
+    assert_eq!(tension, 0.05);
+    assert_eq!(attempts, 2);
+    assert!(
+        reason.contains("equilibrium failed at step 1") && reason.contains("alpha = "),
+        "{reason}"
+    );
+    assert_eq!(
+        count(
+            &conn,
+            "SELECT count(*) FROM attempts WHERE outcome = 'failed'"
+        ),
+        2
+    );
+    check_steps(&conn);
+    // `ribbon status` names the failure.
+    let st = run(&["status", "--db", "f.sqlite"], dir.path());
+    assert_eq!(st.code, 0, "{}", st.stderr);
+    assert!(
+        st.stdout.contains("equilibrium failed at step 1"),
+        "{}",
+        st.stdout
+    );
+    drop(conn);
+
+    // --retry-failed gives it a fresh budget; it fails again the same way.
+    let again = run(
+        &["run", sweep, "--db", "f.sqlite", "--retry-failed"],
+        dir.path(),
+    );
+    assert_eq!(again.code, 1, "{}", again.stderr);
+    assert!(
+        again.stderr.contains("1 failed requeued"),
+        "{}",
+        again.stderr
+    );
+    assert!(
+        again.stderr.contains("finished: 0 done, 1 failed"),
+        "{}",
+        again.stderr
+    );
+}
+
+/// Run `ribbon run` to the end, rerunning while a killed run's leases are
+/// still held; returns how many runs it took.
+fn run_to_end(sweep: &str, db: &str, dir: &Path) -> usize {
+    for i in 1..=60 {
+        let out = run(
+            &[
+                "run",
+                sweep,
+                "--db",
+                db,
+                "--workers",
+                "2",
+                "--max-attempts",
+                "50",
+                "--lease-seconds",
+                "1",
+            ],
+            dir,
+        );
+        assert_eq!(out.code, 0, "{}", out.stderr);
+        let conn = ribbon::store::open_read_only(&dir.join(db)).unwrap();
+        if count(&conn, "SELECT count(*) FROM jobs WHERE state != 'done'") == 0 {
+            return i;
+        }
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    panic!("the campaign did not finish");
+}
+
+#[test]
+fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(dir.path(), "crash.toml", CRASH);
+    let sweep = sweep.to_str().unwrap();
+
+    let t = Instant::now();
+    run_to_end(sweep, "ref.sqlite", dir.path());
+    let reference_s = t.elapsed().as_secs_f64();
+    let reference = db(&dir.path().join("ref.sqlite"));
+    let expected = (results(&reference), samples(&reference));
+    assert_eq!(expected.0.len(), 4);
+
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20261214);
+    let mut kills = 0;
+    for trial in 0..4 {
+        // Kill at a random moment of the first third of the run (a whole
+        // run takes `reference_s`), so that most kills land mid-job.
+        let mut child = ribbon()
+            .args([
+                "run",
+                sweep,
+                "--db",
+                "crash.sqlite",
+                "--workers",
+                "2",
+                "--max-attempts",
+                "50",
+                "--lease-seconds",
+                "1",
+            ])
+            .current_dir(dir.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let at = rng.random_range(0.05..(0.35 * reference_s).max(0.1));
+        std::thread::sleep(Duration::from_secs_f64(at));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+        // A killed run leaves no `done` job without its result or with gaps.
+        let conn = db(&dir.path().join("crash.sqlite"));
+        let done = count(&conn, "SELECT count(*) FROM jobs WHERE state = 'done'");
+        assert_eq!(
+            count(&conn, "SELECT count(*) FROM results"),
+            done,
+            "trial {trial}"
+        );
+        if done > 0 {
+            check_steps(&conn);
+        }
+        if done == 4 {
+            break;
+        }
+        // Sometimes resume right away (the killed leases are still held), sometimes later.
+        if rng.random_bool(0.5) {
+            std::thread::sleep(Duration::from_millis(1200));
+        }
+    }
+    eprintln!("{kills} of 4 kills landed mid-run (a whole run takes {reference_s:.1} s)");
+    assert!(kills >= 2, "only {kills} kills landed mid-run");
+    run_to_end(sweep, "crash.sqlite", dir.path());
+
+    let conn = db(&dir.path().join("crash.sqlite"));
+    assert_eq!(
+        count(&conn, "SELECT count(*) FROM jobs WHERE state = 'done'"),
+        4
+    );
+    assert_eq!(count(&conn, "SELECT count(*) FROM results"), 4);
+    assert_eq!(
+        count(
+            &conn,
+            "SELECT count(*) FROM attempts WHERE outcome = 'done'"
+        ),
+        4,
+        "every job done exactly once"
+    );
+    assert_eq!(
+        count(
+            &conn,
+            "SELECT count(*) FROM attempts WHERE ended_at IS NULL"
+        ),
+        0
+    );
+    assert_eq!(
+        count(
+            &conn,
+            "SELECT count(*) FROM (SELECT job_id, step FROM samples GROUP BY 1, 2 HAVING count(*) > 1)"
+        ),
+        0
+    );
+    check_steps(&conn);
+    assert_eq!((results(&conn), samples(&conn)), expected);
+    assert!(
+        count(&conn, "SELECT count(*) FROM attempts") > 4,
+        "no attempt was interrupted"
+    );
+}
+
+#[test]
+fn readers_polling_during_a_run_never_see_a_locked_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(dir.path(), "crash.toml", CRASH);
+    let sweep = sweep.to_str().unwrap();
+    let enq = run(&["enqueue", sweep, "--db", "p.sqlite"], dir.path());
+    assert_eq!(enq.code, 0, "{}", enq.stderr);
+    let mut child = ribbon()
+        .args(["run", sweep, "--db", "p.sqlite", "--workers", "2"])
+        .current_dir(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut polls = 0;
+    let mut seen_rows = Vec::new();
+    while child.try_wait().unwrap().is_none() {
+        let st = run(&["status", "--db", "p.sqlite", "--json"], dir.path());
+        assert_eq!(st.code, 0, "{}", st.stderr);
+        assert!(!st.stderr.contains("locked"), "{}", st.stderr);
+        serde_json::from_str::<serde_json::Value>(&st.stdout).unwrap();
+        let q = run(
+            &[
+                "sql",
+                "--db",
+                "p.sqlite",
+                "--format",
+                "csv",
+                "select count(*) from samples",
+            ],
+            dir.path(),
+        );
+        assert_eq!(q.code, 0, "{}", q.stderr);
+        assert!(!q.stderr.contains("locked"), "{}", q.stderr);
+        seen_rows.push(q.stdout.lines().nth(1).unwrap_or("").to_string());
+        polls += 1;
+    }
+    assert!(child.wait().unwrap().success());
+    assert!(polls >= 3, "only {polls} polls during the run");
+    let conn = db(&dir.path().join("p.sqlite"));
+    assert_eq!(
+        count(&conn, "SELECT count(*) FROM jobs WHERE state = 'done'"),
+        4
+    );
+    check_steps(&conn);
+    let distinct: std::collections::BTreeSet<_> = seen_rows.iter().collect();
+    assert!(
+        distinct.len() >= 2,
+        "readers saw the run progress: {seen_rows:?}"
+    );
+}
+
+#[test]
+fn sigint_and_sigterm_give_the_running_jobs_back_and_a_rerun_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(dir.path(), "crash.toml", CRASH);
+    let sweep = sweep.to_str().unwrap();
+    for signal in ["-INT", "-TERM"] {
+        let child = ribbon()
+            .args(["run", sweep, "--db", "s.sqlite", "--workers", "2"])
+            .current_dir(dir.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(1500));
+        let t = Instant::now();
+        let sent = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "took {:?}",
+            t.elapsed()
+        );
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(out.status.code(), Some(130), "{signal}: {stderr}");
+        assert!(stderr.contains("interrupted: "), "{stderr}");
+        assert!(stderr.contains("running jobs given back"), "{stderr}");
+        let conn = db(&dir.path().join("s.sqlite"));
+        assert_eq!(
+            count(&conn, "SELECT count(*) FROM jobs WHERE state = 'running'"),
+            0
+        );
+        assert_eq!(
+            count(
+                &conn,
+                "SELECT count(*) FROM jobs WHERE state = 'queued' AND attempts > 0"
+            ),
+            0,
+            "an interrupted attempt is not spent"
+        );
+    }
+    // Resumes at once (no lease to wait for) and finishes.
+    let out = run(&["run", sweep, "--db", "s.sqlite"], dir.path());
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let conn = db(&dir.path().join("s.sqlite"));
+    assert_eq!(
+        count(&conn, "SELECT count(*) FROM jobs WHERE state = 'done'"),
+        4
+    );
+    assert_eq!(
+        count(
+            &conn,
+            "SELECT count(*) FROM attempts WHERE outcome = 'done'"
+        ),
+        4
+    );
+    check_steps(&conn);
+}
