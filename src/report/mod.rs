@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 pub mod figures;
 pub mod fit;
 pub mod html;
+pub mod load;
 pub mod scan;
 pub mod synthetic;
 
