@@ -18,6 +18,7 @@ fn main() -> ExitCode {
         Command::Enqueue(a) => ok(cli::enqueue::run(a)),
         Command::Status(a) => ok(cli::status::run(a)),
         Command::Sql(a) => ok(cli::sql::run(a)),
+        Command::Report(a) => ok(cli::report::run(a)),
     };
     match result {
         Ok(code) => code,

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod enqueue;
 pub mod plan;
+pub mod report;
 pub mod simulate;
 pub mod sql;
 pub mod status;
@@ -39,6 +40,8 @@ pub enum Command {
     Status(status::StatusArgs),
     /// Run one read-only SQL query on the database.
     Sql(sql::SqlArgs),
+    /// Fit the scaling laws of the finished samples; write fits.json, figures and report.html.
+    Report(report::ReportArgs),
 }
 
 /// A command-line input that is refused: exit status 2, nothing touched.

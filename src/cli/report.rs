@@ -1,0 +1,234 @@
+//! `ribbon report`: read the finished samples of a database (or of one
+//! campaign) read-only, fit the scaling laws, write `fits.json`, the figures
+//! and `report.html` into one directory, and print a summary.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::{sig, table, DbArg, InputError};
+use crate::report::load::{load_samples_from, LoadError};
+use crate::report::{self, BootstrapOptions, ReportOptions, ReportSummary};
+use crate::store::StoreError;
+
+/// Arguments of `ribbon report`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub db: DbArg,
+    /// Directory the report is written into (created if needed).
+    #[arg(long, value_name = "DIR", default_value = "report")]
+    pub out: PathBuf,
+    /// Only this campaign's samples.
+    #[arg(long, value_name = "NAME")]
+    pub campaign: Option<String>,
+    /// Bootstrap resamples for the 95 % intervals (0: no intervals).
+    #[arg(long, value_name = "N", default_value_t = report::fit::DEFAULT_RESAMPLES)]
+    pub resamples: usize,
+    /// Seed of the bootstrap.
+    #[arg(long, value_name = "S", default_value_t = BootstrapOptions::default().seed)]
+    pub seed: u64,
+    /// Print a machine-readable JSON summary instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One fit at lower bound 0, as printed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitLine {
+    /// `alpha_c`, `lambda`, `sigma_c` or `sigma_res`.
+    pub quantity: String,
+    /// `gamma`, `delta`, ...
+    pub exponent_name: String,
+    /// Fitted exponent (null if degenerate).
+    pub exponent: Option<f64>,
+    /// Bootstrap 95 % interval.
+    pub ci95_low: Option<f64>,
+    pub ci95_high: Option<f64>,
+    /// Points in the fit.
+    pub n: u64,
+    /// `"ok"` or why the fit is null.
+    pub note: String,
+}
+
+/// What `ribbon report --json` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReportOutput {
+    /// The database read.
+    pub db: PathBuf,
+    /// The campaign, if one was chosen.
+    pub campaign: Option<String>,
+    /// The output directory.
+    pub out_dir: PathBuf,
+    /// Seconds spent reading the database.
+    pub load_s: f64,
+    /// The fits over all samples (lower bound 0).
+    pub fits: Vec<FitLine>,
+    /// Excluded samples per reason.
+    pub excluded_by_reason: BTreeMap<String, usize>,
+    /// A warning when nothing could be fitted (no samples, none longitudinal).
+    pub message: Option<String>,
+    /// What `write_report` returned.
+    pub summary: ReportSummary,
+}
+
+fn input_error(path: &Path, e: LoadError) -> anyhow::Error {
+    match e {
+        LoadError::Store(StoreError::Missing(_)) => anyhow::Error::new(InputError(format!(
+            "no database at {} (create one with `ribbon enqueue SWEEP`, or pass --db PATH)",
+            path.display()
+        ))),
+        LoadError::UnknownCampaign(_) => anyhow::Error::new(InputError(e.to_string())),
+        LoadError::Store(e) => e.into(),
+    }
+}
+
+/// The rows at lower bound 0 and the exclusion reasons, read back from the
+/// `fits.json` just written (the one source of the numbers).
+fn read_back(fits_json: &Path) -> anyhow::Result<(Vec<FitLine>, BTreeMap<String, usize>)> {
+    let text = std::fs::read_to_string(fits_json)?;
+    let v: serde_json::Value = serde_json::from_str(&text)?;
+    let f = |x: &serde_json::Value| x.as_f64();
+    let s = |x: &serde_json::Value| x.as_str().unwrap_or_default().to_string();
+    let fits = v["rows"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|r| r["lower_bound"].as_f64() == Some(0.0))
+        .map(|r| FitLine {
+            quantity: s(&r["quantity"]),
+            exponent_name: s(&r["exponent_name"]),
+            exponent: f(&r["exponent"]),
+            ci95_low: f(&r["ci95_low"]),
+            ci95_high: f(&r["ci95_high"]),
+            n: r["n"].as_u64().unwrap_or(0),
+            note: s(&r["note"]),
+        })
+        .collect();
+    let mut reasons = BTreeMap::new();
+    for e in v["excluded"].as_array().into_iter().flatten() {
+        *reasons.entry(s(&e["reason"])).or_insert(0) += 1;
+    }
+    Ok((fits, reasons))
+}
+
+/// The summary as text.
+pub fn render(o: &ReportOutput) -> String {
+    let s = &o.summary;
+    let mut out = format!("report of {}", o.db.display());
+    if let Some(c) = &o.campaign {
+        out.push_str(&format!(", campaign `{c}`"));
+    }
+    out.push_str(&format!(
+        "\nwritten to {}: {}, {}, {} figures (PNG and SVG)\n",
+        o.out_dir.display(),
+        s.report_html.display(),
+        s.fits_json.display(),
+        s.figures.len()
+    ));
+    out.push_str(&format!(
+        "samples: {} finished, {} in the longitudinal fits, {} excluded\n",
+        s.n_samples, s.n_longitudinal, s.n_excluded
+    ));
+    for (reason, n) in &o.excluded_by_reason {
+        out.push_str(&format!("  {n} excluded: {reason}\n"));
+    }
+    if let Some(m) = &o.message {
+        out.push_str(&format!("note: {m}\n"));
+    }
+    out.push_str("\nfits over all samples (1/eps > 0):\n");
+    let opt = |x: Option<f64>| x.map(|v| sig(v, 4)).unwrap_or_else(|| "null".into());
+    let rows: Vec<Vec<String>> = o
+        .fits
+        .iter()
+        .map(|f| {
+            vec![
+                f.quantity.clone(),
+                f.exponent_name.clone(),
+                opt(f.exponent),
+                match (f.ci95_low, f.ci95_high) {
+                    (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 4), sig(b, 4)),
+                    _ => "null".into(),
+                },
+                f.n.to_string(),
+                f.note.clone(),
+            ]
+        })
+        .collect();
+    out.push_str(&table(
+        &["quantity", "exponent", "value", "95% CI", "n", "note"],
+        &rows,
+        &[false, false, true, false, true, false],
+    ));
+    out.push_str(&format!(
+        "\nnt_boundary: {}\nalpha_0 (free fit, all samples): {}\n",
+        s.nt_boundary
+            .map(|v| format!("1/eps > {}", sig(v, 4)))
+            .unwrap_or_else(|| {
+                "null (no lower bound where gamma and delta agree with 1/2 and 1/4)".into()
+            }),
+        opt(s.alpha_0_free),
+    ));
+    out.push_str(&format!(
+        "time: load {:.2} s, report {:.2} s\n",
+        o.load_s, s.timings.total
+    ));
+    out
+}
+
+/// Run `ribbon report`.
+pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
+    let path = &args.db.db;
+    let t0 = Instant::now();
+    let samples =
+        load_samples_from(path, args.campaign.as_deref()).map_err(|e| input_error(path, e))?;
+    let load_s = t0.elapsed().as_secs_f64();
+    let title = match &args.campaign {
+        Some(c) => format!("ribbon report: campaign {c}"),
+        None => format!("ribbon report: {}", path.display()),
+    };
+    let opts = ReportOptions {
+        bootstrap: BootstrapOptions {
+            resamples: args.resamples,
+            seed: args.seed,
+        },
+        title,
+        ..Default::default()
+    };
+    let summary = report::write_report(&samples, &args.out, &opts)?;
+    let (fits, excluded_by_reason) = read_back(&summary.fits_json)?;
+    let what = match &args.campaign {
+        Some(c) => format!("campaign `{c}`"),
+        None => "the database".to_string(),
+    };
+    let message = if summary.n_samples == 0 {
+        Some(format!(
+            "{what} has no finished samples yet: every fit is null (run the jobs first)"
+        ))
+    } else if summary.n_longitudinal == 0 {
+        Some(format!(
+            "none of the {} finished samples of {what} is longitudinal: every fit is null",
+            summary.n_samples
+        ))
+    } else {
+        None
+    };
+    let output = ReportOutput {
+        db: path.clone(),
+        campaign: args.campaign.clone(),
+        out_dir: args.out.clone(),
+        load_s,
+        fits,
+        excluded_by_reason,
+        message,
+        summary,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&output)?);
+    } else {
+        print!("{}", render(&output));
+    }
+    Ok(())
+}
