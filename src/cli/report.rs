@@ -122,10 +122,8 @@ pub fn render(o: &ReportOutput) -> String {
         out.push_str(&format!(", campaign `{c}`"));
     }
     out.push_str(&format!(
-        "\nwritten to {}: {}, {}, {} figures (PNG and SVG)\n",
+        "\nwritten to {}: report.html, fits.json and {} figures (<name>.png, <name>.svg)\n",
         o.out_dir.display(),
-        s.report_html.display(),
-        s.fits_json.display(),
         s.figures.len()
     ));
     out.push_str(&format!(
