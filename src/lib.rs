@@ -9,6 +9,7 @@
 
 pub mod cli;
 pub mod experiment;
+pub mod lsa;
 pub mod mechanics;
 pub mod mesh;
 pub mod queue;
