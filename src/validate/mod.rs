@@ -43,7 +43,7 @@ pub fn run(name: &str, nodes: Option<usize>) -> Result<CheckReport, String> {
         "stretch" => stretch::run(nodes.unwrap_or(11250)),
         "bend" => bend::run(nodes.unwrap_or(11250)),
         "helicoid" => helicoid::run(nodes.unwrap_or(11250)),
-        "thin-limit" => thin_limit::run(nodes.unwrap_or(6000)),
+        "thin-limit" => thin_limit::run(nodes.unwrap_or(12000)),
         "convergence" => convergence::run(nodes.unwrap_or(3000)),
         other => Err(format!(
             "unknown check `{other}` (expected one of: {}, all)",
