@@ -221,6 +221,14 @@ const ROUNDOFF_DECREMENT: f64 = 1e-13;
 /// gradient is within this factor of its tolerance.
 const FLOOR_GRADIENT_FACTOR: f64 = 1e3;
 
+/// Below this relative size of the predicted decrease the energy cannot
+/// judge a step (its evaluation noise on `1e5` terms reaches a few `1e-14`
+/// of its magnitude): the full Newton step is then taken when it halves the
+/// gradient. Without this, thin ribbons on large meshes (h/W 0.0025, 17 000
+/// nodes, at a saddle past the onset) stagnated at `|g| ~ 5e-10`,
+/// backtracking on energy noise for 60 iterations (measured).
+const ENERGY_BLIND_DECREMENT: f64 = 1e-11;
+
 /// Counters of one minimisation, turned into its report when it stops.
 #[derive(Default)]
 struct Tally {
@@ -429,11 +437,23 @@ pub fn minimize(
             return tally.finish(Termination::Converged, gnorm, energy);
         }
 
-        // Backtracking line search on the energy.
+        // Backtracking line search on the energy; where the energy is blind,
+        // the gradient is the merit function.
         let t = Instant::now();
         let e0 = energy.total();
         let mut alpha = 1.0;
         let mut accepted = false;
+        if settings.line_search && -0.5 * slope <= ENERGY_BLIND_DECREMENT * magnitude {
+            for ((tq, qi), si) in ws.trial.iter_mut().zip(q.iter()).zip(&ws.step) {
+                *tq = qi + si;
+            }
+            let g_trial = inf_norm(&model.gradient(&ws.trial));
+            if g_trial <= 0.5 * gnorm {
+                tally.timings.line_search += t.elapsed().as_secs_f64();
+                q.copy_from_slice(&ws.trial);
+                continue;
+            }
+        }
         let tries = if settings.line_search {
             settings.max_backtracks
         } else {
