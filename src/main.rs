@@ -13,6 +13,7 @@ fn main() -> ExitCode {
     let result = match &args.command {
         Command::Simulate(a) => ok(cli::simulate::run(a)),
         Command::Validate(a) => cli::validate::run(a),
+        Command::Onset(a) => ok(cli::onset::run(a)),
         Command::Bench(a) => cli::bench::run(a),
         Command::Plan(a) => ok(cli::plan::run(a)),
         Command::Enqueue(a) => ok(cli::enqueue::run(a)),

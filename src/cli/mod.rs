@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod campaign;
 pub mod enqueue;
+pub mod onset;
 pub mod plan;
 pub mod report;
 pub mod run;
@@ -30,6 +31,8 @@ pub struct Cli {
 pub enum Command {
     /// Measure one sample: twist one ribbon at one tension through its wrinkling onset.
     Simulate(simulate::SimulateArgs),
+    /// The continuum onset of the infinite strip (linear stability, no mesh): alpha_c, wavelength, phase.
+    Onset(onset::OnsetArgs),
     /// Run named physics checks (derivatives, stretch, bend, helicoid, all).
     Validate(validate::ValidateArgs),
     /// Time the parts of the solver.
