@@ -105,3 +105,40 @@ fn bench_newton_prints_its_figures() {
         assert!(v[key].is_number(), "missing {key}");
     }
 }
+
+#[test]
+fn onset_scans_tensions_and_names_the_phase() {
+    let out = ribbon()
+        .args([
+            "onset",
+            "--h-over-w",
+            "0.005",
+            "--tension",
+            "0.002,0.01",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["phase"], "longitudinal");
+    let a = rows[0]["alpha_c"].as_f64().unwrap();
+    assert!(a > 30.0 && a < 40.0, "alpha_c {a}");
+    assert!((rows[0]["inv_eps"].as_f64().unwrap() - 80.0).abs() < 1e-9);
+    assert_eq!(rows[1]["phase"], "transverse");
+    let out = ribbon()
+        .args(["onset", "--tension", "0.002,1.5"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--tension"));
+    assert!(out.stdout.is_empty());
+}
