@@ -24,6 +24,7 @@ pub use rows::*;
 pub const MIGRATIONS: &[&str] = &[
     include_str!("../../migrations/0001_initial.sql"),
     include_str!("../../migrations/0002_interrupted_and_step_columns.sql"),
+    include_str!("../../migrations/0003_slurm_shards.sql"),
 ];
 
 /// Schema version this binary writes and reads.
