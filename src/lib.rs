@@ -14,6 +14,7 @@ pub mod mesh;
 pub mod queue;
 pub mod report;
 pub mod runner;
+pub mod slurm;
 pub mod solver;
 pub mod store;
 pub mod sweep;

@@ -20,6 +20,7 @@ fn main() -> ExitCode {
         Command::Status(a) => ok(cli::status::run(a)),
         Command::Sql(a) => ok(cli::sql::run(a)),
         Command::Report(a) => ok(cli::report::run(a)),
+        Command::Slurm(a) => cli::slurm::run(a),
     };
     match result {
         Ok(code) => code,

@@ -8,6 +8,7 @@ pub mod plan;
 pub mod report;
 pub mod run;
 pub mod simulate;
+pub mod slurm;
 pub mod sql;
 pub mod status;
 pub mod validate;
@@ -46,6 +47,8 @@ pub enum Command {
     Sql(sql::SqlArgs),
     /// Fit the scaling laws of the finished samples; write fits.json, figures and report.html.
     Report(report::ReportArgs),
+    /// Run a campaign as SLURM job arrays: submit, task, merge, status (one SQLite shard per task).
+    Slurm(slurm::SlurmArgs),
 }
 
 /// A command-line input that is refused: exit status 2, nothing touched.
