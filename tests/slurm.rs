@@ -79,7 +79,10 @@ fn rows(conn: &Connection, sql: &str) -> Vec<String> {
     let mut out: Vec<String> = stmt
         .query_map([], |r| {
             let cells: Vec<String> = (0..n)
-                .map(|i| format!("{:?}", r.get_ref(i).unwrap()))
+                .map(|i| match r.get_ref(i).unwrap() {
+                    rusqlite::types::ValueRef::Text(t) => String::from_utf8_lossy(t).into_owned(),
+                    v => format!("{v:?}"),
+                })
                 .collect();
             Ok(cells.join("|"))
         })
@@ -559,4 +562,124 @@ fn slurm_end_to_end() {
         3
     );
     log("merged database equals the local run");
+}
+
+/// Two good jobs and one whose first twist step is too large for Newton
+/// (as tests/runner.rs WITH_FAILURE).
+const WITH_FAILURE: &str = r#"campaign = "fails"
+[fixed]
+nodes = 400
+alpha_max = 40
+alpha_step = 5
+stress_alphas = [30]
+[[ribbon]]
+h_over_w = 0.02
+width = 0.0254
+tension = { values = [0.004, 0.016] }
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.05
+alpha_step = 40
+"#;
+
+#[test]
+fn merge_records_failed_jobs_and_keeps_done_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    write_sweep(p, "f.toml", WITH_FAILURE);
+    let out = run(
+        &[
+            "slurm",
+            "submit",
+            "f.toml",
+            "--db",
+            "c.sqlite",
+            "--dry-run",
+            "--max-array-size",
+            "5",
+            "--jobs-per-task",
+            "3",
+        ],
+        p,
+    );
+    ok(&out, "dry run");
+    let a = p.join("c.sqlite.slurm/sub-0001/array-0.json");
+    let task = ribbon()
+        .args([
+            "slurm",
+            "task",
+            "--assignment",
+            a.to_str().unwrap(),
+            "--task-index",
+            "0",
+            "--workers",
+            "2",
+        ])
+        .current_dir(p)
+        .env_remove("SLURM_ARRAY_JOB_ID")
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .output()
+        .unwrap();
+    assert_eq!(task.status.code(), Some(1), "a failed job: exit 1");
+    // A copy of the shard, to merge into a database where the jobs are
+    // already done.
+    let shard = p.join("c.sqlite.slurm/shards/task-s0001-0.sqlite");
+    std::fs::copy(&shard, p.join("copy.sqlite")).unwrap();
+
+    let out = run(&["slurm", "merge", "--db", "c.sqlite"], p);
+    ok(&out, "merge");
+    assert!(
+        out.stderr.contains("3 jobs, 2 newly done, 1 failed"),
+        "{}",
+        out.stderr
+    );
+    let db = p.join("c.sqlite");
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM jobs WHERE state = 'done'"),
+        2
+    );
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM jobs WHERE state = 'failed' AND last_error LIKE '%alpha%'"
+        ),
+        1
+    );
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM attempts WHERE outcome = 'failed'"
+        ),
+        1
+    );
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM attempts WHERE outcome = 'done'"),
+        2
+    );
+
+    // `ribbon run` of the sweep on a fresh database, then the same shard:
+    // the done jobs stay as the local run made them.
+    let out = run(&["run", "f.toml", "--db", "local.sqlite"], p);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    let before = snapshot(&p.join("local.sqlite"));
+    let attempts = count(&p.join("local.sqlite"), "SELECT count(*) FROM attempts");
+    let shards = p.join("local.sqlite.slurm/shards");
+    std::fs::create_dir_all(&shards).unwrap();
+    std::fs::rename(p.join("copy.sqlite"), shards.join("task-s0001-0.sqlite")).unwrap();
+    let out = run(&["slurm", "merge", "--db", "local.sqlite"], p);
+    ok(&out, "merge into a done database");
+    assert!(
+        out.stderr.contains("3 jobs, 0 newly done"),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(snapshot(&p.join("local.sqlite")), before);
+    // Only the failed job's shard attempt is added (it was failed locally too).
+    assert_eq!(
+        count(&p.join("local.sqlite"), "SELECT count(*) FROM attempts"),
+        attempts + 1
+    );
+    // And the merged database has the local run's results.
+    assert_same_results(&db, &p.join("local.sqlite"));
 }

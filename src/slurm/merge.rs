@@ -14,8 +14,9 @@
 //!   A job already done in the campaign is left as it is (the first result
 //!   wins: the job id keys the merge, results are a function of it);
 //! - the jobs `failed` in the shard (a simulation error, deterministic) and
-//!   `queued` or `failed` in the campaign are marked `failed` with the
-//!   shard's reason (`ribbon slurm submit --retry-failed` requeues them);
+//!   `queued` or `failed` in the campaign get the steps they stored before
+//!   failing and their attempts, and are marked `failed` with the shard's
+//!   reason (`ribbon slurm submit --retry-failed` requeues them);
 //! - the jobs neither done nor failed in the shard (the task was stopped)
 //!   stay as they are, queued, for `--resubmit-failed`;
 //! - one `shards` row (file, hash, size, SLURM job/array ids from the
@@ -101,6 +102,7 @@ pub fn file_digest(path: &Path) -> std::io::Result<(String, u64)> {
 pub fn merge(db: &Path, mut on_shard: impl FnMut(&ShardMerge)) -> anyhow::Result<MergeReport> {
     let dir = CampaignDir::of_db(db);
     let conn = store::open(db)?;
+    tune_for_merge(&conn)?;
     let mut report = MergeReport::default();
     let shards = dir.shards();
     let Ok(entries) = std::fs::read_dir(&shards) else {
@@ -138,6 +140,22 @@ pub fn merge(db: &Path, mut on_shard: impl FnMut(&ShardMerge)) -> anyhow::Result
     }
     Ok(report)
 }
+
+/// A merge inserts each job's rows at a random place of the big tables (job
+/// ids are hashes): with SQLite's default 2 MB page cache almost every page
+/// is read back from disk and written to the WAL many times over, so the
+/// merge connection gets a large cache, in-memory temp tables and a larger
+/// WAL before each checkpoint. Commits stay one per shard.
+fn tune_for_merge(conn: &Connection) -> rusqlite::Result<()> {
+    conn.pragma_update(None, "cache_size", -(MERGE_CACHE_KIB as i64))?;
+    conn.pragma_update(None, "temp_store", "MEMORY")?;
+    conn.query_row("PRAGMA wal_autocheckpoint = 16384", [], |_| Ok(()))?;
+    Ok(())
+}
+
+/// Page cache of the merge connection, in KiB (well under the memory a
+/// one-CPU merge job gets on a typical cluster).
+pub const MERGE_CACHE_KIB: u64 = 128 * 1024;
 
 fn move_to_merged(dir: &CampaignDir, path: &Path, name: &str) -> anyhow::Result<()> {
     let merged = dir.merged();
@@ -330,27 +348,31 @@ fn merge_attached(
     )?;
     let shard_id = conn.last_insert_rowid();
 
-    // Stale rows of an unfinished local attempt, then the shard's rows.
-    for table in RESULT_TABLES.iter().chain(&["checkpoints"]) {
-        conn.execute(
-            &format!("DELETE FROM main.{table} WHERE job_id IN (SELECT id FROM temp.merge_done)"),
-            [],
-        )?;
-    }
-    for table in RESULT_TABLES {
-        let theirs = shard_columns(conn, table)?;
-        let cols: Vec<String> = columns(conn, table)?
-            .into_iter()
-            .filter(|c| theirs.contains(c))
-            .collect();
-        let list = cols.join(", ");
-        conn.execute(
-            &format!(
-                "INSERT INTO main.{table} ({list}) SELECT {list} FROM shard.{table}
-                  WHERE job_id IN (SELECT id FROM temp.merge_done)"
-            ),
-            [],
-        )?;
+    // Stale rows of an unfinished local attempt, then the shard's rows: the
+    // whole result of a done job, the steps a failed job stored before
+    // failing (as a local run keeps them).
+    for tmp in ["merge_done", "merge_failed"] {
+        for table in RESULT_TABLES.iter().chain(&["checkpoints"]) {
+            conn.execute(
+                &format!("DELETE FROM main.{table} WHERE job_id IN (SELECT id FROM temp.{tmp})"),
+                [],
+            )?;
+        }
+        for table in RESULT_TABLES {
+            let theirs = shard_columns(conn, table)?;
+            let cols: Vec<String> = columns(conn, table)?
+                .into_iter()
+                .filter(|c| theirs.contains(c))
+                .collect();
+            let list = cols.join(", ");
+            conn.execute(
+                &format!(
+                    "INSERT INTO main.{table} ({list}) SELECT {list} FROM shard.{table}
+                      WHERE job_id IN (SELECT id FROM temp.{tmp})"
+                ),
+                [],
+            )?;
+        }
     }
     // Attempts: an unfinished campaign attempt (a local run holding the job)
     // is closed; the shard's attempts follow the campaign's own.
