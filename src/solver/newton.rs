@@ -136,6 +136,39 @@ pub struct NewtonWorkspace {
     residual: Vec<f64>,
     last_shift: f64,
     symmetry: Option<Reflection>,
+    inertia: Option<Inertia>,
+}
+
+/// A diagonal quadratic added to the model's energy,
+/// `1/2 sum_i w_i (q_i - c_i)^2`: the inertia term of an implicit time
+/// step's incremental potential (`w = M (1 + c dt) / dt^2`, `c` the
+/// predicted position; see `solver::dynamics`). It adds `w` to the
+/// Hessian's diagonal, so for small steps the system is positive definite.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Inertia {
+    /// Weight per unknown.
+    pub weight: Vec<f64>,
+    /// Centre per unknown.
+    pub centre: Vec<f64>,
+}
+
+impl Inertia {
+    fn energy(&self, q: &[f64]) -> f64 {
+        self.weight
+            .iter()
+            .zip(&self.centre)
+            .zip(q)
+            .map(|((w, c), x)| 0.5 * w * (x - c) * (x - c))
+            .sum()
+    }
+
+    /// Add the gradient and the Hessian diagonal.
+    fn add_derivatives(&self, q: &[f64], pattern: &Pattern, grad: &mut [f64], hess: &mut [f64]) {
+        for (i, ((w, c), x)) in self.weight.iter().zip(&self.centre).zip(q).enumerate() {
+            grad[i] += w * (x - c);
+            hess[pattern.diag[i]] += w;
+        }
+    }
 }
 
 impl NewtonWorkspace {
@@ -151,6 +184,7 @@ impl NewtonWorkspace {
             residual: vec![0.0; n],
             last_shift: 0.0,
             symmetry: None,
+            inertia: None,
         })
     }
 
@@ -193,6 +227,17 @@ impl NewtonWorkspace {
     /// Restore [`NewtonWorkspace::regularization_shift`].
     pub fn set_regularization_shift(&mut self, shift: f64) {
         self.last_shift = shift;
+    }
+
+    /// Add an inertia term to the energy the following minimisations see
+    /// (`None` removes it). The report's energy parts stay the model's.
+    pub fn set_inertia(&mut self, inertia: Option<Inertia>) {
+        self.inertia = inertia;
+    }
+
+    /// The inertia term, if any (to update its centre in place each step).
+    pub fn inertia_mut(&mut self) -> Option<&mut Inertia> {
+        self.inertia.as_mut()
     }
 
     /// The symmetry the minimisations are restricted to, if any.
@@ -300,6 +345,9 @@ fn factorize_regularized(
             // Far from any equilibrium: positive semi-definite element Hessians.
             let t_asm = Instant::now();
             model.assemble(q, true, &mut ws.grad, &mut ws.hess);
+            if let Some(inertia) = &ws.inertia {
+                inertia.add_derivatives(q, pattern, &mut ws.grad, &mut ws.hess);
+            }
             tally.timings.assembly += t_asm.elapsed().as_secs_f64();
             projected = true;
             applied = 0.0;
@@ -343,9 +391,16 @@ pub fn minimize(
     loop {
         let t = Instant::now();
         let energy = model.assemble(q, false, &mut ws.grad, &mut ws.hess);
+        let kinetic = match &ws.inertia {
+            Some(inertia) => {
+                inertia.add_derivatives(q, pattern, &mut ws.grad, &mut ws.hess);
+                inertia.energy(q)
+            }
+            None => 0.0,
+        };
         tally.timings.assembly += t.elapsed().as_secs_f64();
         let gnorm = inf_norm(&ws.grad);
-        if !gnorm.is_finite() || !energy.total().is_finite() {
+        if !gnorm.is_finite() || !(energy.total() + kinetic).is_finite() {
             return tally.finish(Termination::NonFinite, gnorm, energy);
         }
         if gnorm <= settings.gradient_tolerance {
@@ -422,7 +477,7 @@ pub fn minimize(
         // predicted decrease of the Newton step (half the decrement) is
         // below the energy's round-off. Converged, if the gradient is near
         // its tolerance.
-        let magnitude = energy.stretch.abs() + energy.bend.abs() + energy.load.abs();
+        let magnitude = energy.stretch.abs() + energy.bend.abs() + energy.load.abs() + kinetic;
         if -0.5 * slope <= ROUNDOFF_DECREMENT * magnitude
             && gnorm <= FLOOR_GRADIENT_FACTOR * settings.gradient_tolerance
         {
@@ -431,7 +486,7 @@ pub fn minimize(
 
         // Backtracking line search on the energy.
         let t = Instant::now();
-        let e0 = energy.total();
+        let e0 = energy.total() + kinetic;
         let mut alpha = 1.0;
         let mut accepted = false;
         let tries = if settings.line_search {
@@ -443,7 +498,8 @@ pub fn minimize(
             for ((tq, qi), si) in ws.trial.iter_mut().zip(q.iter()).zip(&ws.step) {
                 *tq = qi + alpha * si;
             }
-            let e = model.energy(&ws.trial).total();
+            let e = model.energy(&ws.trial).total()
+                + ws.inertia.as_ref().map_or(0.0, |i| i.energy(&ws.trial));
             let roundoff = 1e-14 * magnitude;
             if !settings.line_search
                 || (e.is_finite() && e <= e0 + settings.armijo * alpha * slope + roundoff)
