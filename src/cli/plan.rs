@@ -48,6 +48,13 @@ pub struct CostModel {
     pub solves_full: u64,
     /// Equilibria of an onset-only sample.
     pub solves_onset: u64,
+    /// Cost of one explicit (velocity Verlet) time step, in equilibria: one
+    /// assembly of the model, against an equilibrium's Newton iterations,
+    /// factorisations and stability check.
+    pub explicit_step_share: f64,
+    /// Cost of one implicit (backward Euler) time step, in equilibria: a
+    /// Newton solve of a few iterations without the stability check.
+    pub implicit_step_share: f64,
 }
 
 /// The cost model `ribbon plan` uses.
@@ -56,11 +63,49 @@ pub const COST_MODEL: CostModel = CostModel {
     exponent: 1.09,
     solves_full: 55,
     solves_onset: 30,
+    explicit_step_share: EXPLICIT_STEP_SHARE,
+    implicit_step_share: IMPLICIT_STEP_SHARE,
 };
 
+/// See [`CostModel::explicit_step_share`] (measured with `examples/bench_methods`).
+const EXPLICIT_STEP_SHARE: f64 = 0.01;
+/// See [`CostModel::implicit_step_share`] (measured with `examples/bench_methods`).
+const IMPLICIT_STEP_SHARE: f64 = 0.3;
+
+/// Confinement a dynamic sample is assumed to integrate to: `1.25 alpha_c`
+/// with `alpha_c ~ 30` (the reference ribbons), or the largest stress
+/// confinement, capped by `alpha_max`.
+fn dynamic_alpha_end(p: &SampleParams) -> f64 {
+    let stress = p.stress_alphas.iter().copied().fold(0.0, f64::max);
+    p.alpha_max.min(37.5f64.max(stress))
+}
+
+/// Rough time step of a dynamic job without building its mesh: the
+/// explicit default is 0.5 of the stiffest element's bound, taken as half
+/// the mean spacing of a triangular lattice with the job's node count (the
+/// smallest `sqrt(m / k)` on random meshes is about that).
+fn dynamic_time_step(p: &SampleParams) -> f64 {
+    use crate::experiment::params::{Method, DEFAULT_IMPLICIT_STEP, EXPLICIT_SAFETY};
+    p.time_step.unwrap_or(match p.method {
+        Method::Explicit => {
+            let spacing = (2.0 * p.aspect() / (3f64.sqrt() * p.nodes as f64)).sqrt();
+            EXPLICIT_SAFETY * 0.5 * spacing
+        }
+        _ => DEFAULT_IMPLICIT_STEP,
+    })
+}
+
 impl CostModel {
-    /// Equilibria of a job.
+    /// Equilibria of a quasi-static job; time steps of a dynamic one (the
+    /// twist `theta(alpha_end)` over the twist rate, in steps of the job's
+    /// time step; see [`dynamic_alpha_end`] and [`dynamic_time_step`]).
     pub fn steps(&self, p: &SampleParams) -> u64 {
+        if !p.method.is_quasistatic() {
+            let theta =
+                crate::units::theta_for_alpha(dynamic_alpha_end(p), p.tension, 1.0, p.aspect());
+            let t = theta / p.twist_rate_or_default();
+            return (t / dynamic_time_step(p)).ceil().max(1.0) as u64;
+        }
         match p.observe {
             crate::experiment::Observe::Full => self.solves_full,
             crate::experiment::Observe::Onset => self.solves_onset,
@@ -69,14 +114,19 @@ impl CostModel {
 
     /// Estimated seconds of one job on one core.
     pub fn seconds(&self, p: &SampleParams) -> f64 {
-        self.c_seconds * (p.nodes as f64).powf(self.exponent) * self.steps(p) as f64
+        let share = match p.method {
+            crate::experiment::Method::Quasistatic => 1.0,
+            crate::experiment::Method::Implicit => self.implicit_step_share,
+            crate::experiment::Method::Explicit => self.explicit_step_share,
+        };
+        self.c_seconds * (p.nodes as f64).powf(self.exponent) * self.steps(p) as f64 * share
     }
 
     /// One-line statement of the model.
     pub fn describe(&self) -> String {
         format!(
-            "{} equilibria per sample ({} onset-only), each ~ {:e} * nodes^{} s, measured on 2 cores",
-            self.solves_full, self.solves_onset, self.c_seconds, self.exponent
+            "{} equilibria per sample ({} onset-only), each ~ {:e} * nodes^{} s, measured on 2 cores; a dynamic time step ~ {} (explicit) or {} (implicit) equilibria",
+            self.solves_full, self.solves_onset, self.c_seconds, self.exponent, self.explicit_step_share, self.implicit_step_share
         )
     }
 }

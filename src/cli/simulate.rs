@@ -4,7 +4,7 @@ use std::io::Write;
 
 use clap::Args;
 
-use crate::experiment::params::{Observe, SampleParams};
+use crate::experiment::params::{Method, Observe, SampleParams};
 use crate::experiment::protocol::StepRecord;
 use crate::experiment::sample::run_sample;
 use crate::mechanics::StretchModel;
@@ -66,6 +66,26 @@ pub struct SampleArgs {
     /// What to compute: full (onset, then the wrinkled branch) or onset (stop after the onset and its mode).
     #[arg(long, value_enum, default_value_t = Observe::Full, value_name = "WHAT")]
     pub observe: Observe,
+    /// How states are reached: quasistatic (equilibria), or time integration
+    /// of Newton's second law, implicit (backward Euler) or explicit (velocity Verlet).
+    #[arg(long, value_enum, default_value_t = Method::Quasistatic, value_name = "METHOD")]
+    pub method: Method,
+    /// Dynamic methods: time step in t0 = W sqrt(rho/E) [default: explicit 0.5 x the
+    /// stiffest element's bound, implicit 20].
+    #[arg(long, value_name = "T0")]
+    pub time_step: Option<f64>,
+    /// Dynamic methods: angular velocity d theta/dt of the end-to-end twist, rad per t0 [default: 1e-3].
+    #[arg(long, value_name = "RAD_PER_T0")]
+    pub twist_rate: Option<f64>,
+    /// Dynamic methods: mass-proportional damping c (force -c M v), per t0 [default: 0.005].
+    #[arg(long, value_name = "PER_T0")]
+    pub damping: Option<f64>,
+    /// Dynamic methods: symmetry-breaking imperfection load per area, units of (h/W) E h / W [default: 1e-5].
+    #[arg(long, value_name = "LOAD")]
+    pub imperfection: Option<f64>,
+    /// Newton iteration cap per equilibrium or implicit time step [default: 60].
+    #[arg(long, value_name = "N")]
+    pub newton_max_iterations: Option<usize>,
 }
 
 impl SampleArgs {
@@ -89,8 +109,19 @@ impl SampleArgs {
             amplitude_threshold: self.amplitude_threshold,
             onset_tolerance: self.onset_tolerance,
             observe: self.observe,
+            method: self.method,
+            time_step: self.time_step,
+            twist_rate: self.twist_rate,
+            damping: self.damping,
+            imperfection: self.imperfection,
+            newton_max_iterations: self.newton_max_iterations,
         };
         p.validate().map_err(super::flag_error)?;
+        let p = if self.method.is_quasistatic() {
+            p
+        } else {
+            p.with_method(self.method)
+        };
         Ok(p)
     }
 }
@@ -153,7 +184,21 @@ pub fn step_json(s: &StepRecord) -> serde_json::Value {
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let p = args.sample.params()?;
     if args.json {
-        let res = run_sample(&p, |_| {}).map_err(|e| anyhow::anyhow!("sample failed: {e}"))?;
+        let res = match run_sample(&p, |_| {}) {
+            Ok(res) => res,
+            Err(e) => {
+                // One object on stdout even when failing: the class and the message.
+                let out = serde_json::json!({
+                    "failure_class": e.class().map(|c| c.as_str()),
+                    "error": e.to_string(),
+                    "params": serde_json::to_value(&p)?,
+                });
+                let mut lock = std::io::stdout().lock();
+                serde_json::to_writer(&mut lock, &out)?;
+                writeln!(lock)?;
+                return Err(anyhow::anyhow!("sample failed: {e}"));
+            }
+        };
         let steps: Vec<serde_json::Value> = res.steps.iter().map(step_json).collect();
         let mut out = serde_json::to_value(&res)?;
         out["steps"] = serde_json::Value::Array(steps);
@@ -165,8 +210,8 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "ribbon h/W = {}, W = {} m, L = {} m, T = {}, 1/eps = {:.4}; {} mesh ~{} nodes, {} stretching",
-        p.h_over_w, p.width, p.length, p.tension, p.inv_eps(), p.mesh, p.nodes, p.stretch
+        "ribbon h/W = {}, W = {} m, L = {} m, T = {}, 1/eps = {:.4}; {} mesh ~{} nodes, {} stretching, {}",
+        p.h_over_w, p.width, p.length, p.tension, p.inv_eps(), p.mesh, p.nodes, p.stretch, p.method
     );
     println!("step branch        eta    alpha   E_stretch      E_bend  itn  lambda_min amp[h]  sigma0/T  wall_s");
     let res = run_sample(&p, |s| print_row(&mut std::io::stdout().lock(), s))
@@ -191,6 +236,16 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         opt(res.lambda_alpha)
     );
     println!("r_wr/W               {}", opt(res.r_wr_over_w));
+    if let Some(d) = &res.dynamics {
+        println!(
+            "time step            {:.4e} t0  (stiffest-element estimate {:.4e} t0; {} steps to t = {:.1} t0)",
+            d.time_step, d.stable_step_estimate, d.time_steps, d.final_time
+        );
+        println!(
+            "twist rate {:e} rad/t0, damping {:e} /t0, imperfection {:e}; {} Newton iterations, max speed {:.3e} W/t0",
+            d.twist_rate, d.damping, d.imperfection, d.newton_iterations, d.max_speed
+        );
+    }
     println!("sigma_c(0)/T         {}", opt(res.sigma_c_over_t));
     for s in &res.stress {
         println!(

@@ -1,10 +1,11 @@
 //! One sample: the twist protocol, onset refinement, branch switching, observables.
 
 pub mod calibration;
+pub mod dynamic;
 pub mod observables;
 pub mod params;
 pub mod progress;
 pub mod protocol;
 pub mod sample;
 pub mod wrinkles;
-pub use params::{Observe, SampleParams};
+pub use params::{Method, Observe, SampleParams};

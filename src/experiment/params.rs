@@ -56,7 +56,114 @@ pub struct SampleParams {
     /// parameters when `full`, so job ids from before it existed still hold.
     #[serde(default, skip_serializing_if = "Observe::is_full")]
     pub observe: Observe,
+    /// How equilibrium is reached: `quasistatic` (the default: Newton at
+    /// each twist step), or time integration of Newton's second law,
+    /// `implicit` (backward Euler) or `explicit` (velocity Verlet); see
+    /// `experiment::dynamic`. Left out of the canonical job parameters when
+    /// `quasistatic`, like `observe`, so earlier job ids still hold.
+    #[serde(default, skip_serializing_if = "Method::is_quasistatic")]
+    pub method: Method,
+    /// Time step of the dynamic methods, in `t0 = W sqrt(rho / E)`. `None`:
+    /// [`EXPLICIT_SAFETY`] times the stiffest element's bound for
+    /// `explicit` (see `solver::dynamics::stable_step_estimate`),
+    /// [`DEFAULT_IMPLICIT_STEP`] for `implicit`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step: Option<f64>,
+    /// Angular velocity `omega = d theta / dt` of the end-to-end twist
+    /// (rad per `t0`) of the dynamic methods: the rods turn at a constant
+    /// rate, as in the published method (`alpha` then grows as `t^2`).
+    /// `None`: [`DEFAULT_TWIST_RATE`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub twist_rate: Option<f64>,
+    /// Mass-proportional damping coefficient `c` of the dynamic methods
+    /// (force `-c M v`; units of `1 / t0`). `None`: [`DEFAULT_DAMPING`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f64>,
+    /// Imperfection of the dynamic methods: a seeded, fixed out-of-helicoid
+    /// load that breaks the mirror symmetry so wrinkles can grow (see
+    /// `experiment::dynamic`), as a force per unit area in units of
+    /// `(h/W) E h / W`. `None`: [`DEFAULT_IMPERFECTION`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imperfection: Option<f64>,
+    /// Newton iteration cap of every equilibrium (quasi-static) or time
+    /// step (implicit). `None`: the solver's default (60).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub newton_max_iterations: Option<usize>,
 }
+
+/// How a sample reaches its states (PHYSICS.md, "Solving").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Quasi-static continuation: an equilibrium at each twist step.
+    #[default]
+    Quasistatic,
+    /// Dynamics, backward Euler (a Newton solve per time step).
+    Implicit,
+    /// Dynamics, velocity Verlet (gradient only; conditionally stable).
+    Explicit,
+}
+
+impl Method {
+    /// Whether this is the default, `quasistatic`.
+    pub fn is_quasistatic(&self) -> bool {
+        *self == Method::Quasistatic
+    }
+
+    /// The name as in sweep files and on the command line.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Method::Quasistatic => "quasistatic",
+            Method::Implicit => "implicit",
+            Method::Explicit => "explicit",
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "quasistatic" => Ok(Method::Quasistatic),
+            "implicit" => Ok(Method::Implicit),
+            "explicit" => Ok(Method::Explicit),
+            other => Err(format!(
+                "expected \"quasistatic\", \"implicit\" or \"explicit\", got \"{other}\""
+            )),
+        }
+    }
+}
+
+/// Fraction of the stiffest element's bound the explicit step defaults to.
+/// On the 500-node reference mesh the measured limit is 1.31 times the
+/// bound (`tests/dynamics.rs`): 0.5 leaves a factor 2.6 for twisted and
+/// compressed states, other meshes and the bound's scatter.
+pub const EXPLICIT_SAFETY: f64 = 0.5;
+/// Default implicit time step (`t0`). Wrinkles near the onset grow at
+/// rates of about `0.01-0.02 / t0`; on an 800-node reference ribbon the
+/// amplitude onset moved by 0.24 (0.8 %) from `dt = 5` to `dt = 20`, at a
+/// quarter of the cost.
+pub const DEFAULT_IMPLICIT_STEP: f64 = 20.0;
+/// Default twist rate `omega` (rad / `t0`). The dynamic onset lags the
+/// quasi-static one by an amount that grows with the rate; at `1e-3` on an
+/// 800-node reference ribbon it is about 5 % (`tests/dynamics.rs`).
+pub const DEFAULT_TWIST_RATE: f64 = 1e-3;
+/// Default damping `c` (`1 / t0`): below the growth rate of the wrinkles
+/// near the onset (`0.01-0.02 / t0`), so damping delays them little, and
+/// enough to damp the start-up transient over the twist's time scale.
+pub const DEFAULT_DAMPING: f64 = 0.005;
+/// Default imperfection (force per area in `(h/W) E h / W`): its static
+/// deflection stays below a tenth of the amplitude threshold up to a few
+/// per cent below the onset (0.003-0.009 h on the 800-node reference
+/// ribbon), and it starts the wrinkles' growth some 3 e-foldings above
+/// round-off's floor, which takes half a unit of `alpha` off the lag.
+pub const DEFAULT_IMPERFECTION: f64 = 1e-5;
 
 /// How much of a sample to compute (PHYSICS.md: model no more than the question needs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
@@ -104,6 +211,12 @@ impl Default for SampleParams {
             amplitude_threshold: default_amplitude_threshold(),
             onset_tolerance: default_onset_tolerance(),
             observe: Observe::Full,
+            method: Method::Quasistatic,
+            time_step: None,
+            twist_rate: None,
+            damping: None,
+            imperfection: None,
+            newton_max_iterations: None,
         }
     }
 }
@@ -117,6 +230,44 @@ impl SampleParams {
     /// Bendability `1/eps = T (W/h)^2`.
     pub fn inv_eps(&self) -> f64 {
         crate::units::inv_eps(self.h_over_w, self.tension)
+    }
+
+    /// The twist rate of a dynamic sample (its default if unset).
+    pub fn twist_rate_or_default(&self) -> f64 {
+        self.twist_rate.unwrap_or(DEFAULT_TWIST_RATE)
+    }
+
+    /// The damping of a dynamic sample (its default if unset).
+    pub fn damping_or_default(&self) -> f64 {
+        self.damping.unwrap_or(DEFAULT_DAMPING)
+    }
+
+    /// The imperfection of a dynamic sample (its default if unset).
+    pub fn imperfection_or_default(&self) -> f64 {
+        self.imperfection.unwrap_or(DEFAULT_IMPERFECTION)
+    }
+
+    /// Switch to `method` and write out the dynamic parameters' defaults
+    /// (twist rate, damping, imperfection, and the implicit step), so they
+    /// are in the job id: a later change of a default then makes new ids.
+    /// The explicit step stays `None`, a rule (a fraction of the mesh's
+    /// stiffest-element bound) rather than a number. Quasi-static clears them.
+    pub fn with_method(mut self, method: Method) -> Self {
+        self.method = method;
+        if method.is_quasistatic() {
+            self.time_step = None;
+            self.twist_rate = None;
+            self.damping = None;
+            self.imperfection = None;
+        } else {
+            self.twist_rate.get_or_insert(DEFAULT_TWIST_RATE);
+            self.damping.get_or_insert(DEFAULT_DAMPING);
+            self.imperfection.get_or_insert(DEFAULT_IMPERFECTION);
+            if method == Method::Implicit {
+                self.time_step.get_or_insert(DEFAULT_IMPLICIT_STEP);
+            }
+        }
+        self
     }
 
     /// Check every parameter against its valid range. The error names the
@@ -210,6 +361,42 @@ impl SampleParams {
             0.1,
             "in (1e-12, 0.1)",
         )?;
+        let dynamic = [
+            ("time_step", self.time_step),
+            ("twist_rate", self.twist_rate),
+            ("damping", self.damping),
+            ("imperfection", self.imperfection),
+        ];
+        for (name, v) in dynamic {
+            let Some(v) = v else { continue };
+            if self.method.is_quasistatic() {
+                return Err(ParamError {
+                    name,
+                    message: "applies only to method \"implicit\" or \"explicit\"".into(),
+                });
+            }
+            match name {
+                "time_step" => range(name, v, 0.0, 1e6, "a time step in (0, 1e6) (units of t0)")?,
+                "twist_rate" => range(name, v, 0.0, 1.0, "in (0, 1) (rad per t0)")?,
+                _ => {
+                    finite(name, v)?;
+                    if !(0.0..1e6).contains(&v) {
+                        return Err(ParamError {
+                            name,
+                            message: format!("must be in [0, 1e6), got {v}"),
+                        });
+                    }
+                }
+            }
+        }
+        if let Some(n) = self.newton_max_iterations {
+            if n == 0 || n > 100_000 {
+                return Err(ParamError {
+                    name: "newton_max_iterations",
+                    message: format!("must be between 1 and 100000, got {n}"),
+                });
+            }
+        }
         for &a in &self.stress_alphas {
             range(
                 "stress_alphas",
@@ -260,5 +447,46 @@ mod tests {
         p.poisson = 0.3;
         p.nodes = 3;
         assert_eq!(p.validate().unwrap_err().name, "nodes");
+    }
+
+    #[test]
+    fn quasistatic_serialises_without_the_dynamic_keys() {
+        let p = SampleParams::default();
+        let json = serde_json::to_value(&p).unwrap();
+        for key in [
+            "method",
+            "time_step",
+            "twist_rate",
+            "damping",
+            "imperfection",
+            "newton_max_iterations",
+        ] {
+            assert!(json.get(key).is_none(), "{key} in {json}");
+        }
+        let d = p.clone().with_method(Method::Implicit);
+        let json = serde_json::to_value(&d).unwrap();
+        assert_eq!(json["method"], "implicit");
+        assert_eq!(json["time_step"], DEFAULT_IMPLICIT_STEP);
+        assert_eq!(json["damping"], DEFAULT_DAMPING);
+        let back: SampleParams = serde_json::from_value(json).unwrap();
+        assert_eq!(back, d);
+        assert_eq!(d.with_method(Method::Quasistatic), p);
+    }
+
+    #[test]
+    fn dynamic_keys_need_a_dynamic_method() {
+        let p = SampleParams {
+            damping: Some(0.1),
+            ..Default::default()
+        };
+        assert_eq!(p.validate().unwrap_err().name, "damping");
+        let p = p.with_method(Method::Explicit);
+        p.validate().unwrap();
+        assert!(p.time_step.is_none(), "the explicit step stays a rule");
+        let bad = SampleParams {
+            twist_rate: Some(-1.0),
+            ..p
+        };
+        assert_eq!(bad.validate().unwrap_err().name, "twist_rate");
     }
 }

@@ -14,10 +14,12 @@ use crate::mechanics::ribbon::{Elasticity, Ribbon};
 use crate::mechanics::StretchModel;
 use crate::mesh::{Mesh, MeshError, MeshSpec};
 use crate::solver::newton::{NewtonSettings, Termination};
+use crate::solver::FailureClass;
 use crate::units;
 
-/// The branches a step can be on (the values of [`StepRecord::branch`]).
-pub const BRANCHES: [&str; 3] = ["helicoid", "onset", "wrinkled"];
+/// The branches a step can be on (the values of [`StepRecord::branch`]):
+/// `dynamic` is every sampled state of a time-integrated sample.
+pub const BRANCHES: [&str; 4] = ["helicoid", "onset", "wrinkled", "dynamic"];
 
 /// A branch name, one of [`BRANCHES`]. An alias rather than `&'static str`
 /// written out: serde's derive treats a literal `&str` field as borrowed
@@ -97,7 +99,7 @@ pub enum SampleError {
     #[error("mesh: {0}")]
     Mesh(#[from] MeshError),
     /// The equilibrium solve failed at some twist.
-    #[error("equilibrium failed at step {step} (alpha = {alpha:.4}, eta = {eta:.5}): {termination:?} after {iterations} Newton iterations, |grad| = {gradient_norm:.3e}")]
+    #[error("{class}: equilibrium failed at step {step} (alpha = {alpha:.4}, eta = {eta:.5}): {termination:?} after {iterations} Newton iterations, |grad| = {gradient_norm:.3e}", class = termination.failure_class())]
     Solve {
         /// Step number.
         step: usize,
@@ -112,12 +114,52 @@ pub enum SampleError {
         /// Final gradient norm.
         gradient_norm: f64,
     },
+    /// A time step of a dynamic sample failed.
+    #[error("{class}: {method} time step {step} failed at t = {time:.6e} t0 (alpha = {alpha:.4}, eta = {eta:.5}, dt = {dt:.4e} t0): {reason}")]
+    Dynamics {
+        /// Failure class.
+        class: FailureClass,
+        /// `implicit` or `explicit`.
+        method: &'static str,
+        /// Time steps taken before the failing one.
+        step: usize,
+        /// Time at the start of the failing step (units of `t0`).
+        time: f64,
+        /// Confinement there.
+        alpha: f64,
+        /// Twist strain there.
+        eta: f64,
+        /// Step size.
+        dt: f64,
+        /// What happened.
+        reason: String,
+    },
+    /// The stability analysis found no factorisable shift of the Hessian.
+    #[error("factorization_failed: stability analysis at alpha = {alpha:.4}: no shift made the Hessian factorisable")]
+    Stability {
+        /// Confinement.
+        alpha: f64,
+    },
     /// Calibration failed.
     #[error("calibration: {0}")]
     Calibration(String),
     /// A resumed state does not belong to this sample.
     #[error("resume: {0}")]
     Resume(String),
+}
+
+impl SampleError {
+    /// The failure class of a method's failure (`None` for bad parameters,
+    /// meshes, calibrations and checkpoints, which are not the method's).
+    /// The error's message starts with the class word and `": "`.
+    pub fn class(&self) -> Option<FailureClass> {
+        match self {
+            SampleError::Solve { termination, .. } => Some(termination.failure_class()),
+            SampleError::Dynamics { class, .. } => Some(*class),
+            SampleError::Stability { .. } => Some(FailureClass::FactorizationFailed),
+            _ => None,
+        }
+    }
 }
 
 /// The scaled mesh of a sample (`W = 1`). The rods grip strips one row

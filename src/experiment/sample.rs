@@ -122,6 +122,10 @@ pub struct SampleResult {
     pub wall_s: f64,
     /// Every equilibrium, in the order computed.
     pub steps: Vec<StepRecord>,
+    /// What the time integration of a dynamic sample used and did (absent
+    /// for quasi-static samples).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dynamics: Option<super::dynamic::DynamicSummary>,
 }
 
 /// How far past `alpha_c` (relative) the branch switch happens.
@@ -151,13 +155,13 @@ pub const CHECKPOINT_EVERY_S: f64 = 60.0;
 pub(crate) struct Stepper<'a> {
     p: &'a SampleParams,
     pub(crate) ribbon: Ribbon,
-    ws: NewtonWorkspace,
-    settings: NewtonSettings,
-    mass: Vec<f64>,
+    pub(crate) ws: NewtonWorkspace,
+    pub(crate) settings: NewtonSettings,
+    pub(crate) mass: Vec<f64>,
     lanczos: LanczosSettings,
     symmetry: Option<Reflection>,
-    timings: SampleTimings,
-    solves: usize,
+    pub(crate) timings: SampleTimings,
+    pub(crate) solves: usize,
     eigen_solves: usize,
     pub(crate) steps: Vec<StepRecord>,
     stress: Vec<StressPoint>,
@@ -176,7 +180,10 @@ impl<'a> Stepper<'a> {
         let ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq)
             .map_err(|e| SampleError::Calibration(e.to_string()))?;
         let mass = ribbon.lumped_mass();
-        let settings = newton_settings(&ribbon);
+        let mut settings = newton_settings(&ribbon);
+        if let Some(n) = p.newton_max_iterations {
+            settings = settings.max_iterations(n);
+        }
         let symmetry = ribbon.symmetry();
         let mut s = Stepper {
             p,
@@ -201,7 +208,7 @@ impl<'a> Stepper<'a> {
         Ok((s, calibration))
     }
 
-    fn theta(&self, alpha: f64) -> f64 {
+    pub(crate) fn theta(&self, alpha: f64) -> f64 {
         units::theta_for_alpha(alpha, self.p.tension, 1.0, self.ribbon.length())
     }
 
@@ -256,10 +263,11 @@ impl<'a> Stepper<'a> {
             self.last_shift,
             &settings,
         )
-        .ok_or_else(|| {
-            SampleError::Calibration(
-                "stability analysis: no shift made the Hessian factorisable".into(),
-            )
+        .ok_or_else(|| SampleError::Stability {
+            alpha: units::alpha(
+                units::eta(self.ribbon.theta, 1.0, self.ribbon.length()),
+                self.p.tension,
+            ),
         })?;
         self.eigen_solves += pair.steps;
         if pair.shift > 0.0 {
@@ -319,7 +327,7 @@ impl<'a> Stepper<'a> {
     }
 
     /// The wrinkled-branch wavelength and wrinkled-zone width of state `q`.
-    fn read_observables(&mut self, q: &[f64], alpha: f64) -> Option<Reading> {
+    pub(crate) fn read_observables(&mut self, q: &[f64], alpha: f64) -> Option<Reading> {
         let t = Instant::now();
         let l = self.ribbon.length();
         let w = self.ribbon.wrinkle_deflection(q);
@@ -409,7 +417,7 @@ impl Checkpoints<'_> {
 
 /// The helicoid schedule: multiples of `alpha_step` below `alpha_max`, then
 /// `alpha_max`, with the stress confinements as exact stops.
-fn helicoid_schedule(p: &SampleParams) -> Vec<f64> {
+pub(crate) fn helicoid_schedule(p: &SampleParams) -> Vec<f64> {
     let mut schedule: Vec<f64> = (0..)
         .map(|k| k as f64 * p.alpha_step)
         .take_while(|&a| a < p.alpha_max)
@@ -447,6 +455,9 @@ pub fn run_sample_from(
     mut on_step: impl FnMut(&StepRecord),
     mut on_checkpoint: impl FnMut(&SampleProgress),
 ) -> Result<SampleResult, SampleError> {
+    if !p.method.is_quasistatic() {
+        return super::dynamic::run_dynamic(p, resume, on_step);
+    }
     let start = Instant::now();
     let (mut r, calibration) = Stepper::new(p)?;
     let unknowns = r.ribbon.model.n_unknowns;
@@ -522,6 +533,7 @@ pub fn run_sample_from(
         timings: r.timings,
         wall_s,
         steps: Vec::new(),
+        dynamics: None,
     };
     match end {
         End::NoOnset(phase) => res.phase = phase,

@@ -238,7 +238,10 @@ struct Cancelled;
 /// units of `W` (the record has it in `h`); `extension` is the record's
 /// end-to-end extension `u / L` and `contraction` its negative (kept from
 /// schema 1, which had only that column). Profile bins without a value
-/// (NaN: no triangle in the bin on a coarse mesh) are left out.
+/// (NaN: no triangle in the bin on a coarse mesh) are left out. The
+/// `dynamic` branch (time-integrated samples) is stored as NULL: schema 2
+/// allows only the quasi-static branches in `samples.branch` (a CHECK
+/// constraint), and the job's `method` parameter says what its steps are.
 pub fn step_rows(p: &SampleParams, rec: &StepRecord) -> (StepRow, Vec<ProfileRow>) {
     let step = rec.step as u32;
     let row = StepRow {
@@ -254,7 +257,7 @@ pub fn step_rows(p: &SampleParams, rec: &StepRecord) -> (StepRow, Vec<ProfileRow
         sigma0_over_t: Some(rec.sigma0_over_t),
         newton_iterations: rec.newton_iterations as u32,
         wall_s: rec.wall_s,
-        branch: Some(rec.branch.to_string()),
+        branch: (rec.branch != "dynamic").then(|| rec.branch.to_string()),
         stable: rec.stable,
         gradient_norm: Some(rec.gradient_norm),
         regularized_iterations: Some(rec.regularized_iterations as u32),

@@ -22,7 +22,7 @@ pub use error::SweepError;
 pub use id::{job_id, params_json};
 
 use crate::experiment::params::ParamError;
-use crate::experiment::{Observe, SampleParams};
+use crate::experiment::{Method, Observe, SampleParams};
 use crate::mechanics::StretchModel;
 use crate::mesh::MeshKind;
 
@@ -84,6 +84,12 @@ const OVERRIDES: &[&str] = &[
     "alpha_step",
     "stress_alphas",
     "observe",
+    "method",
+    "time_step",
+    "twist_rate",
+    "damping",
+    "imperfection",
+    "newton_max_iterations",
 ];
 const SEED_KEYS: &[&str] = &["seed", "replicas"];
 
@@ -115,6 +121,12 @@ struct Settings {
     alpha_step: Option<f64>,
     stress_alphas: Option<Vec<f64>>,
     observe: Option<Observe>,
+    method: Option<Method>,
+    time_step: Option<f64>,
+    twist_rate: Option<f64>,
+    damping: Option<f64>,
+    imperfection: Option<f64>,
+    newton_max_iterations: Option<usize>,
     origins: HashMap<&'static str, Origin>,
 }
 
@@ -152,6 +164,22 @@ impl Settings {
         }
         if let Some(v) = self.observe {
             p.observe = v;
+        }
+        if let Some(v) = self.method {
+            p.method = v;
+        }
+        for (dst, src) in [
+            (&mut p.time_step, self.time_step),
+            (&mut p.twist_rate, self.twist_rate),
+            (&mut p.damping, self.damping),
+            (&mut p.imperfection, self.imperfection),
+        ] {
+            if src.is_some() {
+                *dst = src;
+            }
+        }
+        if self.newton_max_iterations.is_some() {
+            p.newton_max_iterations = self.newton_max_iterations;
         }
     }
 }
@@ -488,6 +516,11 @@ impl<'a> Parser<'a> {
                             p.seed = seed + r;
                             let axis_origins = [&h.origin, &w.origin, &t.origin];
                             self.check_job(&p, b, &fixed_settings, axis_origins)?;
+                            // A dynamic job carries its dynamic defaults in its id.
+                            if !p.method.is_quasistatic() {
+                                let method = p.method;
+                                p = p.with_method(method);
+                            }
                             let id = job_id(&p);
                             let here = format!("{} ({})", b.name, describe(&p));
                             if let Some(first) = seen.get(&id) {
@@ -613,6 +646,63 @@ impl<'a> Parser<'a> {
                     }
                 });
                 "observe"
+            }
+            "method" => {
+                let m = self.string(key, v)?;
+                s.method = Some(
+                    m.parse::<Method>()
+                        .map_err(|e| self.err(key, Some(&v.span()), e))?,
+                );
+                "method"
+            }
+            "time_step" => {
+                s.time_step = Some(self.number_in(
+                    key,
+                    v,
+                    0.0,
+                    1e6,
+                    "a time step in (0, 1e6) (units of t0)",
+                )?);
+                "time_step"
+            }
+            "twist_rate" => {
+                s.twist_rate = Some(self.number_in(
+                    key,
+                    v,
+                    0.0,
+                    1.0,
+                    "a twist rate in (0, 1) (rad per t0)",
+                )?);
+                "twist_rate"
+            }
+            "damping" | "imperfection" => {
+                let x = self.number(key, v, "a number in [0, 1e6)")?;
+                if !(0.0..1e6).contains(&x) {
+                    return Err(self.err(
+                        key,
+                        Some(&v.span()),
+                        format!("expected a number in [0, 1e6), got {x}"),
+                    ));
+                }
+                if name == "damping" {
+                    s.damping = Some(x);
+                    "damping"
+                } else {
+                    s.imperfection = Some(x);
+                    "imperfection"
+                }
+            }
+            "newton_max_iterations" => {
+                let n = self.integer(key, v, "an integer iteration cap in 1..=100000")?;
+                if !(1..=100_000).contains(&n) {
+                    return Err(self.err(
+                        key,
+                        Some(&v.span()),
+                        format!("expected an integer iteration cap in 1..=100000, got {n}"),
+                    ));
+                }
+                s.newton_max_iterations = Some(n as usize);
+                "newton_max_iterations"
             }
             "alpha_max" => {
                 s.alpha_max =

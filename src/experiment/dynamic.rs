@@ -1,0 +1,700 @@
+//! A sample by time integration of Newton's second law (PHYSICS.md,
+//! "Dynamics"): the published method, for comparison with the quasi-static
+//! path. Same mesh, calibration, model and observables; the states are
+//! trajectory points rather than equilibria.
+//!
+//! # Units
+//!
+//! Lengths in `W`, forces in `E h W` (in-plane stiffness 1, as everywhere),
+//! time in `t0 = W sqrt(rho / E)`: the areal mass density `rho h` is then 1
+//! and the in-plane wave speed about 1 (`1 / sqrt(1 - nu^2)` for P waves).
+//! Lumped masses: each node carries a third of the area of each adjacent
+//! triangle; the rod unknown (end-to-end extension `u`, each rod moving by
+//! `+-u/2`) carries its gripped nodes' mass times `1/4`
+//! (`Ribbon::lumped_mass`).
+//!
+//! # Protocol
+//!
+//! 1. The untwisted equilibrium under the tension `T` (one quasi-static
+//!    Newton solve): the ribbon starts at rest.
+//! 2. The rods turn at the constant angular velocity `omega` (`twist_rate`):
+//!    `theta(t) = omega t`, the clamped nodes following them rigidly, the
+//!    rods' axial positions free (the force `T` does work on them). Damping
+//!    `-c M v`.
+//! 3. The state is sampled at the quasi-static protocol's confinement grid
+//!    (multiples of `alpha_step` and the stress confinements; branch
+//!    `dynamic`), and its symmetry-breaking amplitude monitored ten times
+//!    per grid step. The amplitude onset `alpha_c_amplitude` is the first
+//!    crossing of `amplitude_threshold` h, interpolated in `log amplitude`
+//!    (the amplitude grows exponentially while the wrinkles are unstable);
+//!    the onset state is recorded and gives `sigma_c`, the onset
+//!    wavelength and the phase (from its deflection: there is no critical
+//!    mode). Then sampling continues with the wrinkled leg's steps
+//!    (`min(alpha_step, 0.02 alpha_c)`) up to `max(1.25 alpha_c, stress
+//!    confinements)` (capped by `alpha_max`), and `lambda`, `r_wr` are read
+//!    as on the quasi-static wrinkled branch (first state with 5x the
+//!    threshold). `alpha_c` (the stability criterion) is not computed: the
+//!    lowest eigenvalue at sampled states would cost a Lanczos run each,
+//!    more than the integration of a coarse sample, and says nothing about
+//!    a trajectory that is not an equilibrium.
+//!
+//! # Symmetry and imperfection
+//!
+//! Dynamics runs in the full space (no mirror-symmetric restriction). A
+//! mirrored mesh and the symmetric start keep the helicoid symmetry up to
+//! round-off, from which wrinkles would need some 30 e-foldings to reach
+//! the threshold: the onset would be late by an amount set by round-off.
+//! A fixed, seeded imperfection load breaks the symmetry instead: a force
+//! per unit area `imperfection (h/W)` (units of `E h / W`) along the
+//! helicoid's normal `(-sin(tau y), 0, cos(tau y))`, with a smooth random
+//! profile along `y` (sines vanishing at the clamps, wavelengths down to
+//! `W/2`, largest value 1) and even across `x`, so it drives wrinkle-like
+//! (symmetry-breaking) deflections only. Its static response grows like
+//! `1 / lambda_min` towards the onset, an imperfect pitchfork; the default
+//! is small enough to stay far below the threshold away from the onset.
+//!
+//! # Failures
+//!
+//! Every failed time step becomes [`SampleError::Dynamics`] with its class
+//! (`diverged`: a speed above [`MAX_SPEED`]; `nan`; `stalled` and
+//! `factorization_failed` from the implicit step's Newton).
+//!
+//! Dynamic samples offer no checkpoints: a resumed job starts over.
+
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::params::{Method, Observe, SampleParams, DEFAULT_IMPLICIT_STEP, EXPLICIT_SAFETY};
+use super::protocol::{SampleError, StepRecord};
+use super::sample::{helicoid_schedule, SampleProgress, SampleResult, Stepper, StressPoint};
+use super::wrinkles::{self, Phase};
+use crate::mechanics::assembly::Dof;
+use crate::solver::dynamics::{
+    check_state, implicit_euler_step, stable_step_estimate, State, StepFailure, Verlet, MAX_SPEED,
+};
+use crate::solver::newton::{NewtonReport, Termination, Timings};
+use crate::units;
+
+/// Amplitude (multiples of the threshold) at which the wrinkled wavelength is read
+/// (as on the quasi-static wrinkled branch).
+const APPRECIABLE: f64 = 5.0;
+/// Amplitude checks per confinement step of the sampling grid.
+const MONITOR_PER_STEP: f64 = 10.0;
+
+/// What a dynamic sample's time integration used and did.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct DynamicSummary {
+    /// `implicit` or `explicit`.
+    pub method: Method,
+    /// Largest time step used (units of `t0`; the last step before each
+    /// sampling point is shortened to land on it).
+    pub time_step: f64,
+    /// The stiffest element's explicit bound (`solver::dynamics::stable_step_estimate`).
+    pub stable_step_estimate: f64,
+    /// `omega = d theta / dt` (rad per `t0`).
+    pub twist_rate: f64,
+    /// Damping coefficient `c` (`1 / t0`).
+    pub damping: f64,
+    /// Imperfection load (force per area in `(h/W) E h / W`).
+    pub imperfection: f64,
+    /// Time steps taken.
+    pub time_steps: usize,
+    /// Time reached (units of `t0`).
+    pub final_time: f64,
+    /// Newton iterations over all implicit steps (0 for explicit).
+    pub newton_iterations: usize,
+    /// Largest speed component seen at the sampling points (`W / t0`).
+    pub max_speed: f64,
+}
+
+/// The time stepper of a method.
+enum Integrator {
+    Implicit,
+    Explicit(Box<Verlet>),
+}
+
+/// A running dynamic sample.
+struct Run<'s, 'p> {
+    r: &'s mut Stepper<'p>,
+    p: &'p SampleParams,
+    method: Method,
+    dt: f64,
+    omega: f64,
+    damping: f64,
+    integrator: Integrator,
+    state: State,
+    /// Imperfection amplitude per unknown direction: `(x dof, z dof, weight, y)`.
+    imperfection: Vec<(usize, usize, f64, f64)>,
+    force: Vec<f64>,
+    time_steps: usize,
+    newton_iterations: usize,
+    /// Newton iterations and regularised ones since the last record.
+    since_record: (usize, usize),
+    max_speed: f64,
+}
+
+impl Run<'_, '_> {
+    fn alpha_at(&self, theta: f64) -> f64 {
+        units::alpha(
+            units::eta(theta, 1.0, self.r.ribbon.length()),
+            self.p.tension,
+        )
+    }
+
+    /// Fill `force` with the imperfection load at twist `theta`.
+    fn update_force(&mut self, theta: f64) {
+        let l = self.r.ribbon.length();
+        for &(ix, iz, a, y) in &self.imperfection {
+            let (s, c) = (theta * y / l).sin_cos();
+            self.force[ix] = -a * s;
+            self.force[iz] = a * c;
+        }
+    }
+
+    /// Integrate to the time at which the twist gives confinement `alpha`,
+    /// in equal steps no longer than `dt`.
+    fn advance_to(&mut self, alpha: f64) -> Result<(), SampleError> {
+        let theta_end = self.r.theta(alpha);
+        let t_end = theta_end / self.omega;
+        let span = t_end - self.state.t;
+        if span <= 0.0 {
+            return Ok(());
+        }
+        let n = ((span / self.dt) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+        let h = span / n as f64;
+        let t_start = self.state.t;
+        for k in 0..n {
+            let t_from = self.state.t;
+            let theta = self.omega * (t_start + (k + 1) as f64 * h);
+            self.r.ribbon.set_twist(theta);
+            self.update_force(theta);
+            let force = (!self.imperfection.is_empty()).then_some(self.force.as_slice());
+            let outcome = match &mut self.integrator {
+                Integrator::Explicit(v) => v.step(
+                    &self.r.ribbon.model,
+                    &self.r.mass,
+                    force,
+                    self.damping,
+                    h,
+                    &mut self.state,
+                ),
+                Integrator::Implicit => implicit_euler_step(
+                    &self.r.ribbon.model,
+                    &self.r.mass,
+                    force,
+                    self.damping,
+                    h,
+                    &mut self.state,
+                    &self.r.settings,
+                    &mut self.r.ws,
+                )
+                .map(|rep| {
+                    self.newton_iterations += rep.iterations;
+                    self.since_record.0 += rep.iterations;
+                    self.since_record.1 += rep.regularized;
+                }),
+            };
+            if let Err(f) = outcome {
+                return Err(self.failure(f, t_from, h));
+            }
+            self.time_steps += 1;
+        }
+        self.state.t = t_end;
+        Ok(())
+    }
+
+    fn failure(&self, f: StepFailure, t: f64, h: f64) -> SampleError {
+        let theta = self.omega * t;
+        SampleError::Dynamics {
+            class: f.class,
+            method: self.method.as_str(),
+            step: self.time_steps,
+            time: t,
+            alpha: self.alpha_at(theta),
+            eta: units::eta(theta, 1.0, self.r.ribbon.length()),
+            dt: h,
+            reason: f.reason,
+        }
+    }
+
+    /// Symmetry-breaking amplitude of the current state, in units of `h`.
+    fn amplitude(&self) -> f64 {
+        let w = self.r.ribbon.wrinkle_deflection(&self.state.q);
+        wrinkles::amplitude(&self.r.ribbon.mesh, self.r.ribbon.length(), &w) / self.p.h_over_w
+    }
+
+    /// Record the current state as a `dynamic` step at confinement `alpha`.
+    fn record(&mut self, alpha: f64, t0: Instant) -> StepRecord {
+        let model = &self.r.ribbon.model;
+        let gradient = model.gradient(&self.state.q);
+        let report = NewtonReport {
+            termination: Termination::Converged,
+            iterations: self.since_record.0,
+            regularized: self.since_record.1,
+            indefinite: 0,
+            gradient_norm: gradient.iter().fold(0.0, |m: f64, g| m.max(g.abs())),
+            energy: model.energy(&self.state.q),
+            max_residual: 0.0,
+            timings: Timings::default(),
+        };
+        self.since_record = (0, 0);
+        self.max_speed = self.max_speed.max(self.state.max_speed());
+        let q = self.state.q.clone();
+        self.r.record(alpha, &q, &report, None, "dynamic", t0)
+    }
+}
+
+/// The seeded imperfection load: per free node, its `x` and `z` unknowns,
+/// the force amplitude `imperfection (h/W) m s(y)` and its reference `y`.
+fn imperfection_load(r: &Stepper, p: &SampleParams) -> Vec<(usize, usize, f64, f64)> {
+    let a = p.imperfection_or_default() * p.h_over_w;
+    if a == 0.0 {
+        return Vec::new();
+    }
+    let l = r.ribbon.length();
+    let y0 = -0.5 * l;
+    let modes = (4.0 * l).ceil() as usize;
+    let mut rng = ChaCha8Rng::seed_from_u64(p.seed ^ 0x1a9e_55f0_d1a7_c0de);
+    let coef: Vec<f64> = (0..modes).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let profile = |y: f64| -> f64 {
+        let s = ((y - y0) / l).clamp(0.0, 1.0);
+        coef.iter()
+            .enumerate()
+            .map(|(k, c)| c * ((k + 1) as f64 * std::f64::consts::PI * s).sin())
+            .sum()
+    };
+    let nodes = &r.ribbon.mesh.nodes;
+    let mut out: Vec<(usize, usize, f64, f64)> = r
+        .ribbon
+        .model
+        .dofs
+        .iter()
+        .zip(nodes)
+        .filter_map(|(d, n)| match (d[0], d[2]) {
+            (Dof::Free(ix), Dof::Free(iz)) => Some((ix, iz, profile(n[1]), n[1])),
+            _ => None,
+        })
+        .collect();
+    let peak = out.iter().fold(0.0f64, |m, x| m.max(x.2.abs()));
+    for x in &mut out {
+        // Force per unit area times the node's area (its lumped mass).
+        x.2 *= a * r.mass[x.0] / peak.max(f64::MIN_POSITIVE);
+    }
+    out
+}
+
+/// The time step a dynamic sample uses: `time_step` if set, else
+/// [`EXPLICIT_SAFETY`] times the stiffest element's bound (explicit) or
+/// [`DEFAULT_IMPLICIT_STEP`] (implicit).
+pub fn time_step_for(p: &SampleParams, estimate: f64) -> f64 {
+    p.time_step.unwrap_or(match p.method {
+        Method::Explicit => EXPLICIT_SAFETY * estimate,
+        _ => DEFAULT_IMPLICIT_STEP,
+    })
+}
+
+/// Run a dynamic sample (`p.method` implicit or explicit), calling
+/// `on_step` after every sampled state. A `resume` is refused: dynamic
+/// samples offer no checkpoints.
+pub fn run_dynamic(
+    p: &SampleParams,
+    resume: Option<SampleProgress>,
+    mut on_step: impl FnMut(&StepRecord),
+) -> Result<SampleResult, SampleError> {
+    if resume.is_some() {
+        return Err(SampleError::Resume(
+            "dynamic samples offer no checkpoints; run them from the start".into(),
+        ));
+    }
+    let start = Instant::now();
+    let (mut r, calibration) = Stepper::new(p)?;
+    let method = p.method;
+    let estimate = stable_step_estimate(&r.ribbon.model, &r.mass);
+    let dt = time_step_for(p, estimate);
+    let omega = p.twist_rate_or_default();
+    let damping = p.damping_or_default();
+
+    // 1. The untwisted equilibrium, at rest.
+    let t0 = Instant::now();
+    let helicoid = r.ribbon.helicoid();
+    let (q0, report) = r.solve(0.0, &helicoid)?;
+    let rec = r.record(0.0, &q0, &report, None, "dynamic", t0);
+    on_step(&rec);
+    let imperfection = imperfection_load(&r, p);
+    let n = r.ribbon.model.n_unknowns;
+    let mut run = Run {
+        r: &mut r,
+        p,
+        method,
+        dt,
+        omega,
+        damping,
+        integrator: Integrator::Implicit,
+        state: State::at_rest(q0, 0.0),
+        imperfection,
+        force: vec![0.0; n],
+        time_steps: 0,
+        newton_iterations: 0,
+        since_record: (0, 0),
+        max_speed: 0.0,
+    };
+    if method == Method::Explicit {
+        run.update_force(0.0);
+        let force = (!run.imperfection.is_empty()).then_some(run.force.as_slice());
+        let verlet = Verlet::new(&run.r.ribbon.model, &run.state.q, force);
+        run.integrator = Integrator::Explicit(Box::new(verlet));
+    }
+
+    // 2-3. Turn the rods, sample, watch the amplitude.
+    let schedule = helicoid_schedule(p);
+    let mut integration_s = 0.0;
+    let monitor_step = p.alpha_step / MONITOR_PER_STEP;
+    let mut alpha = 0.0;
+    let mut last = (0.0, rec.amplitude);
+    let mut alpha_end = p.alpha_max;
+    let mut stress: Vec<StressPoint> = Vec::new();
+    let mut onset: Option<DynamicOnset> = None;
+    let mut reading = None;
+    let mut last_reading = None;
+    let mut step_after = f64::INFINITY;
+    let mut next_record = schedule
+        .iter()
+        .copied()
+        .find(|&a| a > 1e-12)
+        .unwrap_or(alpha_end);
+    let is_stress = |a: f64| p.stress_alphas.iter().any(|&s| (s - a).abs() < 1e-12);
+    let mut t_rec = Instant::now();
+    while alpha < alpha_end - 1e-12 {
+        let target = next_record.min(alpha + monitor_step).min(alpha_end);
+        let t_adv = Instant::now();
+        run.advance_to(target)?;
+        integration_s += t_adv.elapsed().as_secs_f64();
+        alpha = target;
+        let amp = run.amplitude();
+        let crossed = onset.is_none() && amp >= p.amplitude_threshold;
+        let due = alpha >= next_record - 1e-12 || alpha >= alpha_end - 1e-12;
+        if !crossed && !due {
+            last = (alpha, amp);
+            continue;
+        }
+        let rec = run.record(alpha, t_rec);
+        t_rec = Instant::now();
+        on_step(&rec);
+        if is_stress(alpha) {
+            stress.push(StressPoint {
+                alpha,
+                sigma0_over_t: rec.sigma0_over_t,
+                buckled: onset.is_some() || crossed,
+            });
+        }
+        if crossed {
+            let o = DynamicOnset::at(run.r, &run.state.q, last, (alpha, amp), p, &rec);
+            alpha_end = p
+                .alpha_max
+                .min((1.25 * o.alpha).max(p.stress_alphas.iter().copied().fold(0.0, f64::max)));
+            step_after = p.alpha_step.min(0.02 * o.alpha).max(1e-3);
+            onset = Some(o);
+            if p.observe == Observe::Onset {
+                break;
+            }
+        }
+        if onset.is_some() {
+            if let Some(x) = run.r.read_observables(&run.state.q, alpha) {
+                last_reading = Some(x);
+                if reading.is_none() && amp >= APPRECIABLE * p.amplitude_threshold {
+                    reading = Some(x);
+                }
+            }
+            let stop = p
+                .stress_alphas
+                .iter()
+                .copied()
+                .filter(|&s| s > alpha + 1e-12)
+                .fold(alpha_end, f64::min);
+            next_record = (alpha + step_after).min(stop);
+        } else {
+            next_record = schedule
+                .iter()
+                .copied()
+                .find(|&a| a > alpha + 1e-12)
+                .unwrap_or(alpha_end);
+        }
+        last = (alpha, amp);
+    }
+    check_state(&run.state).map_err(|f| run.failure(f, run.state.t, 0.0))?;
+    let summary = DynamicSummary {
+        method,
+        time_step: dt,
+        stable_step_estimate: estimate,
+        twist_rate: omega,
+        damping,
+        imperfection: p.imperfection_or_default(),
+        time_steps: run.time_steps,
+        final_time: run.state.t,
+        newton_iterations: run.newton_iterations,
+        max_speed: run.max_speed,
+    };
+    let implicit_steps = if method == Method::Implicit {
+        run.time_steps
+    } else {
+        0
+    };
+    r.timings.equilibrium_s += integration_s;
+    stress.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
+    let nodes = r.ribbon.mesh.nodes.len();
+    Ok(SampleResult {
+        inv_eps: p.inv_eps(),
+        alpha_c: None,
+        alpha_c_bracket: None,
+        alpha_c_amplitude: onset.as_ref().map(|o| o.alpha),
+        lambda_over_l: reading.or(last_reading).map(|x| x.1),
+        lambda_alpha: reading.or(last_reading).map(|x| x.0),
+        lambda_over_l_onset: onset.as_ref().and_then(|o| o.lambda_over_l),
+        r_wr_over_w: reading.or(last_reading).and_then(|x| x.2),
+        sigma_c_over_t: onset.as_ref().map(|o| o.sigma_c_over_t),
+        stress,
+        phase: onset.as_ref().map_or(Phase::Stable, |o| o.phase),
+        mode_centre_fraction: onset.as_ref().map(|o| o.centre_fraction),
+        second_eigenvalue_at_onset: None,
+        nodes,
+        unknowns: r.ribbon.model.n_unknowns,
+        solves: r.solves + implicit_steps,
+        onset_solves: 0,
+        eigen_solves: 0,
+        wrinkled_branch_stable: false,
+        calibration,
+        timings: r.timings,
+        wall_s: start.elapsed().as_secs_f64(),
+        steps: std::mem::take(&mut r.steps),
+        dynamics: Some(summary),
+    })
+}
+
+/// What the first state past the amplitude threshold says about the onset.
+struct DynamicOnset {
+    /// Threshold crossing, interpolated in `log amplitude`.
+    alpha: f64,
+    lambda_over_l: Option<f64>,
+    phase: Phase,
+    centre_fraction: f64,
+    sigma_c_over_t: f64,
+}
+
+impl DynamicOnset {
+    fn at(
+        r: &Stepper,
+        q: &[f64],
+        before: (f64, f64),
+        after: (f64, f64),
+        p: &SampleParams,
+        rec: &StepRecord,
+    ) -> DynamicOnset {
+        let thr = p.amplitude_threshold;
+        let (a0, x0) = before;
+        let (a1, x1) = after;
+        let alpha = if x0 > 0.0 && x0 < thr && x1 > x0 {
+            a0 + (a1 - a0) * (thr / x0).ln() / (x1 / x0).ln()
+        } else {
+            a1
+        };
+        let l = r.ribbon.length();
+        let w = r.ribbon.wrinkle_deflection(q);
+        let mesh = &r.ribbon.mesh;
+        DynamicOnset {
+            alpha,
+            lambda_over_l: wrinkles::mode_wavelength(mesh, l, &w).map(|x| x / l),
+            phase: wrinkles::classify(mesh, l, &w),
+            centre_fraction: wrinkles::mode_distribution(mesh, l, &w).0,
+            sigma_c_over_t: rec.sigma0_over_t,
+        }
+    }
+}
+
+/// How [`explicit_stable_step`] probes a step size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StableStepSearch {
+    /// Verlet steps per probe.
+    pub steps: usize,
+    /// Size of the seeded random kick of every unknown, in mesh spacings
+    /// (excites every mode, the stiffest included).
+    pub kick: f64,
+    /// Growth of the excess mechanical energy over its initial value that
+    /// counts as unstable. Below the limit, velocity Verlet's energy error
+    /// is bounded by `1 / (1 - (omega dt / 2)^2)`, so 100 puts the measured
+    /// limit within about half a per cent of the true one.
+    pub growth: f64,
+    /// Relative width of the final bracket.
+    pub tolerance: f64,
+    /// Confinement of the equilibrium the probes start from.
+    pub alpha: f64,
+}
+
+impl Default for StableStepSearch {
+    fn default() -> Self {
+        StableStepSearch {
+            steps: 2000,
+            kick: 1e-4,
+            growth: 100.0,
+            tolerance: 0.01,
+            alpha: 0.0,
+        }
+    }
+}
+
+impl StableStepSearch {
+    /// Set the steps per probe.
+    pub fn steps(mut self, n: usize) -> Self {
+        self.steps = n;
+        self
+    }
+    /// Set the relative bracket width.
+    pub fn tolerance(mut self, tol: f64) -> Self {
+        self.tolerance = tol;
+        self
+    }
+    /// Set the confinement of the starting equilibrium.
+    pub fn alpha(mut self, alpha: f64) -> Self {
+        self.alpha = alpha;
+        self
+    }
+}
+
+/// The measured explicit stability limit of a sample's mesh and model.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StableStep {
+    /// Largest step found bounded (the bracket's lower end), units of `t0`.
+    pub measured: f64,
+    /// `[bounded, unbounded]`.
+    pub bracket: [f64; 2],
+    /// The stiffest element's bound (`solver::dynamics::stable_step_estimate`).
+    pub estimate: f64,
+    /// Probes run.
+    pub probes: usize,
+}
+
+/// Measure the largest stable step of the explicit integrator on the
+/// sample's mesh and model by bisection: from the equilibrium at
+/// `search.alpha` plus a seeded random kick, undamped, rods held still, a
+/// step is bounded when `search.steps` Verlet steps keep the excess
+/// mechanical energy below `search.growth` times its start (and speeds
+/// below `MAX_SPEED`). The method of `p` is not used.
+pub fn explicit_stable_step(
+    p: &SampleParams,
+    search: &StableStepSearch,
+) -> Result<StableStep, SampleError> {
+    let (mut r, _) = Stepper::new(p)?;
+    let estimate = stable_step_estimate(&r.ribbon.model, &r.mass);
+    let helicoid = r.ribbon.helicoid();
+    let (q_eq, _) = r.solve(search.alpha, &helicoid)?;
+    let model = &r.ribbon.model;
+    let v_eq = model.energy(&q_eq).total();
+    let mut rng = ChaCha8Rng::seed_from_u64(p.seed ^ 0x57ab_1e57_e9a1_0001);
+    let amp = search.kick * r.ribbon.mesh.spacing;
+    let q_kick: Vec<f64> = q_eq
+        .iter()
+        .map(|x| x + amp * rng.random_range(-1.0..1.0))
+        .collect();
+    let excess0 = model.energy(&q_kick).total() - v_eq;
+    let mass = &r.mass;
+    let bounded = |dt: f64| -> bool {
+        let mut state = State::at_rest(q_kick.clone(), 0.0);
+        let mut verlet = Verlet::new(model, &state.q, None);
+        for _ in 0..search.steps {
+            if verlet.step(model, mass, None, 0.0, dt, &mut state).is_err() {
+                return false;
+            }
+            let excess = state.kinetic_energy(mass) + verlet.energy().total() - v_eq;
+            let grown = excess.is_nan() || excess > search.growth * excess0;
+            if grown || state.max_speed() > MAX_SPEED {
+                return false;
+            }
+        }
+        true
+    };
+    let mut probes = 0;
+    let mut probe = |dt: f64| {
+        probes += 1;
+        bounded(dt)
+    };
+    let (mut lo, mut hi) = if probe(estimate) {
+        let mut lo = estimate;
+        let mut hi = 2.0 * estimate;
+        while probe(hi) {
+            lo = hi;
+            hi *= 2.0;
+            if hi > 1e3 * estimate {
+                break;
+            }
+        }
+        (lo, hi)
+    } else {
+        let mut hi = estimate;
+        let mut lo = 0.5 * estimate;
+        while !probe(lo) {
+            hi = lo;
+            lo *= 0.5;
+            if lo < 1e-6 * estimate {
+                break;
+            }
+        }
+        (lo, hi)
+    };
+    while hi - lo > search.tolerance * lo {
+        let mid = 0.5 * (lo + hi);
+        if probe(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(StableStep {
+        measured: lo,
+        bracket: [lo, hi],
+        estimate,
+        probes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn coarse() -> SampleParams {
+        SampleParams {
+            nodes: 500,
+            alpha_step: 4.0,
+            alpha_max: 8.0,
+            stress_alphas: vec![4.0],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn dynamic_sample_records_the_grid_with_branch_dynamic() {
+        let p = SampleParams {
+            twist_rate: Some(2e-2),
+            time_step: Some(2.0),
+            ..coarse()
+        }
+        .with_method(Method::Implicit);
+        let mut seen = 0;
+        let res = run_dynamic(&p, None, |_| seen += 1).unwrap();
+        assert_eq!(seen, res.steps.len());
+        let alphas: Vec<f64> = res.steps.iter().map(|s| s.alpha).collect();
+        assert_eq!(alphas.len(), 3, "{alphas:?}");
+        for (a, b) in alphas.iter().zip([0.0, 4.0, 8.0]) {
+            assert!((a - b).abs() < 1e-9, "{alphas:?}");
+        }
+        assert!(res.steps.iter().all(|s| s.branch == "dynamic"));
+        let d = res.dynamics.unwrap();
+        assert_eq!(d.time_step, 2.0);
+        // theta(alpha = 8) / omega, in steps of at most dt.
+        let t_end = res.steps.last().unwrap().eta * p.aspect() / 2e-2;
+        assert!((d.final_time - t_end).abs() < 1e-6 * t_end, "{d:?}");
+        assert!(d.time_steps as f64 >= t_end / 2.0);
+        assert_eq!(res.stress.len(), 1);
+        assert!(res.alpha_c.is_none());
+    }
+}
