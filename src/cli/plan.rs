@@ -67,10 +67,13 @@ pub const COST_MODEL: CostModel = CostModel {
     implicit_step_share: IMPLICIT_STEP_SHARE,
 };
 
-/// See [`CostModel::explicit_step_share`] (measured with `examples/bench_methods`).
-const EXPLICIT_STEP_SHARE: f64 = 0.01;
-/// See [`CostModel::implicit_step_share`] (measured with `examples/bench_methods`).
-const IMPLICIT_STEP_SHARE: f64 = 0.3;
+/// See [`CostModel::explicit_step_share`]. Measured with
+/// `examples/bench_methods` at 800 nodes on 2 shared cores: an equilibrium
+/// of the quasi-static sample 66 ms (2.19 s for 33), an explicit step 3.0 ms
+/// (14499 in 43.6 s), an implicit step at `dt = 20` 33 ms (386 in 12.6 s).
+const EXPLICIT_STEP_SHARE: f64 = 0.05;
+/// See [`CostModel::implicit_step_share`] and [`EXPLICIT_STEP_SHARE`].
+const IMPLICIT_STEP_SHARE: f64 = 0.5;
 
 /// Confinement a dynamic sample is assumed to integrate to: `1.25 alpha_c`
 /// with `alpha_c ~ 30` (the reference ribbons), or the largest stress
