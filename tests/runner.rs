@@ -10,20 +10,7 @@ use rand::{Rng, SeedableRng};
 use rusqlite::Connection;
 
 mod common;
-use common::{ribbon, run, write_sweep};
-
-/// Four quick jobs (one onset below alpha = 40 on these coarse meshes).
-const SMALL: &str = r#"campaign = "small"
-[fixed]
-nodes = 400
-alpha_max = 40
-alpha_step = 5
-stress_alphas = [30]
-[grid]
-h_over_w = { values = [0.01, 0.02] }
-width = 0.0254
-tension = { values = [0.004, 0.016] }
-"#;
+use common::{ribbon, run, write_sweep, SMALL};
 
 /// Like SMALL, plus a job whose first twist step is too large for Newton
 /// (deterministically: it fails the same way every time).

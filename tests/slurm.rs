@@ -16,20 +16,7 @@ use rusqlite::Connection;
 use serde_json::Value;
 
 mod common;
-use common::{ribbon, run, write_sweep, Out};
-
-/// Four quick jobs (as tests/runner.rs SMALL).
-const SMALL: &str = r#"campaign = "small"
-[fixed]
-nodes = 400
-alpha_max = 40
-alpha_step = 5
-stress_alphas = [30]
-[grid]
-h_over_w = { values = [0.01, 0.02] }
-width = 0.0254
-tension = { values = [0.004, 0.016] }
-"#;
+use common::{ribbon, run, write_sweep, Out, SMALL};
 
 /// Six jobs of a few seconds each, so that a task can be cancelled mid-job.
 const E2E: &str = r#"campaign = "e2e"

@@ -16,6 +16,20 @@ pub fn sweeps() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps")
 }
 
+/// Four quick jobs (one onset below alpha = 40 on these coarse meshes),
+/// shared by the runner and SLURM tests.
+pub const SMALL: &str = r#"campaign = "small"
+[fixed]
+nodes = 400
+alpha_max = 40
+alpha_step = 5
+stress_alphas = [30]
+[grid]
+h_over_w = { values = [0.01, 0.02] }
+width = 0.0254
+tension = { values = [0.004, 0.016] }
+"#;
+
 /// Exit status and output of one finished run.
 pub struct Out {
     pub code: i32,
