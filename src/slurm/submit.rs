@@ -163,26 +163,13 @@ fn array_script(
     tasks: usize,
     label: &str,
 ) -> String {
-    let mut s = String::from("#!/bin/bash\n");
-    let _ = writeln!(
-        s,
-        "#SBATCH --job-name={}",
-        sh_quote(&format!("ribbon-{}", o.campaign))
-    );
     let conc = o.concurrent.map(|c| format!("%{c}")).unwrap_or_default();
-    let _ = writeln!(s, "#SBATCH --array=0-{}{conc}", tasks - 1);
-    let _ = writeln!(s, "#SBATCH --cpus-per-task={}", o.cpus_per_task);
-    let _ = writeln!(s, "#SBATCH --ntasks=1");
-    if let Some(t) = &o.time {
-        let _ = writeln!(s, "#SBATCH --time={t}");
-    }
-    if let Some(p) = &o.partition {
-        let _ = writeln!(s, "#SBATCH --partition={}", sh_quote(p));
-    }
-    let _ = writeln!(
-        s,
-        "#SBATCH --output={}",
-        sh_quote(&dir.logs().join("%A_%a.out").to_string_lossy())
+    let mut s = sbatch_header(
+        o,
+        &format!("ribbon-{}", o.campaign),
+        Some(&format!("0-{}{conc}", tasks - 1)),
+        o.cpus_per_task,
+        &dir.logs().join("%A_%a.out"),
     );
     let _ = writeln!(s, "# {label}");
     let _ = writeln!(
@@ -202,14 +189,22 @@ fn array_script(
     s
 }
 
-fn merge_script(o: &SubmitOptions, dir: &CampaignDir, db: &Path) -> String {
+/// The `#SBATCH` lines both scripts share: job name, array range (array
+/// jobs only), CPUs, one task, the time limit and partition when given, and
+/// the log file.
+fn sbatch_header(
+    o: &SubmitOptions,
+    job_name: &str,
+    array: Option<&str>,
+    cpus: u32,
+    output: &Path,
+) -> String {
     let mut s = String::from("#!/bin/bash\n");
-    let _ = writeln!(
-        s,
-        "#SBATCH --job-name={}",
-        sh_quote(&format!("ribbon-{}-merge", o.campaign))
-    );
-    let _ = writeln!(s, "#SBATCH --cpus-per-task=1");
+    let _ = writeln!(s, "#SBATCH --job-name={}", sh_quote(job_name));
+    if let Some(range) = array {
+        let _ = writeln!(s, "#SBATCH --array={range}");
+    }
+    let _ = writeln!(s, "#SBATCH --cpus-per-task={cpus}");
     let _ = writeln!(s, "#SBATCH --ntasks=1");
     if let Some(t) = &o.time {
         let _ = writeln!(s, "#SBATCH --time={t}");
@@ -220,7 +215,18 @@ fn merge_script(o: &SubmitOptions, dir: &CampaignDir, db: &Path) -> String {
     let _ = writeln!(
         s,
         "#SBATCH --output={}",
-        sh_quote(&dir.logs().join("merge-%j.out").to_string_lossy())
+        sh_quote(&output.to_string_lossy())
+    );
+    s
+}
+
+fn merge_script(o: &SubmitOptions, dir: &CampaignDir, db: &Path) -> String {
+    let mut s = sbatch_header(
+        o,
+        &format!("ribbon-{}-merge", o.campaign),
+        None,
+        1,
+        &dir.logs().join("merge-%j.out"),
     );
     let _ = writeln!(
         s,
