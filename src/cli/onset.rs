@@ -48,10 +48,18 @@ pub fn run(args: &OnsetArgs) -> anyhow::Result<()> {
         ))
         .into());
     }
-    if let Some(t) = args.tension.iter().find(|t| !(**t > 0.0 && **t < 1.0)) {
-        return Err(
-            super::UsageError(format!("invalid value for --tension: {t} not in (0, 1)")).into(),
-        );
+    let specs: Vec<StripSpec> = args
+        .tension
+        .iter()
+        .map(|&tension| StripSpec {
+            h_over_w: args.h_over_w,
+            tension,
+            poisson: args.poisson,
+            aspect: args.aspect,
+        })
+        .collect();
+    for spec in &specs {
+        spec.validate().map_err(usage_error)?;
     }
     let settings = LsaSettings::default().elements(args.elements);
     if !args.json {
@@ -64,16 +72,11 @@ pub fn run(args: &OnsetArgs) -> anyhow::Result<()> {
             "T", "1/eps", "alpha_c", "lambda/L", "lambda/W", "mode r/W"
         );
     }
-    for &t in &args.tension {
-        let spec = StripSpec {
-            h_over_w: args.h_over_w,
-            tension: t,
-            poisson: args.poisson,
-            aspect: args.aspect,
-        };
+    for spec in &specs {
+        let t = spec.tension;
         let started = std::time::Instant::now();
-        let r = lsa::onset(&spec, &settings).map_err(|e| match e {
-            lsa::LsaError::Invalid(m) => anyhow::Error::from(super::UsageError(m)),
+        let r = lsa::onset(spec, &settings).map_err(|e| match e {
+            invalid @ lsa::LsaError::Invalid { .. } => usage_error(invalid),
             other => anyhow::anyhow!("T = {t}: {other}"),
         })?;
         let inv_eps = units::inv_eps(args.h_over_w, t);
@@ -96,4 +99,16 @@ pub fn run(args: &OnsetArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// A parameter the analysis refused, named by its flag: exit status 2.
+fn usage_error(e: lsa::LsaError) -> anyhow::Error {
+    match e {
+        lsa::LsaError::Invalid { field, message } => super::UsageError(format!(
+            "invalid value for --{}: {message}",
+            field.replace('_', "-")
+        ))
+        .into(),
+        other => other.into(),
+    }
 }

@@ -62,6 +62,24 @@ pub struct StripSpec {
 }
 
 impl StripSpec {
+    /// Refuse parameters outside their physical ranges.
+    pub fn validate(&self) -> Result<(), LsaError> {
+        let invalid = |field, message| Err(LsaError::Invalid { field, message });
+        if !(self.h_over_w > 0.0 && self.h_over_w < 1.0) {
+            return invalid("h_over_w", format!("h/W = {} not in (0, 1)", self.h_over_w));
+        }
+        if !(self.tension > 0.0 && self.tension < 1.0) {
+            return invalid("tension", format!("T = {} not in (0, 1)", self.tension));
+        }
+        if !(self.poisson > -1.0 && self.poisson < 0.5) {
+            return invalid("poisson", format!("nu = {} not in (-1, 0.5)", self.poisson));
+        }
+        if self.aspect.is_nan() || self.aspect <= 1.0 {
+            return invalid("aspect", format!("L/W = {} not above 1", self.aspect));
+        }
+        Ok(())
+    }
+
     /// Bending modulus in scaled units, `(h/W)^2 / (12 (1 - nu^2))`.
     pub fn bending_modulus(&self) -> f64 {
         self.h_over_w.powi(2) / (12.0 * (1.0 - self.poisson.powi(2)))
@@ -140,8 +158,13 @@ pub struct LsaOnset {
 /// Errors of the analysis.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LsaError {
-    #[error("invalid strip: {0}")]
-    Invalid(String),
+    /// A parameter out of its range; `field` names the [`StripSpec`] field
+    /// (or `elements` for the settings), so callers can name their flag.
+    #[error("invalid {field}: {message}")]
+    Invalid {
+        field: &'static str,
+        message: String,
+    },
     #[error("the stiffness A_0 is not positive definite at k = {k}")]
     NotPositive { k: f64 },
     #[error("no instability: the helicoid is stable for every alpha at every scanned k")]
@@ -335,34 +358,12 @@ fn critical_alpha(
 
 /// The onset of the infinite strip: the minimum over `k` of `alpha(k)`.
 pub fn onset(spec: &StripSpec, settings: &LsaSettings) -> Result<LsaOnset, LsaError> {
-    if !(spec.h_over_w > 0.0 && spec.h_over_w < 1.0) {
-        return Err(LsaError::Invalid(format!(
-            "h/W = {} not in (0, 1)",
-            spec.h_over_w
-        )));
-    }
-    if !(spec.tension > 0.0 && spec.tension < 1.0) {
-        return Err(LsaError::Invalid(format!(
-            "T = {} not in (0, 1)",
-            spec.tension
-        )));
-    }
-    if !(spec.poisson > -1.0 && spec.poisson < 0.5) {
-        return Err(LsaError::Invalid(format!(
-            "nu = {} not in (-1, 0.5)",
-            spec.poisson
-        )));
-    }
-    if spec.aspect.is_nan() || spec.aspect <= 1.0 {
-        return Err(LsaError::Invalid(format!(
-            "L/W = {} not above 1",
-            spec.aspect
-        )));
-    }
+    spec.validate()?;
     if settings.elements < 4 || settings.scan_points < 3 {
-        return Err(LsaError::Invalid(
-            "at least 4 elements and 3 scan points".into(),
-        ));
+        return Err(LsaError::Invalid {
+            field: "elements",
+            message: "at least 4 elements and 3 scan points".into(),
+        });
     }
     let tau = 2.0 * std::f64::consts::PI;
     let (k_lo, k_hi) = (tau / spec.aspect, tau / settings.shortest_wavelength);

@@ -111,6 +111,9 @@ fn bad_input_is_refused() {
     };
     assert!(matches!(
         onset(&bad, &LsaSettings::default()),
-        Err(LsaError::Invalid(_))
+        Err(LsaError::Invalid {
+            field: "tension",
+            ..
+        })
     ));
 }
