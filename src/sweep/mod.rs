@@ -52,7 +52,8 @@ pub struct Sweep {
     /// The file's text as read.
     pub source: String,
     /// The jobs, in file order: `[grid]` first (last axis fastest: `h_over_w`,
-    /// then `width`, then `tension`, then replicas), then each `[[ribbon]]`.
+    /// then `width`, then `tension`, then list-valued settings in file
+    /// order, then replicas), then each `[[ribbon]]`.
     pub jobs: Vec<Job>,
 }
 
@@ -189,8 +190,14 @@ struct Block {
     name: String,
     span: Range<usize>,
     axes: [Vec<Point>; 3],
-    overrides: Settings,
+    /// One complete set of overrides per combination of the block's
+    /// list-valued keys (a single entry when it has none).
+    variants: Vec<Settings>,
 }
+
+/// Keys of a block that stay single even when written as a TOML array
+/// (`stress_alphas` is itself a list of confinements).
+const ARRAY_VALUED: &[&str] = &["stress_alphas"];
 
 struct Parser<'a> {
     file: &'a Path,
@@ -213,6 +220,28 @@ fn type_name(v: &DeValue<'_>) -> &'static str {
 /// the last bits of `powf` and print as written.
 fn round12(x: f64) -> f64 {
     format!("{x:.11e}").parse().unwrap_or(x)
+}
+
+/// Whether two TOML values of a list are the same (the text of scalars).
+fn same_value(a: &Node<'_>, b: &Node<'_>) -> bool {
+    match (a.get_ref(), b.get_ref()) {
+        (DeValue::String(x), DeValue::String(y)) => x == y,
+        (DeValue::Boolean(x), DeValue::Boolean(y)) => x == y,
+        (x, y) => match (as_number(x), as_number(y)) {
+            (Some(x), Some(y)) => x == y,
+            _ => false,
+        },
+    }
+}
+
+fn as_number(v: &DeValue<'_>) -> Option<f64> {
+    match v {
+        DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix())
+            .ok()
+            .map(|i| i as f64),
+        DeValue::Float(f) => f.as_str().parse::<f64>().ok(),
+        _ => None,
+    }
 }
 
 fn describe(p: &SampleParams) -> String {
@@ -487,7 +516,8 @@ impl<'a> Parser<'a> {
                 .axes
                 .iter()
                 .map(Vec::len)
-                .fold(replicas as usize, usize::saturating_mul);
+                .fold(replicas as usize, usize::saturating_mul)
+                .saturating_mul(b.variants.len());
             total = total.saturating_add(n);
             if total > MAX_JOBS {
                 return Err(self.err(
@@ -507,33 +537,35 @@ impl<'a> Parser<'a> {
             for h in &b.axes[0] {
                 for w in &b.axes[1] {
                     for t in &b.axes[2] {
-                        for r in 0..replicas {
-                            let mut p = base.clone();
-                            b.overrides.apply(&mut p);
-                            p.h_over_w = h.value;
-                            p.width = w.value;
-                            p.tension = t.value;
-                            p.seed = seed + r;
-                            let axis_origins = [&h.origin, &w.origin, &t.origin];
-                            self.check_job(&p, b, &fixed_settings, axis_origins)?;
-                            // A dynamic job carries its dynamic defaults in its id.
-                            if !p.method.is_quasistatic() {
-                                let method = p.method;
-                                p = p.with_method(method);
-                            }
-                            let id = job_id(&p);
-                            let here = format!("{} ({})", b.name, describe(&p));
-                            if let Some(first) = seen.get(&id) {
-                                return Err(self.err(
+                        for variant in &b.variants {
+                            for r in 0..replicas {
+                                let mut p = base.clone();
+                                variant.apply(&mut p);
+                                p.h_over_w = h.value;
+                                p.width = w.value;
+                                p.tension = t.value;
+                                p.seed = seed + r;
+                                let axis_origins = [&h.origin, &w.origin, &t.origin];
+                                self.check_job(&p, variant, &fixed_settings, axis_origins)?;
+                                // A dynamic job carries its dynamic defaults in its id.
+                                if !p.method.is_quasistatic() {
+                                    let method = p.method;
+                                    p = p.with_method(method);
+                                }
+                                let id = job_id(&p);
+                                let here = format!("{} ({})", b.name, describe(&p));
+                                if let Some(first) = seen.get(&id) {
+                                    return Err(self.err(
                                     &b.name,
                                     Some(&b.span),
                                     format!(
                                         "duplicate point: {here} has the same parameters as {first}; expected every job to be distinct"
                                     ),
                                 ));
+                                }
+                                seen.insert(id.clone(), here);
+                                jobs.push(Job { id, params: p });
                             }
-                            seen.insert(id.clone(), here);
-                            jobs.push(Job { id, params: p });
                         }
                     }
                 }
@@ -771,6 +803,7 @@ impl<'a> Parser<'a> {
     ) -> Result<Block, SweepError> {
         let mut axes: [Option<Vec<Point>>; 3] = [None, None, None];
         let mut overrides = Settings::default();
+        let mut lists = Vec::new();
         for (k, v) in t.iter() {
             let kname = k.get_ref().as_ref();
             let key = format!("{name}.{kname}");
@@ -791,8 +824,44 @@ impl<'a> Parser<'a> {
                     }
                     axes[i] = Some(points);
                 }
-                None => self.setting(&mut overrides, &key, kname, k, v, false)?,
+                None => match v.get_ref() {
+                    DeValue::Array(items) if !ARRAY_VALUED.contains(&kname) => {
+                        lists.push((key, kname, k, v, items))
+                    }
+                    _ => self.setting(&mut overrides, &key, kname, k, v, false)?,
+                },
             }
+        }
+        // Each list-valued key is one more axis of the block: every
+        // combination of its values with the other lists' is a variant,
+        // the lists in file order (the last one fastest).
+        lists.sort_by_key(|l| l.3.span().start);
+        let mut variants = vec![overrides];
+        for (key, kname, k, v, items) in lists {
+            if items.is_empty() {
+                return Err(self.err(
+                    &key,
+                    Some(&v.span()),
+                    "expected a non-empty list of values, got an empty one",
+                ));
+            }
+            let mut next = Vec::with_capacity(variants.len() * items.len());
+            for base in &variants {
+                for (i, item) in items.iter().enumerate() {
+                    let ik = format!("{key}[{i}]");
+                    if items[..i].iter().any(|o| same_value(o, item)) {
+                        return Err(self.err(
+                            &ik,
+                            Some(&item.span()),
+                            "duplicate value: it appears earlier in the list; expected distinct values",
+                        ));
+                    }
+                    let mut s = base.clone();
+                    self.setting(&mut s, &ik, kname, k, item, false)?;
+                    next.push(s);
+                }
+            }
+            variants = next;
         }
         let mut out: [Vec<Point>; 3] = Default::default();
         for (i, a) in axes.into_iter().enumerate() {
@@ -814,7 +883,7 @@ impl<'a> Parser<'a> {
             name,
             span,
             axes: out,
-            overrides,
+            variants,
         })
     }
 
@@ -951,7 +1020,7 @@ impl<'a> Parser<'a> {
     fn check_job(
         &self,
         p: &SampleParams,
-        b: &Block,
+        overrides: &Settings,
         fixed: &Settings,
         axis_origins: [&Origin; 3],
     ) -> Result<(), SweepError> {
@@ -960,7 +1029,7 @@ impl<'a> Parser<'a> {
                 let o = axis_origins[i];
                 return (o.key.clone(), Some(o.span.clone()));
             }
-            if let Some(o) = b.overrides.origins.get(name) {
+            if let Some(o) = overrides.origins.get(name) {
                 return (o.key.clone(), Some(o.span.clone()));
             }
             if let Some(o) = fixed.origins.get(name) {

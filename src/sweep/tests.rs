@@ -457,3 +457,71 @@ fn shipped_sweeps_expand() {
     // for h/W = 0.005 at L/W = 18, 160 for the 5.08 cm ribbons).
     assert!(lo < 3.0 && hi > 100.0, "paper spans {lo}..{hi}");
 }
+
+#[test]
+fn list_valued_block_keys_are_axes() {
+    let text = r#"
+campaign = "t"
+[fixed]
+alpha_max = 64
+[[ribbon]]
+h_over_w = 0.005
+width = 0.0254
+tension = [0.001, 0.002]
+nodes = [1500, 3000, 6000]
+mesh = ["random", "structured"]
+stress_alphas = [30, 40]
+"#;
+    let s = parse_str(text).unwrap();
+    // 2 tensions x 3 node counts x 2 meshes, the lists in file order
+    // (later lists fastest) inside each tension.
+    assert_eq!(s.jobs.len(), 12);
+    let first: Vec<(usize, MeshKind)> = s.jobs[..6]
+        .iter()
+        .map(|j| (j.params.nodes, j.params.mesh))
+        .collect();
+    assert_eq!(
+        first,
+        vec![
+            (1500, MeshKind::Random),
+            (1500, MeshKind::Structured),
+            (3000, MeshKind::Random),
+            (3000, MeshKind::Structured),
+            (6000, MeshKind::Random),
+            (6000, MeshKind::Structured),
+        ]
+    );
+    for j in &s.jobs {
+        // An array-valued key stays one value.
+        assert_eq!(j.params.stress_alphas, vec![30.0, 40.0]);
+    }
+    assert!(s.jobs[..6].iter().all(|j| j.params.tension == 0.001));
+}
+
+#[test]
+fn list_valued_keys_are_checked_per_value() {
+    let base = r#"
+campaign = "t"
+[[ribbon]]
+h_over_w = 0.005
+width = 0.0254
+tension = 0.001
+"#;
+    refused(
+        &format!("{base}nodes = [1500, 10]\n"),
+        "ribbon[0].nodes[1]",
+        "node count in 50..=2000000",
+    );
+    refused(
+        &format!("{base}nodes = [1500, 3000, 1500]\n"),
+        "ribbon[0].nodes[2]",
+        "duplicate value",
+    );
+    refused(&format!("{base}mesh = []\n"), "ribbon[0].mesh", "non-empty");
+    // A cross-field error names the list entry that set the value.
+    refused(
+        &format!("{base}method = [\"quasistatic\", \"explicit\"]\ntime_step = [0.01, 0.02]\n"),
+        "ribbon[0].time_step[0]",
+        "",
+    );
+}
