@@ -6,9 +6,31 @@ use clap::Args;
 
 use crate::experiment::params::{Method, Observe, SampleParams};
 use crate::experiment::protocol::StepRecord;
+use crate::experiment::resolution;
 use crate::experiment::sample::run_sample;
 use crate::mechanics::StretchModel;
 use crate::mesh::MeshKind;
+
+/// `--nodes`: a count, or `auto`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodeCount {
+    /// This many nodes (the mesh's target).
+    Count(usize),
+    /// Sized by `experiment::resolution` for the target error.
+    Auto,
+}
+
+impl std::str::FromStr for NodeCount {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "auto" {
+            return Ok(NodeCount::Auto);
+        }
+        s.parse()
+            .map(NodeCount::Count)
+            .map_err(|_| format!("expected a node count or `auto`, got `{s}`"))
+    }
+}
 
 /// Physics and numerics of one sample; defaults are the reference ribbon
 /// (W = 2.54 cm, h/W = 0.01, L = 45.7 cm, E = 3.4 GPa, nu = 1/3, T = 0.005).
@@ -32,9 +54,13 @@ pub struct SampleArgs {
     /// Poisson's ratio, in (-1, 0.5).
     #[arg(long, default_value_t = 1.0 / 3.0, value_name = "NU")]
     pub poisson: f64,
-    /// Target node count of the mesh (50 .. 2000000).
-    #[arg(long, default_value_t = 11250, value_name = "N")]
-    pub nodes: usize,
+    /// Target node count of the mesh (50 .. 2000000), or `auto`: the
+    /// structured CST mesh that resolves the predicted mode to --target-error.
+    #[arg(long, default_value = "11250", value_name = "N|auto")]
+    pub nodes: NodeCount,
+    /// With --nodes auto: relative error on alpha_c and lambda_lon to size the mesh for.
+    #[arg(long, value_name = "REL")]
+    pub target_error: Option<f64>,
     /// Mesh kind: random (blue noise + Delaunay) or structured (triangular lattice).
     #[arg(long, default_value = "random", value_name = "KIND")]
     pub mesh: MeshKind,
@@ -98,7 +124,10 @@ impl SampleArgs {
             tension: self.tension,
             youngs_modulus: self.youngs_modulus,
             poisson: self.poisson,
-            nodes: self.nodes,
+            nodes: match self.nodes {
+                NodeCount::Count(n) => n,
+                NodeCount::Auto => SampleParams::default().nodes,
+            },
             mesh: self.mesh,
             mirror: !self.no_mirror,
             seed: self.seed,
@@ -115,8 +144,28 @@ impl SampleArgs {
             damping: self.damping,
             imperfection: self.imperfection,
             newton_max_iterations: self.newton_max_iterations,
+            target_error: None,
         };
         p.validate().map_err(super::flag_error)?;
+        let p = match (self.nodes, self.target_error) {
+            (NodeCount::Auto, target) => {
+                let target = target.unwrap_or(resolution::DEFAULT_TARGET_ERROR);
+                let chosen = resolution::auto_nodes(&p, target)
+                    .map_err(|e| super::UsageError(format!("--nodes auto: {e}")))?;
+                SampleParams {
+                    nodes: chosen.nodes,
+                    target_error: Some(target),
+                    ..p
+                }
+            }
+            (NodeCount::Count(_), Some(_)) => {
+                return Err(super::UsageError(
+                    "--target-error sizes automatic meshes only: give it with --nodes auto".into(),
+                )
+                .into())
+            }
+            (NodeCount::Count(_), None) => p,
+        };
         let p = if self.method.is_quasistatic() {
             p
         } else {

@@ -6,6 +6,7 @@ pub mod observables;
 pub mod params;
 pub mod progress;
 pub mod protocol;
+pub mod resolution;
 pub mod sample;
 pub mod wrinkles;
 pub use params::{Method, Observe, SampleParams};

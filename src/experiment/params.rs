@@ -89,6 +89,13 @@ pub struct SampleParams {
     /// step (implicit). `None`: the solver's default (60).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub newton_max_iterations: Option<usize>,
+    /// The relative error on `alpha_c` and `lambda_lon` that `nodes` was
+    /// chosen for by `nodes = "auto"` (`experiment::resolution`); `None`
+    /// when the node count was given. Kept in the id so an automatic mesh
+    /// is told apart from the same count given by hand, and left out when
+    /// `None` so earlier ids hold.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_error: Option<f64>,
 }
 
 /// How a sample reaches its states (PHYSICS.md, "Solving").
@@ -217,6 +224,7 @@ impl Default for SampleParams {
             damping: None,
             imperfection: None,
             newton_max_iterations: None,
+            target_error: None,
         }
     }
 }
@@ -396,6 +404,15 @@ impl SampleParams {
                     message: format!("must be between 1 and 100000, got {n}"),
                 });
             }
+        }
+        if let Some(e) = self.target_error {
+            range(
+                "target_error",
+                e,
+                1e-4,
+                0.5,
+                "a relative error in (1e-4, 0.5)",
+            )?;
         }
         for &a in &self.stress_alphas {
             range(

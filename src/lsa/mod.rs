@@ -130,6 +130,36 @@ impl LsaSettings {
     }
 }
 
+/// The largest `|x|` (in `W`) where `|Z|`, sampled at equally spaced nodes
+/// from `x = -1/2` to `1/2` with unit maximum, is at least 1/2: the outermost
+/// half-maximum crossing, linearly interpolated between nodes (so it varies
+/// smoothly with the parameters rather than in steps of the grid).
+fn half_max_extent(mode: &[f64]) -> f64 {
+    let h = 1.0 / (mode.len() - 1) as f64;
+    let x = |i: usize| -0.5 + i as f64 * h;
+    let mut extent: f64 = 0.0;
+    for (i, v) in mode.iter().enumerate() {
+        if v.abs() < 0.5 {
+            continue;
+        }
+        // Walk outwards (away from the centre) to the crossing, if any.
+        let out = if x(i) < 0.0 {
+            i.checked_sub(1)
+        } else {
+            Some(i + 1)
+        };
+        let reach = match out.and_then(|j| mode.get(j).map(|w| (j, w.abs()))) {
+            Some((j, w)) if w < 0.5 => {
+                let f = (v.abs() - 0.5) / (v.abs() - w);
+                x(i).abs() + f * (x(j).abs() - x(i).abs())
+            }
+            _ => x(i).abs(),
+        };
+        extent = extent.max(reach);
+    }
+    extent
+}
+
 /// The onset found.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LsaOnset {
@@ -417,13 +447,7 @@ pub fn onset(spec: &StripSpec, settings: &LsaSettings) -> Result<LsaOnset, LsaEr
     for v in &mut mode {
         *v *= sign / peak;
     }
-    let h = 1.0 / settings.elements as f64;
-    let half_width = mode
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.abs() >= 0.5)
-        .map(|(i, _)| (-0.5 + i as f64 * h).abs())
-        .fold(0.0, f64::max);
+    let half_width = half_max_extent(&mode);
     Ok(LsaOnset {
         alpha_c,
         k,

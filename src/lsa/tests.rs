@@ -117,3 +117,23 @@ fn bad_input_is_refused() {
         })
     ));
 }
+
+#[test]
+fn half_max_extent_interpolates_between_nodes() {
+    // A Gaussian of half-maximum half-width 0.2 sqrt(ln 2) = 0.16651,
+    // sampled at 17 and 33 nodes: both land within 1e-2 of it, where the
+    // nearest node alone would be up to a grid step (1/16) off.
+    let exact = 0.2 * std::f64::consts::LN_2.sqrt();
+    for n in [17usize, 33] {
+        let mode: Vec<f64> = (0..n)
+            .map(|i| {
+                let x = -0.5 + i as f64 / (n - 1) as f64;
+                (-(x / 0.2).powi(2)).exp()
+            })
+            .collect();
+        let got = half_max_extent(&mode);
+        assert!((got - exact).abs() < 1e-2, "{n} nodes: {got} vs {exact}");
+    }
+    // A mode at half maximum across the whole width reaches the edges.
+    assert_eq!(half_max_extent(&[1.0, 1.0, 1.0]), 0.5);
+}

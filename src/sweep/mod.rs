@@ -22,6 +22,7 @@ pub use error::SweepError;
 pub use id::{job_id, params_json};
 
 use crate::experiment::params::ParamError;
+use crate::experiment::resolution;
 use crate::experiment::{Method, Observe, SampleParams};
 use crate::mechanics::StretchModel;
 use crate::mesh::MeshKind;
@@ -91,6 +92,7 @@ const OVERRIDES: &[&str] = &[
     "damping",
     "imperfection",
     "newton_max_iterations",
+    "target_error",
 ];
 const SEED_KEYS: &[&str] = &["seed", "replicas"];
 
@@ -114,7 +116,7 @@ struct Settings {
     length: Option<f64>,
     youngs_modulus: Option<f64>,
     poisson: Option<f64>,
-    nodes: Option<usize>,
+    nodes: Option<Nodes>,
     mesh: Option<MeshKind>,
     mirror: Option<bool>,
     stretch: Option<StretchModel>,
@@ -128,11 +130,47 @@ struct Settings {
     damping: Option<f64>,
     imperfection: Option<f64>,
     newton_max_iterations: Option<usize>,
+    target_error: Option<f64>,
     origins: HashMap<&'static str, Origin>,
 }
 
+/// The node counts `nodes = "auto"` chose so far in one sweep, by the
+/// parameters they depend on (one continuum prediction per ribbon).
+#[derive(Default)]
+struct AutoSizing {
+    chosen: HashMap<[u64; 6], usize>,
+}
+
+impl AutoSizing {
+    fn nodes(&mut self, p: &SampleParams, target: f64) -> Result<usize, String> {
+        let key = [
+            p.h_over_w.to_bits(),
+            p.tension.to_bits(),
+            p.poisson.to_bits(),
+            (p.length / p.width).to_bits(),
+            target.to_bits(),
+            (p.mesh as u64) << 8 | p.stretch as u64,
+        ];
+        if let Some(&n) = self.chosen.get(&key) {
+            return Ok(n);
+        }
+        let n = resolution::auto_nodes(p, target)?.nodes;
+        self.chosen.insert(key, n);
+        Ok(n)
+    }
+}
+
+/// `nodes = N` or `nodes = "auto"` (sized by `experiment::resolution`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Nodes {
+    Count(usize),
+    Auto,
+}
+
 impl Settings {
-    fn apply(&self, p: &mut SampleParams) {
+    /// Write these settings over `p`; `auto` tracks whether the node count
+    /// is still to be chosen (`nodes = "auto"` in this or an earlier layer).
+    fn apply(&self, p: &mut SampleParams, auto: &mut bool) {
         if let Some(v) = self.length {
             p.length = v;
         }
@@ -142,8 +180,16 @@ impl Settings {
         if let Some(v) = self.poisson {
             p.poisson = v;
         }
-        if let Some(v) = self.nodes {
-            p.nodes = v;
+        match self.nodes {
+            Some(Nodes::Count(n)) => {
+                p.nodes = n;
+                *auto = false;
+            }
+            Some(Nodes::Auto) => *auto = true,
+            None => {}
+        }
+        if self.target_error.is_some() {
+            p.target_error = self.target_error;
         }
         if let Some(v) = self.mesh {
             p.mesh = v;
@@ -466,8 +512,10 @@ impl<'a> Parser<'a> {
                 ),
             ));
         }
-        fixed_settings.apply(&mut base);
+        let mut fixed_auto = false;
+        fixed_settings.apply(&mut base, &mut fixed_auto);
         base.seed = seed;
+        let mut sizing = AutoSizing::default();
 
         let mut blocks = Vec::new();
         if let Some(v) = grid {
@@ -540,12 +588,19 @@ impl<'a> Parser<'a> {
                         for variant in &b.variants {
                             for r in 0..replicas {
                                 let mut p = base.clone();
-                                variant.apply(&mut p);
+                                let mut auto = fixed_auto;
+                                variant.apply(&mut p, &mut auto);
                                 p.h_over_w = h.value;
                                 p.width = w.value;
                                 p.tension = t.value;
                                 p.seed = seed + r;
                                 let axis_origins = [&h.origin, &w.origin, &t.origin];
+                                self.resolve_nodes(
+                                    &mut p,
+                                    auto,
+                                    (variant, &fixed_settings, fixed_auto),
+                                    &mut sizing,
+                                )?;
                                 self.check_job(&p, variant, &fixed_settings, axis_origins)?;
                                 // A dynamic job carries its dynamic defaults in its id.
                                 if !p.method.is_quasistatic() {
@@ -632,8 +687,31 @@ impl<'a> Parser<'a> {
                 s.poisson = Some(self.number_in(key, v, -1.0, 0.5, "a number in (-1, 0.5)")?);
                 "poisson"
             }
+            "nodes" if matches!(v.get_ref(), DeValue::String(_)) => {
+                let m = self.string(key, v)?;
+                if m != "auto" {
+                    return Err(self.err(
+                        key,
+                        Some(&v.span()),
+                        format!("expected an integer node count in 50..=2000000 or \"auto\", got a string \"{m}\""),
+                    ));
+                }
+                s.nodes = Some(Nodes::Auto);
+                "nodes"
+            }
+            "target_error" => {
+                s.target_error = Some(self.number_in(
+                    key,
+                    v,
+                    1e-4,
+                    0.5,
+                    "a relative error in (1e-4, 0.5) (with nodes = \"auto\")",
+                )?);
+                "target_error"
+            }
             "nodes" => {
-                let n = self.integer(key, v, "an integer node count in 50..=2000000")?;
+                let n =
+                    self.integer(key, v, "an integer node count in 50..=2000000 or \"auto\"")?;
                 if !(50..=2_000_000).contains(&n) {
                     return Err(self.err(
                         key,
@@ -641,7 +719,7 @@ impl<'a> Parser<'a> {
                         format!("expected an integer node count in 50..=2000000, got {n}"),
                     ));
                 }
-                s.nodes = Some(n as usize);
+                s.nodes = Some(Nodes::Count(n as usize));
                 "nodes"
             }
             "mesh" => {
@@ -1013,6 +1091,49 @@ impl<'a> Parser<'a> {
                 ),
             )),
         }
+    }
+
+    /// Choose the node count of a `nodes = "auto"` job (and refuse a
+    /// `target_error` that sizes nothing).
+    fn resolve_nodes(
+        &self,
+        p: &mut SampleParams,
+        auto: bool,
+        (block, fixed, fixed_auto): (&Settings, &Settings, bool),
+        sizing: &mut AutoSizing,
+    ) -> Result<(), SweepError> {
+        let origin = |name: &str| {
+            block
+                .origins
+                .get(name)
+                .or_else(|| fixed.origins.get(name))
+                .map(|o| (o.key.clone(), Some(o.span.clone())))
+                .unwrap_or((format!("fixed.{name}"), None))
+        };
+        if !auto {
+            if p.target_error.is_none() {
+                return Ok(());
+            }
+            // A [fixed] target meant for automatic meshes does not apply to
+            // a block that gives its node count; anywhere else it is a mistake.
+            if block.target_error.is_none() && fixed_auto {
+                p.target_error = None;
+                return Ok(());
+            }
+            let (key, span) = origin("target_error");
+            return Err(self.err(
+                &key,
+                span.as_ref(),
+                "target_error sizes automatic meshes only: set nodes = \"auto\" with it, or drop it",
+            ));
+        }
+        let target = p.target_error.unwrap_or(resolution::DEFAULT_TARGET_ERROR);
+        p.target_error = Some(target);
+        let (key, span) = origin("nodes");
+        p.nodes = sizing
+            .nodes(p, target)
+            .map_err(|e| self.err(&key, span.as_ref(), format!("{e}, for {}", describe(p))))?;
+        Ok(())
     }
 
     /// Whole-job checks: `SampleParams::validate` and cross-field rules, with

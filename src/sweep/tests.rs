@@ -525,3 +525,69 @@ tension = 0.001
         "",
     );
 }
+
+const AUTO: &str = r#"
+campaign = "t"
+[fixed]
+mesh = "structured"
+stretch = "cst"
+nodes = "auto"
+target_error = 0.01
+[[ribbon]]
+h_over_w = 0.005
+width = 0.0254
+tension = 0.002
+"#;
+
+#[test]
+fn auto_nodes_are_sized_by_the_resolution_model() {
+    let s = parse_str(AUTO).unwrap();
+    let p = &s.jobs[0].params;
+    let chosen = crate::experiment::resolution::auto_nodes(p, 0.01).unwrap();
+    assert_eq!(p.nodes, chosen.nodes);
+    assert_eq!(p.target_error, Some(0.01));
+    // The automatic job is told apart from the same count given by hand.
+    let by_hand = SampleParams {
+        target_error: None,
+        ..p.clone()
+    };
+    assert_ne!(s.jobs[0].id, job_id(&by_hand));
+    // Tighter targets in a list (a block key): finer meshes.
+    let s = parse_str(&format!(
+        "{}target_error = [0.03, 0.01, 0.003]\n",
+        AUTO.replace("target_error = 0.01\n", "")
+    ))
+    .unwrap();
+    let n: Vec<usize> = s.jobs.iter().map(|j| j.params.nodes).collect();
+    assert_eq!(n.len(), 3);
+    assert!(n[0] < n[1] && n[1] < n[2], "{n:?}");
+}
+
+#[test]
+fn auto_nodes_errors_name_the_key() {
+    refused(
+        &AUTO.replace("mesh = \"structured\"", "mesh = \"random\""),
+        "fixed.nodes",
+        "error law was measured",
+    );
+    refused(
+        &AUTO.replace("nodes = \"auto\"", "nodes = \"fine\""),
+        "fixed.nodes",
+        "or \"auto\"",
+    );
+    // A target with nothing to size.
+    refused(
+        &AUTO.replace("nodes = \"auto\"", "nodes = 3000"),
+        "fixed.target_error",
+        "automatic meshes only",
+    );
+    refused(
+        &format!("{}nodes = 3000\ntarget_error = 0.02\n", AUTO),
+        "ribbon[0].target_error",
+        "automatic meshes only",
+    );
+    // A [fixed] target does not stick to a block that gives its count.
+    let s = parse_str(&format!("{AUTO}nodes = 3000\n")).unwrap();
+    assert_eq!(s.jobs[0].params.nodes, 3000);
+    assert_eq!(s.jobs[0].params.target_error, None);
+}
