@@ -63,17 +63,30 @@ pub struct ErrorModel {
     pub lambda: ErrorLaw,
 }
 
-/// Structured triangular lattice with constant-strain triangles, measured
-/// against the Richardson limit of the structured-CST series (see
-/// `sweeps/accuracy.toml`).
+/// Structured triangular lattice with constant-strain triangles: upper
+/// envelopes of the errors the accuracy study measured
+/// (`ribbon run sweeps/accuracy.toml`, onset only, each against the
+/// Richardson limit of its structured-CST series to 45 000 nodes):
+///
+/// | points per `l` | 2.7 | 3.7 | 3.9 | 5.3 | 5.3 | 7.5 | 7.6 | 10.8 | 10.9 | 15.7 |
+/// |---|---|---|---|---|---|---|---|---|---|---|
+/// | sample (1/eps) | 80 | 80 | 20 | 80 | 20 | 80 | 20 | 20 | 80 | 20 |
+/// | `alpha_c` error % | 3.73 | 1.80 | 1.06 | 0.70 | 0.32 | 0.25 | 0.06 | 0.11 | 0.06 | 0.08 |
+/// | `lambda_lon` error % | 5.51 | 2.74 | 7.07 | 1.21 | 4.12 | 0.44 | 2.11 | 0.95 | 0.14 | 0.41 |
+///
+/// `alpha_c` follows the thin ribbon (order 2.7); `lambda_lon` converges at
+/// order 2 on the 1/eps = 20 ribbon, which sets its envelope. At
+/// 1/eps = 2.5 (h/W 0.02) the lattice is not yet in its asymptotic range at
+/// 45 000 nodes (`alpha_c` moves 0.25 % per doubling): the law holds there
+/// for `lambda_lon` only.
 pub const STRUCTURED_CST: ErrorModel = ErrorModel {
     alpha_c: ErrorLaw {
-        coefficient: 0.50,
-        order: 2.5,
+        coefficient: 0.62,
+        order: 2.7,
     },
     lambda: ErrorLaw {
-        coefficient: 0.75,
-        order: 2.5,
+        coefficient: 1.10,
+        order: 2.0,
     },
 };
 
