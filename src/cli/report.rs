@@ -1,6 +1,11 @@
 //! `ribbon report`: read the finished samples of a database (or of one
 //! campaign) read-only, fit the scaling laws, write `fits.json`, the figures
 //! and `report.html` into one directory, and print a summary.
+//!
+//! `--study KIND` adds a study: its files go into the same directory and its
+//! section is appended to `report.html` (which holds the scaling sections
+//! when there are longitudinal samples to fit, and the study alone when
+//! not). One arm per study in [`run`].
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -9,12 +14,44 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::{sig, table, DbArg, InputError};
+use crate::report::accuracy::{self, AccuracyFiles, AccuracyOptions, AccuracyStudy};
 use crate::report::load::{load_samples_from, LoadError};
-use crate::report::{self, BootstrapOptions, ReportOptions, ReportSummary};
+use crate::report::{self, BootstrapOptions, ReportOptions, ReportSummary, SampleRecord};
 use crate::store::StoreError;
+
+/// A study `ribbon report --study` adds to the report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StudyKind {
+    /// Error against cost of mesh sizes, mesh kinds, stretch models and methods,
+    /// per sample, against a Richardson-extrapolated reference.
+    Accuracy,
+}
+
+const STUDY_HELP: &str = "Studies (--study KIND):
+  accuracy  For each sample (same h/W, W, L, T, E, nu) of the database or campaign:
+            the error of alpha_c and of lambda/L of every job against a reference, and
+            its wall time, per variant (mesh, stretch, method, time step, twist rate;
+            node count fixed or chosen by target_error). The reference is the
+            Richardson extrapolation (h ~ N^-1/2, observed order from the three
+            finest node counts, GCI with safety factor 1.25) of the quasi-static,
+            fixed-size (mesh, stretch) series with the smallest GCI among those that
+            converge monotonically with an order in 0.5..6; none: no errors for that
+            sample, and the table says why. The continuum onset of the infinite strip
+            (ribbon onset) is shown beside it as a check. Dynamic jobs contribute
+            alpha_c_amplitude (they compute no stability eigenvalues).
+            Writes accuracy.json (everything), accuracy.csv (one row per job, with
+            errors, Pareto-front flags, state and failure class),
+            accuracy_sample<k>.png/.svg (error against wall time, log-log, with the
+            Pareto front), and an \"Accuracy study\" section at the end of
+            report.html; prints the table (--json: one object).
+
+Examples:
+  ribbon report --out report/
+  ribbon report --db accuracy.sqlite --campaign accuracy --study accuracy --out report/";
 
 /// Arguments of `ribbon report`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(after_help = STUDY_HELP)]
 pub struct ReportArgs {
     #[command(flatten)]
     pub db: DbArg,
@@ -33,6 +70,9 @@ pub struct ReportArgs {
     /// Print a machine-readable JSON summary instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Add a study to the report (its files in --out, its section in report.html; see below).
+    #[arg(long, value_name = "KIND", value_enum)]
+    pub study: Option<StudyKind>,
 }
 
 /// One fit at lower bound 0, as printed.
@@ -175,26 +215,38 @@ pub fn render(o: &ReportOutput) -> String {
     out
 }
 
-/// Run `ribbon report`.
-pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
+/// Load the finished samples of `args` (read-only).
+fn load(args: &ReportArgs) -> anyhow::Result<(Vec<SampleRecord>, f64)> {
     let path = &args.db.db;
     let t0 = Instant::now();
     let samples =
         load_samples_from(path, args.campaign.as_deref()).map_err(|e| input_error(path, e))?;
-    let load_s = t0.elapsed().as_secs_f64();
-    let title = match &args.campaign {
+    Ok((samples, t0.elapsed().as_secs_f64()))
+}
+
+fn title(args: &ReportArgs) -> String {
+    match &args.campaign {
         Some(c) => format!("ribbon report: campaign {c}"),
-        None => format!("ribbon report: {}", path.display()),
-    };
+        None => format!("ribbon report: {}", args.db.db.display()),
+    }
+}
+
+/// The scaling report of `samples`: fits, figures, `report.html`.
+fn scaling_report(
+    args: &ReportArgs,
+    samples: &[SampleRecord],
+    load_s: f64,
+) -> anyhow::Result<ReportOutput> {
+    let path = &args.db.db;
     let opts = ReportOptions {
         bootstrap: BootstrapOptions {
             resamples: args.resamples,
             seed: args.seed,
         },
-        title,
+        title: title(args),
         ..Default::default()
     };
-    let summary = report::write_report(&samples, &args.out, &opts)?;
+    let summary = report::write_report(samples, &args.out, &opts)?;
     let (fits, excluded_by_reason) = read_back(&summary.fits_json)?;
     let what = match &args.campaign {
         Some(c) => format!("campaign `{c}`"),
@@ -212,7 +264,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
     } else {
         None
     };
-    let output = ReportOutput {
+    Ok(ReportOutput {
         db: path.clone(),
         campaign: args.campaign.clone(),
         out_dir: args.out.clone(),
@@ -221,11 +273,97 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         excluded_by_reason,
         message,
         summary,
+    })
+}
+
+/// What `ribbon report --study accuracy --json` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct AccuracyOutput {
+    pub db: PathBuf,
+    pub campaign: Option<String>,
+    pub out_dir: PathBuf,
+    /// `report.html` (with the study section at its end).
+    pub report_html: PathBuf,
+    /// The scaling report, when the database had longitudinal samples to fit.
+    pub report: Option<ReportOutput>,
+    /// The study's files.
+    pub files: AccuracyFiles,
+    /// The study (what `accuracy.json` holds).
+    pub study: AccuracyStudy,
+}
+
+/// `report.html`: the scaling report when there is something to fit, else
+/// a page for the study alone.
+fn base_page(
+    args: &ReportArgs,
+    samples: &[SampleRecord],
+    load_s: f64,
+) -> anyhow::Result<(Option<ReportOutput>, PathBuf)> {
+    if report::partition(samples).0.is_empty() {
+        std::fs::create_dir_all(&args.out)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", args.out.display()))?;
+        let body = format!(
+            "<p>No scaling sections: the {} has no finished longitudinal sample to fit ({}              finished in all).</p>\n",
+            if args.campaign.is_some() { "campaign" } else { "database" },
+            samples.len()
+        );
+        let html = report::html::write_page(&args.out, &title(args), &body)?;
+        Ok((None, html))
+    } else {
+        let o = scaling_report(args, samples, load_s)?;
+        let html = o.summary.report_html.clone();
+        Ok((Some(o), html))
+    }
+}
+
+fn run_accuracy(args: &ReportArgs) -> anyhow::Result<()> {
+    let path = &args.db.db;
+    let (samples, load_s) = load(args)?;
+    let jobs = accuracy::load_jobs_from(path, args.campaign.as_deref())
+        .map_err(|e| input_error(path, e))?;
+    let (report, report_html) = base_page(args, &samples, load_s)?;
+    let mut study = accuracy::analyse(&jobs, &AccuracyOptions::default());
+    let files = accuracy::write_study(&mut study, &args.out)?;
+    report::html::append_section(&report_html, &accuracy::html_section(&study)?)?;
+    let output = AccuracyOutput {
+        db: path.clone(),
+        campaign: args.campaign.clone(),
+        out_dir: args.out.clone(),
+        report_html,
+        report,
+        files,
+        study,
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&output)?);
     } else {
-        print!("{}", render(&output));
+        if let Some(r) = &output.report {
+            print!("{}\n", render(r));
+        }
+        print!("{}", accuracy::render_text(&output.study));
+        println!(
+            "\nwritten to {}: accuracy.json, accuracy.csv, {} figures (accuracy_sample<k>.png, .svg), \
+             the \"Accuracy study\" section of report.html",
+            args.out.display(),
+            output.files.figures.len()
+        );
     }
     Ok(())
+}
+
+/// Run `ribbon report`.
+pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
+    match args.study {
+        None => {
+            let (samples, load_s) = load(args)?;
+            let output = scaling_report(args, &samples, load_s)?;
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(&output)?);
+            } else {
+                print!("{}", render(&output));
+            }
+            Ok(())
+        }
+        Some(StudyKind::Accuracy) => run_accuracy(args),
+    }
 }

@@ -3,7 +3,7 @@
 //! embedded as a base64 PNG (readable offline; the SVG files sit beside it).
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
 
@@ -26,14 +26,14 @@ pub struct HtmlInput<'a> {
     pub figures: &'a [FigureFile],
 }
 
-fn esc(s: &str) -> String {
+pub(super) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
 }
 
-fn num(v: Option<f64>, digits: usize) -> String {
+pub(super) fn num(v: Option<f64>, digits: usize) -> String {
     match v {
         Some(x) if x.is_finite() => {
             if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e5) {
@@ -124,10 +124,13 @@ fn phase_table(others: &[&SampleRecord], h: &mut String) {
     h.push_str("</table>\n");
 }
 
-/// Write `report.html` into `out_dir`.
-pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::PathBuf, ReportError> {
-    let mut h = String::with_capacity(1 << 20);
-    let title = esc(&inp.opts.title);
+/// The end of every page; [`append_section`] inserts before it.
+pub(super) const PAGE_END: &str = "</body></html>\n";
+
+/// The page's head (title, style sheet) and its `<h1>`.
+pub(super) fn page_start(title: &str) -> String {
+    let mut h = String::new();
+    let title = esc(title);
     let _ = writeln!(
         h,
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
@@ -144,6 +147,49 @@ pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::Path
          code{{background:#f4f4f4;padding:0 0.2em}}\
          </style></head><body>\n<h1>{title}</h1>"
     );
+    h
+}
+
+/// One figure: its title, the PNG embedded as base64, the caption and the
+/// names of its files.
+pub(super) fn figure_html(f: &FigureFile) -> Result<String, ReportError> {
+    let bytes = std::fs::read(&f.png).map_err(|e| ReportError::io(&f.png, e))?;
+    let b64 = base64::engine::general_purpose::STANDARD.encode(bytes);
+    Ok(format!(
+        "<figure id=\"{name}\"><h3>{}</h3><img alt=\"{}\" src=\"data:image/png;base64,{b64}\">\
+         <figcaption>{} <i>Files: <code>{name}.png</code>, <code>{name}.svg</code>.</i>\
+         </figcaption></figure>\n",
+        esc(&f.title),
+        esc(&f.title),
+        esc(&f.caption),
+        name = esc(&f.name)
+    ))
+}
+
+/// A page of its own: the head, `body` (HTML) and the end; written to
+/// `out_dir/report.html`. For a study run on a database without samples to
+/// fit: the page then holds the study sections alone.
+pub fn write_page(out_dir: &Path, title: &str, body: &str) -> Result<PathBuf, ReportError> {
+    let path = out_dir.join("report.html");
+    let h = format!("{}{body}{PAGE_END}", page_start(title));
+    std::fs::write(&path, h).map_err(|e| ReportError::io(&path, e))?;
+    Ok(path)
+}
+
+/// Insert `section` (HTML) at the end of the page at `path`, before its
+/// closing tags (appended if they are missing). A study adds its section to
+/// the report this way.
+pub fn append_section(path: &Path, section: &str) -> Result<(), ReportError> {
+    let mut page = std::fs::read_to_string(path).map_err(|e| ReportError::io(path, e))?;
+    let at = page.rfind(PAGE_END.trim_end()).unwrap_or(page.len());
+    page.insert_str(at, section);
+    std::fs::write(path, page).map_err(|e| ReportError::io(path, e))
+}
+
+/// Write `report.html` into `out_dir`.
+pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<PathBuf, ReportError> {
+    let mut h = String::with_capacity(1 << 20);
+    h.push_str(&page_start(&inp.opts.title));
     let b = &inp.opts.bootstrap;
     let _ = writeln!(
         h,
@@ -326,20 +372,9 @@ pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::Path
     // figures
     h.push_str("<h2>Figures</h2>\n");
     for f in inp.figures {
-        let bytes = std::fs::read(&f.png).map_err(|e| ReportError::io(&f.png, e))?;
-        let b64 = base64::engine::general_purpose::STANDARD.encode(bytes);
-        let _ = writeln!(
-            h,
-            "<figure id=\"{name}\"><h3>{}</h3><img alt=\"{}\" src=\"data:image/png;base64,{b64}\">\
-             <figcaption>{} <i>Files: <code>{name}.png</code>, <code>{name}.svg</code>.</i>\
-             </figcaption></figure>",
-            esc(&f.title),
-            esc(&f.title),
-            esc(&f.caption),
-            name = esc(&f.name)
-        );
+        h.push_str(&figure_html(f)?);
     }
-    h.push_str("</body></html>\n");
+    h.push_str(PAGE_END);
     let path = out_dir.join("report.html");
     std::fs::write(&path, h).map_err(|e| ReportError::io(&path, e))?;
     Ok(path)

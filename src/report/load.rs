@@ -43,6 +43,24 @@ SELECT j.seq, j.id, j.h_over_w, j.width, j.length, j.tension,
    AND (?1 IS NULL OR j.seq IN (SELECT cj.job_seq FROM campaign_jobs cj WHERE cj.campaign_id = ?1))
  ORDER BY j.seq, s.alpha";
 
+/// The id of `campaign` (`None` for the whole database); an unknown name is
+/// [`LoadError::UnknownCampaign`].
+pub(crate) fn campaign_id(
+    conn: &Connection,
+    campaign: Option<&str>,
+) -> Result<Option<i64>, LoadError> {
+    match campaign {
+        None => Ok(None),
+        Some(name) => Ok(Some(
+            conn.query_row("SELECT id FROM campaigns WHERE name = ?1", [name], |r| {
+                r.get(0)
+            })
+            .optional()?
+            .ok_or_else(|| LoadError::UnknownCampaign(name.to_string()))?,
+        )),
+    }
+}
+
 /// Every finished sample of `campaign` (or of the whole database), in
 /// enqueue order, each with its stress points by confinement.
 ///
@@ -52,16 +70,7 @@ pub fn load_samples(
     conn: &Connection,
     campaign: Option<&str>,
 ) -> Result<Vec<SampleRecord>, LoadError> {
-    let campaign_id: Option<i64> = match campaign {
-        None => None,
-        Some(name) => Some(
-            conn.query_row("SELECT id FROM campaigns WHERE name = ?1", [name], |r| {
-                r.get(0)
-            })
-            .optional()?
-            .ok_or_else(|| LoadError::UnknownCampaign(name.to_string()))?,
-        ),
-    };
+    let campaign_id = campaign_id(conn, campaign)?;
     let mut stmt = conn.prepare(QUERY)?;
     let mut rows = stmt.query([campaign_id])?;
     let mut out: Vec<SampleRecord> = Vec::new();

@@ -11,12 +11,14 @@
 //! * [`figures`]: every figure as PNG and SVG (plotters, embedded font).
 //! * [`html`]: the self-contained `report.html`.
 //! * [`synthetic`]: campaigns drawn from known laws, for tests and benchmarks.
+//! * [`accuracy`]: the accuracy study (`ribbon report --study accuracy`).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+pub mod accuracy;
 pub mod figures;
 pub mod fit;
 pub mod html;

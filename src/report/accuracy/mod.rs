@@ -1,0 +1,1443 @@
+//! The accuracy study (`ribbon report --study accuracy`): how far each mesh
+//! size, mesh kind, stretch model and method lands from a converged answer,
+//! and at what cost, so that users can choose a discretisation by its error
+//! and its wall time.
+//!
+//! # Input
+//!
+//! Every job of the database or of one campaign ([`load_jobs`], read-only):
+//! its parameters (`jobs.params_json`, read as JSON so that parameters this
+//! code does not know, such as `target_error`, are kept), `jobs.state`,
+//! `jobs.last_error`, and for a done job its `results` row. Jobs are grouped
+//! into *samples* by the physical parameters (`h_over_w`, `width`,
+//! `length`, `tension`, `youngs_modulus`, `poisson`), and within a sample
+//! into *variants* by `mesh`, `stretch`, `method`, for the dynamic methods
+//! `time_step` and `twist_rate` (as written in the job's parameters; a job
+//! without them used the method's default), and whether the node count was
+//! chosen automatically (the parameters hold `target_error`) or fixed.
+//!
+//! # Quantities
+//!
+//! * `alpha_c`. Quasi-static jobs: `results.alpha_c`, the stability
+//!   criterion (lowest eigenvalue of the Hessian crossing zero, refined to
+//!   `onset_tolerance`; `experiment::sample`). Dynamic jobs (`implicit`,
+//!   `explicit`) compute no eigenvalues (`experiment::dynamic` leaves
+//!   `alpha_c` NULL): their onset is `results.alpha_c_amplitude`, the first
+//!   crossing of the amplitude threshold, interpolated in log amplitude.
+//!   That is the onset such a run can measure and the one the published
+//!   dynamic simulations reported; it is compared with the quasi-static
+//!   reference because both estimate the same onset.
+//! * `lambda` (`lambda_lon / L`). Quasi-static jobs:
+//!   `results.lambda_over_l_onset`, the wavelength of the critical mode at
+//!   onset. Dynamic jobs: `lambda_over_l_onset` (the wavelength of the
+//!   deflection of the recorded onset state) if present, else
+//!   `lambda_over_l` (the first wrinkled state with 5x the threshold
+//!   amplitude). Each job records which source it used.
+//!
+//! # Reference
+//!
+//! Per sample and quantity, the Richardson extrapolation of the finest
+//! quasi-static runs ([`choose_reference`]). A candidate series is the
+//! quasi-static, fixed-size jobs of one (mesh, stretch) pair with at least
+//! three distinct node counts `N` (the count reached, `results.nodes`;
+//! jobs with the same `N` are averaged). The mesh spacing is taken as
+//! `h ~ N^(-1/2)`. On the three finest points [`three_grid`] solves the
+//! three-grid equation for the observed order `p` (unequal refinement
+//! ratios, bisection), requires monotone convergence and
+//! `p` in [`ORDER_RANGE`], and gives the extrapolated value `f_inf` and
+//! Roache's grid convergence index on the finest point,
+//! `GCI = 1.25 |(f1 - f2)/f1| / (r21^p - 1)`. Among the valid candidates the
+//! one with the smallest GCI is the reference; when there is none the sample
+//! has no errors for that quantity and the tables say why. Beside it, as an
+//! independent check, the continuum onset of the infinite strip
+//! (`crate::lsa`) and its relative difference from the reference (the
+//! continuum has no clamps and no finite length, so a small difference is
+//! expected).
+//!
+//! The relative error of a job is `|f - f_ref| / |f_ref|`. The jobs of the
+//! chosen series are in the tables too; their errors are small by
+//! construction, and they are still honest costs of reaching that accuracy.
+//!
+//! # Pareto front
+//!
+//! Per sample and quantity, over the done jobs with an error: a point is on
+//! the front when no other point is at most as expensive (wall time) and at
+//! most as wrong, and strictly better in one of the two ([`pareto_front`]).
+//!
+//! # Output
+//!
+//! `accuracy.json` (everything), `accuracy.csv` (one row per job),
+//! `accuracy_sample<k>.png` / `.svg` (error against wall time, log–log, per
+//! sample), an HTML section ([`html_section`]) and a text table
+//! ([`render_text`]).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use plotters::style::RGBColor;
+use rusqlite::Connection;
+use serde::Serialize;
+
+use super::figures::{self, FigureFile, Layer, Marker, Panel, PALETTE, SHAPES};
+use super::html::{esc, figure_html, num};
+use super::load::{campaign_id, LoadError};
+use super::ReportError;
+use crate::lsa::{self, LsaSettings, StripSpec};
+use crate::store;
+
+/// Schema name of `accuracy.json`.
+pub const SCHEMA: &str = "ribbon.report.accuracy/1";
+/// Roache's safety factor for a three-grid study.
+pub const SAFETY_FACTOR: f64 = 1.25;
+/// Observed orders accepted for a reference.
+pub const ORDER_RANGE: (f64, f64) = (0.5, 6.0);
+/// Distinct node counts a candidate series needs.
+pub const MIN_SERIES_POINTS: usize = 3;
+
+/// The rules, as written into `accuracy.json` and the HTML section.
+pub const QUANTITY_RULE: &str = "alpha_c: quasi-static jobs use results.alpha_c (stability \
+criterion); dynamic jobs (implicit, explicit) compute no eigenvalues and use \
+results.alpha_c_amplitude (amplitude criterion). lambda: results.lambda_over_l_onset (critical \
+mode; for dynamic jobs the onset state's deflection), for dynamic jobs without it \
+results.lambda_over_l (wrinkled state).";
+pub const REFERENCE_RULE: &str = "Per sample and quantity: candidate series are the \
+quasi-static, fixed-size jobs of one (mesh, stretch) with at least 3 distinct node counts N \
+(reached; equal N averaged); mesh spacing h ~ N^(-1/2). On the three finest points the observed \
+order p is solved from the three-grid equation with unequal ratios (bisection); monotone \
+convergence and 0.5 <= p <= 6 are required; f_inf = f1 + (f1 - f2)/(r21^p - 1), \
+GCI = 1.25 |(f1 - f2)/f1| / (r21^p - 1). The valid candidate with the smallest GCI is the \
+reference; relative error = |f - f_ref| / |f_ref|.";
+pub const PARETO_RULE: &str = "Per sample and quantity, over done jobs with an error: a job is on \
+the front when no other job has wall time <= and error <=, with one of them strictly smaller.";
+
+// ---------------------------------------------------------------------------
+// Loading.
+
+/// A job's `results` row (what the study reads of it).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct JobResult {
+    pub alpha_c: Option<f64>,
+    pub alpha_c_amplitude: Option<f64>,
+    pub lambda_over_l_onset: Option<f64>,
+    pub lambda_over_l: Option<f64>,
+    /// Node count the mesh reached.
+    pub nodes: u64,
+    pub wall_s: f64,
+    pub phase: String,
+}
+
+/// One job of the database.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobRecord {
+    pub job_id: String,
+    /// Enqueue order.
+    pub seq: i64,
+    /// `queued`, `running`, `done` or `failed`.
+    pub state: String,
+    pub last_error: Option<String>,
+    /// `jobs.params_json`, parsed.
+    pub params: serde_json::Value,
+    /// The `results` row of a done job.
+    pub result: Option<JobResult>,
+}
+
+const QUERY: &str = "
+SELECT j.seq, j.id, j.params_json, j.state, j.last_error,
+       r.alpha_c, r.alpha_c_amplitude, r.lambda_over_l_onset, r.lambda_over_l,
+       r.nodes, r.wall_s, r.phase
+  FROM jobs j
+  LEFT JOIN results r ON r.job_id = j.id AND j.state = 'done'
+ WHERE (?1 IS NULL OR j.seq IN (SELECT cj.job_seq FROM campaign_jobs cj WHERE cj.campaign_id = ?1))
+ ORDER BY j.seq";
+
+/// Every job of `campaign` (or of the whole database), in enqueue order.
+pub fn load_jobs(conn: &Connection, campaign: Option<&str>) -> Result<Vec<JobRecord>, LoadError> {
+    let id = campaign_id(conn, campaign)?;
+    let mut stmt = conn.prepare(QUERY)?;
+    let mut rows = stmt.query([id])?;
+    let mut out = Vec::new();
+    while let Some(r) = rows.next()? {
+        let params_text: String = r.get(2)?;
+        let nodes: Option<i64> = r.get(9)?;
+        let result = match nodes {
+            Some(nodes) => Some(JobResult {
+                alpha_c: r.get(5)?,
+                alpha_c_amplitude: r.get(6)?,
+                lambda_over_l_onset: r.get(7)?,
+                lambda_over_l: r.get(8)?,
+                nodes: nodes.max(0) as u64,
+                wall_s: r.get(10)?,
+                phase: r.get(11)?,
+            }),
+            None => None,
+        };
+        out.push(JobRecord {
+            seq: r.get(0)?,
+            job_id: r.get(1)?,
+            // a row whose JSON does not parse is reported as unreadable
+            params: serde_json::from_str(&params_text).unwrap_or(serde_json::Value::Null),
+            state: r.get(3)?,
+            last_error: r.get(4)?,
+            result,
+        });
+    }
+    Ok(out)
+}
+
+/// Open `path` read-only and [`load_jobs`] from it.
+pub fn load_jobs_from(path: &Path, campaign: Option<&str>) -> Result<Vec<JobRecord>, LoadError> {
+    let conn = store::open_read_only(path)?;
+    load_jobs(&conn, campaign)
+}
+
+// ---------------------------------------------------------------------------
+// Samples and variants.
+
+/// The physical parameters of a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SampleKey {
+    pub h_over_w: f64,
+    pub width: f64,
+    pub length: f64,
+    pub tension: f64,
+    pub youngs_modulus: f64,
+    pub poisson: f64,
+}
+
+fn num_param(p: &serde_json::Value, key: &str) -> Result<f64, String> {
+    p.get(key)
+        .and_then(serde_json::Value::as_f64)
+        .ok_or_else(|| format!("params_json has no number `{key}`"))
+}
+
+fn str_param(p: &serde_json::Value, key: &str, default: &str) -> String {
+    p.get(key)
+        .and_then(serde_json::Value::as_str)
+        .unwrap_or(default)
+        .to_string()
+}
+
+impl SampleKey {
+    pub fn from_params(p: &serde_json::Value) -> Result<Self, String> {
+        Ok(SampleKey {
+            h_over_w: num_param(p, "h_over_w")?,
+            width: num_param(p, "width")?,
+            length: num_param(p, "length")?,
+            tension: num_param(p, "tension")?,
+            youngs_modulus: num_param(p, "youngs_modulus")?,
+            poisson: num_param(p, "poisson")?,
+        })
+    }
+
+    /// `h/W 0.005, T 0.002`, with `W`, `L`, `E`, `nu` when `full`.
+    pub fn label(&self, full: bool) -> String {
+        let mut s = format!(
+            "h/W {}, T {}",
+            figures::fmt_num(self.h_over_w),
+            figures::fmt_num(self.tension)
+        );
+        if full {
+            s.push_str(&format!(
+                " (W {} cm, L {} cm, E {} GPa, nu {:.4})",
+                figures::fmt_num(self.width * 100.0),
+                figures::fmt_num(self.length * 100.0),
+                figures::fmt_num(self.youngs_modulus / 1e9),
+                self.poisson
+            ));
+        }
+        s
+    }
+
+    pub fn inv_eps(&self) -> f64 {
+        crate::units::inv_eps(self.h_over_w, self.tension)
+    }
+}
+
+/// How a job discretised and solved its sample.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VariantKey {
+    /// `random` or `structured`.
+    pub mesh: String,
+    /// `springs` or `cst`.
+    pub stretch: String,
+    /// `quasistatic`, `implicit` or `explicit`.
+    pub method: String,
+    /// Dynamic methods: `time_step` in `t0` (`None`: the method's default).
+    pub time_step: Option<f64>,
+    /// Dynamic methods: `twist_rate` in rad per `t0` (`None`: the default).
+    pub twist_rate: Option<f64>,
+    /// The node count was chosen automatically (`target_error` given).
+    pub auto: bool,
+}
+
+impl VariantKey {
+    pub fn from_params(p: &serde_json::Value) -> Self {
+        let method = str_param(p, "method", "quasistatic");
+        let dynamic = method != "quasistatic";
+        let opt = |k: &str| {
+            if dynamic {
+                p.get(k).and_then(serde_json::Value::as_f64)
+            } else {
+                None
+            }
+        };
+        VariantKey {
+            mesh: str_param(p, "mesh", "random"),
+            stretch: str_param(p, "stretch", "springs"),
+            time_step: opt("time_step"),
+            twist_rate: opt("twist_rate"),
+            method,
+            auto: target_error(p).is_some(),
+        }
+    }
+
+    pub fn is_quasistatic(&self) -> bool {
+        self.method == "quasistatic"
+    }
+
+    /// The same variant with a fixed node count.
+    pub fn fixed(&self) -> VariantKey {
+        VariantKey {
+            auto: false,
+            ..self.clone()
+        }
+    }
+
+    /// `structured cst quasistatic`, `random springs explicit dt 0.3 ω 0.001 auto`.
+    pub fn label(&self) -> String {
+        let mut s = format!("{} {} {}", self.mesh, self.stretch, self.method);
+        if let Some(dt) = self.time_step {
+            s.push_str(&format!(" dt {}", figures::fmt_num(dt)));
+        }
+        if let Some(w) = self.twist_rate {
+            s.push_str(&format!(" ω {}", figures::fmt_num(w)));
+        }
+        if self.auto {
+            s.push_str(" auto");
+        }
+        s
+    }
+
+    fn order_key(&self) -> (u8, String, String, u64, u64, bool) {
+        let rank = match self.method.as_str() {
+            "quasistatic" => 0,
+            "implicit" => 1,
+            "explicit" => 2,
+            _ => 3,
+        };
+        (
+            rank,
+            self.mesh.clone(),
+            self.stretch.clone(),
+            self.time_step.map_or(0, f64::to_bits),
+            self.twist_rate.map_or(0, f64::to_bits),
+            self.auto,
+        )
+    }
+}
+
+/// `target_error` of an automatically sized job.
+pub fn target_error(p: &serde_json::Value) -> Option<f64> {
+    p.get("target_error").and_then(serde_json::Value::as_f64)
+}
+
+/// The first word of a failure reason (`nan`, `diverged`, `stalled`,
+/// `factorization_failed`, ...), without its colon.
+pub fn failure_class(last_error: &str) -> String {
+    last_error
+        .split_whitespace()
+        .next()
+        .unwrap_or("")
+        .trim_end_matches(':')
+        .to_string()
+}
+
+// ---------------------------------------------------------------------------
+// Quantities.
+
+/// The two quantities of the study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyQuantity {
+    AlphaC,
+    Lambda,
+}
+
+impl StudyQuantity {
+    pub const ALL: [StudyQuantity; 2] = [StudyQuantity::AlphaC, StudyQuantity::Lambda];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            StudyQuantity::AlphaC => "alpha_c",
+            StudyQuantity::Lambda => "lambda",
+        }
+    }
+
+    /// The symbol drawn on figures.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            StudyQuantity::AlphaC => "α_c",
+            StudyQuantity::Lambda => "λ/L",
+        }
+    }
+
+    /// The value of a job and the `results` column it came from (module doc).
+    pub fn value(self, quasistatic: bool, r: &JobResult) -> Option<(f64, &'static str)> {
+        let pick = |v: Option<f64>, src: &'static str| v.filter(|x| x.is_finite()).map(|x| (x, src));
+        match (self, quasistatic) {
+            (StudyQuantity::AlphaC, true) => pick(r.alpha_c, "alpha_c"),
+            (StudyQuantity::AlphaC, false) => pick(r.alpha_c_amplitude, "alpha_c_amplitude"),
+            (StudyQuantity::Lambda, true) => pick(r.lambda_over_l_onset, "lambda_over_l_onset"),
+            (StudyQuantity::Lambda, false) => pick(r.lambda_over_l_onset, "lambda_over_l_onset")
+                .or_else(|| pick(r.lambda_over_l, "lambda_over_l")),
+        }
+    }
+
+    fn index(self) -> usize {
+        match self {
+            StudyQuantity::AlphaC => 0,
+            StudyQuantity::Lambda => 1,
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Richardson extrapolation.
+
+/// A three-grid Richardson extrapolation (index 1 is the finest grid).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Richardson {
+    /// Node counts, finest first.
+    pub nodes: [f64; 3],
+    /// Values, finest first.
+    pub values: [f64; 3],
+    /// Refinement ratios `h2/h1` and `h3/h2` (`h ~ N^(-1/2)`).
+    pub r21: f64,
+    pub r32: f64,
+    /// Observed order of convergence.
+    pub order: f64,
+    /// Extrapolated value `f_inf`.
+    pub extrapolated: f64,
+    /// Roache's GCI on the finest grid (relative, safety factor 1.25).
+    pub gci: f64,
+    /// `gci |f1|`: the uncertainty of the finest value in its own units,
+    /// the band `f_inf` is expected in.
+    pub uncertainty: f64,
+}
+
+/// Why a series gives no extrapolation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RichardsonError {
+    #[error("{0} distinct node counts ({MIN_SERIES_POINTS} needed)")]
+    TooFewPoints(usize),
+    #[error("non-finite or non-positive value or node count")]
+    NonFinite,
+    #[error("the two finest values are equal: no observed order")]
+    NoChange,
+    #[error("not monotone: f2 - f1 = {e21:.4e}, f3 - f2 = {e32:.4e} (oscillating convergence)")]
+    NotMonotone { e21: f64, e32: f64 },
+    #[error("observed order {} outside {}..{}", match .order { Some(p) => format!("{p:.2}"), None => .bound.to_string() }, ORDER_RANGE.0, ORDER_RANGE.1)]
+    OrderOutOfRange {
+        /// The order, if it was found in `0.001..50`.
+        order: Option<f64>,
+        /// Otherwise which end it lies beyond (`"< 0.001"`, `"> 50"`).
+        bound: &'static str,
+    },
+}
+
+/// `ln(exp(x) - 1)` for `x > 0`, without overflow.
+fn ln_expm1(x: f64) -> f64 {
+    if x > 30.0 {
+        x + (-x).exp().ln_1p()
+    } else {
+        x.exp_m1().ln()
+    }
+}
+
+/// `ln((f3 - f2)/(f2 - f1))` predicted by `f = f_inf + C h^p`:
+/// `ln(r21^p (r32^p - 1) / (r21^p - 1))`, increasing in `p`.
+fn log_ratio(p: f64, a: f64, b: f64) -> f64 {
+    p * a + ln_expm1(p * b) - ln_expm1(p * a)
+}
+
+/// The three-grid Richardson extrapolation on the three finest of `points`
+/// (`(N, f)`, node counts distinct; any order), with `h ~ N^(-1/2)`.
+///
+/// Solves `(f3 - f2)/(f2 - f1) = r21^p (r32^p - 1)/(r21^p - 1)` for `p` by
+/// bisection (the right-hand side increases with `p`, so the root is
+/// unique); exact for `f = f_inf + C h^p` with any ratios. Refuses
+/// oscillating series and orders outside [`ORDER_RANGE`].
+pub fn three_grid(points: &[(f64, f64)]) -> Result<Richardson, RichardsonError> {
+    if points.len() < MIN_SERIES_POINTS {
+        return Err(RichardsonError::TooFewPoints(points.len()));
+    }
+    if points
+        .iter()
+        .any(|&(n, f)| !(n.is_finite() && n > 0.0 && f.is_finite()))
+    {
+        return Err(RichardsonError::NonFinite);
+    }
+    let mut pts = points.to_vec();
+    pts.sort_by(|x, y| y.0.total_cmp(&x.0));
+    pts.dedup_by(|x, y| x.0 == y.0);
+    if pts.len() < MIN_SERIES_POINTS {
+        return Err(RichardsonError::TooFewPoints(pts.len()));
+    }
+    let [(n1, f1), (n2, f2), (n3, f3)] = [pts[0], pts[1], pts[2]];
+    if f1 == 0.0 {
+        return Err(RichardsonError::NonFinite);
+    }
+    let r21 = (n1 / n2).sqrt();
+    let r32 = (n2 / n3).sqrt();
+    let (e21, e32) = (f2 - f1, f3 - f2);
+    if e21 == 0.0 {
+        return Err(RichardsonError::NoChange);
+    }
+    let ratio = e32 / e21;
+    if ratio <= 0.0 {
+        return Err(RichardsonError::NotMonotone { e21, e32 });
+    }
+    let target = ratio.ln();
+    let (a, b) = (r21.ln(), r32.ln());
+    let g = |p: f64| log_ratio(p, a, b) - target;
+    let (mut lo, mut hi) = (1e-3, 50.0);
+    if g(lo) > 0.0 {
+        return Err(RichardsonError::OrderOutOfRange {
+            order: None,
+            bound: "< 0.001",
+        });
+    }
+    if g(hi) < 0.0 {
+        return Err(RichardsonError::OrderOutOfRange {
+            order: None,
+            bound: "> 50",
+        });
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo < 1e-14 * hi {
+            break;
+        }
+    }
+    let p = 0.5 * (lo + hi);
+    if !(ORDER_RANGE.0..=ORDER_RANGE.1).contains(&p) {
+        return Err(RichardsonError::OrderOutOfRange {
+            order: Some(p),
+            bound: "",
+        });
+    }
+    let denom = (p * a).exp_m1();
+    let extrapolated = f1 + (f1 - f2) / denom;
+    let gci = SAFETY_FACTOR * ((f1 - f2) / f1).abs() / denom;
+    Ok(Richardson {
+        nodes: [n1, n2, n3],
+        values: [f1, f2, f3],
+        r21,
+        r32,
+        order: p,
+        extrapolated,
+        gci,
+        uncertainty: gci * f1.abs(),
+    })
+}
+
+/// One candidate series of a reference.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Candidate {
+    /// Its variant's label.
+    pub variant: String,
+    /// Distinct node counts, ascending, with the (mean) value at each.
+    pub nodes: Vec<u64>,
+    pub values: Vec<f64>,
+    /// The extrapolation, or why there is none.
+    pub richardson: Option<Richardson>,
+    pub error: Option<String>,
+}
+
+/// Build a candidate from `(N, f)` points of one series (equal `N` averaged).
+pub fn candidate(variant: &str, points: &[(u64, f64)]) -> Candidate {
+    let mut pts = points.to_vec();
+    pts.sort_by_key(|p| p.0);
+    let mut nodes: Vec<u64> = Vec::new();
+    let mut values: Vec<f64> = Vec::new();
+    let mut counts: Vec<f64> = Vec::new();
+    for (n, f) in pts {
+        if nodes.last() == Some(&n) {
+            *values.last_mut().expect("pushed with nodes") += f;
+            *counts.last_mut().expect("pushed with nodes") += 1.0;
+        } else {
+            nodes.push(n);
+            values.push(f);
+            counts.push(1.0);
+        }
+    }
+    for (v, c) in values.iter_mut().zip(&counts) {
+        *v /= c;
+    }
+    let xy: Vec<(f64, f64)> = nodes.iter().map(|&n| n as f64).zip(values.clone()).collect();
+    let r = three_grid(&xy);
+    Candidate {
+        variant: variant.to_string(),
+        nodes,
+        values,
+        error: r.as_ref().err().map(ToString::to_string),
+        richardson: r.ok(),
+    }
+}
+
+/// The reference of one sample and quantity.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Reference {
+    pub quantity: StudyQuantity,
+    /// `f_ref` (the chosen extrapolation), if any.
+    pub value: Option<f64>,
+    /// The chosen candidate's variant.
+    pub variant: Option<String>,
+    /// Index of the chosen candidate in `candidates`.
+    pub chosen: Option<usize>,
+    /// Why this one, or why none.
+    pub reason: String,
+    pub candidates: Vec<Candidate>,
+    /// The continuum value of the infinite strip (`crate::lsa`).
+    pub continuum: Option<f64>,
+    /// `(continuum - f_ref) / |f_ref|`.
+    pub continuum_rel_diff: Option<f64>,
+}
+
+impl Reference {
+    pub fn richardson(&self) -> Option<&Richardson> {
+        self.chosen
+            .and_then(|k| self.candidates.get(k))
+            .and_then(|c| c.richardson.as_ref())
+    }
+}
+
+/// Pick, among `candidates`, the valid one with the smallest GCI (ties: the
+/// one with more nodes on its finest grid).
+pub fn choose_reference(quantity: StudyQuantity, candidates: Vec<Candidate>) -> Reference {
+    let best = candidates
+        .iter()
+        .enumerate()
+        .filter_map(|(k, c)| c.richardson.as_ref().map(|r| (k, r)))
+        .min_by(|x, y| {
+            x.1.gci
+                .total_cmp(&y.1.gci)
+                .then(y.1.nodes[0].total_cmp(&x.1.nodes[0]))
+        })
+        .map(|(k, _)| k);
+    let reason = match best {
+        Some(k) => {
+            let r = candidates[k].richardson.as_ref().expect("chosen is valid");
+            let n_valid = candidates.iter().filter(|c| c.richardson.is_some()).count();
+            format!(
+                "{}: p = {:.2}, GCI {:.2} % on {} nodes ({} of {} candidate series valid{})",
+                candidates[k].variant,
+                r.order,
+                100.0 * r.gci,
+                r.nodes[0],
+                n_valid,
+                candidates.len(),
+                if n_valid > 1 { "; smallest GCI" } else { "" }
+            )
+        }
+        None if candidates.is_empty() => "no quasi-static fixed-size series with a value".into(),
+        None => format!(
+            "no valid series: {}",
+            candidates
+                .iter()
+                .map(|c| format!("{}: {}", c.variant, c.error.as_deref().unwrap_or("?")))
+                .collect::<Vec<_>>()
+                .join("; ")
+        ),
+    };
+    Reference {
+        quantity,
+        value: best.and_then(|k| candidates[k].richardson.as_ref().map(|r| r.extrapolated)),
+        variant: best.map(|k| candidates[k].variant.clone()),
+        chosen: best,
+        reason,
+        candidates,
+        continuum: None,
+        continuum_rel_diff: None,
+    }
+}
+
+/// Which of `points` (`(cost, error)`) are on the Pareto front: no other
+/// point has cost <= and error <= with one of them strictly smaller.
+/// Non-finite points are never on it and dominate nothing.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
+    let ok = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            ok(p)
+                && !points.iter().enumerate().any(|(j, q)| {
+                    j != i && ok(q) && q.0 <= p.0 && q.1 <= p.1 && (q.0 < p.0 || q.1 < p.1)
+                })
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------
+// The study.
+
+/// Options of [`analyse`].
+#[derive(Debug, Clone, Copy)]
+pub struct AccuracyOptions {
+    /// Compute the continuum check (`crate::lsa`, ~0.2 s per sample).
+    pub continuum: bool,
+}
+
+impl Default for AccuracyOptions {
+    fn default() -> Self {
+        AccuracyOptions { continuum: true }
+    }
+}
+
+/// One quantity of one job.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JobValue {
+    pub value: Option<f64>,
+    /// The `results` column it came from.
+    pub source: Option<&'static str>,
+    /// `|f - f_ref| / |f_ref|`.
+    pub rel_error: Option<f64>,
+    pub on_front: bool,
+}
+
+/// One job of a sample, as the tables show it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JobEntry {
+    pub job_id: String,
+    pub state: String,
+    /// First word of `last_error`, for failed jobs.
+    pub failure_class: Option<String>,
+    pub last_error: Option<String>,
+    pub variant: String,
+    /// Index into the sample's `variants`.
+    pub variant_index: usize,
+    pub target_error: Option<f64>,
+    /// `nodes` asked for (the parameter).
+    pub nodes_requested: Option<u64>,
+    /// `nodes` reached (done jobs).
+    pub nodes: Option<u64>,
+    pub wall_s: Option<f64>,
+    pub phase: Option<String>,
+    pub alpha_c: JobValue,
+    pub lambda: JobValue,
+}
+
+impl JobEntry {
+    pub fn value(&self, q: StudyQuantity) -> &JobValue {
+        match q {
+            StudyQuantity::AlphaC => &self.alpha_c,
+            StudyQuantity::Lambda => &self.lambda,
+        }
+    }
+
+    fn value_mut(&mut self, q: StudyQuantity) -> &mut JobValue {
+        match q {
+            StudyQuantity::AlphaC => &mut self.alpha_c,
+            StudyQuantity::Lambda => &mut self.lambda,
+        }
+    }
+}
+
+/// A variant of a sample.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VariantInfo {
+    pub label: String,
+    pub key: VariantKey,
+    /// Colour and shape index (shared by the fixed and auto forms, and the
+    /// same in every sample).
+    pub style: usize,
+    pub jobs: usize,
+    pub done: usize,
+    pub failed: usize,
+}
+
+/// The continuum onset of the sample's infinite strip.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Continuum {
+    pub alpha_c: Option<f64>,
+    pub lambda_over_l: Option<f64>,
+    pub phase: Option<String>,
+    pub error: Option<String>,
+}
+
+/// One sample of the study.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SampleStudy {
+    pub label: String,
+    pub key: SampleKey,
+    pub inv_eps: f64,
+    pub variants: Vec<VariantInfo>,
+    /// `alpha_c`, then `lambda`.
+    pub references: Vec<Reference>,
+    pub continuum: Option<Continuum>,
+    pub jobs: Vec<JobEntry>,
+    /// The figure's file stem, once drawn.
+    pub figure: Option<String>,
+}
+
+impl SampleStudy {
+    pub fn reference(&self, q: StudyQuantity) -> &Reference {
+        &self.references[q.index()]
+    }
+}
+
+/// A job left out (its parameters could not be read).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Skipped {
+    pub job_id: String,
+    pub reason: String,
+}
+
+/// The rules the study applied.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rules {
+    pub quantities: &'static str,
+    pub reference: &'static str,
+    pub pareto: &'static str,
+    pub safety_factor: f64,
+    pub order_range: (f64, f64),
+    pub min_series_points: usize,
+}
+
+/// The whole study (`accuracy.json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AccuracyStudy {
+    pub schema: &'static str,
+    pub rules: Rules,
+    pub n_jobs: usize,
+    pub n_done: usize,
+    pub n_failed: usize,
+    /// Queued or running.
+    pub n_pending: usize,
+    pub samples: Vec<SampleStudy>,
+    pub skipped: Vec<Skipped>,
+    /// Every figure written (filled by [`write_study`]).
+    pub figures: Vec<FigureFile>,
+}
+
+/// Group, choose the references, compute the errors and the fronts.
+pub fn analyse(jobs: &[JobRecord], opts: &AccuracyOptions) -> AccuracyStudy {
+    let mut skipped = Vec::new();
+    // (key, jobs with their variant), in order of the samples' first job
+    let mut groups: Vec<(SampleKey, Vec<(&JobRecord, VariantKey)>)> = Vec::new();
+    for j in jobs {
+        let key = match SampleKey::from_params(&j.params) {
+            Ok(k) => k,
+            Err(reason) => {
+                skipped.push(Skipped {
+                    job_id: j.job_id.clone(),
+                    reason,
+                });
+                continue;
+            }
+        };
+        let v = VariantKey::from_params(&j.params);
+        match groups.iter_mut().find(|g| g.0 == key) {
+            Some(g) => g.1.push((j, v)),
+            None => groups.push((key, vec![(j, v)])),
+        }
+    }
+    // one style per fixed variant, over all samples
+    let mut styles: Vec<VariantKey> = groups
+        .iter()
+        .flat_map(|g| g.1.iter().map(|(_, v)| v.fixed()))
+        .collect();
+    styles.sort_by(|a, b| a.order_key().cmp(&b.order_key()));
+    styles.dedup();
+    let full_labels = groups.iter().any(|g| {
+        let k = &groups[0].0;
+        (g.0.width, g.0.length, g.0.youngs_modulus, g.0.poisson)
+            != (k.width, k.length, k.youngs_modulus, k.poisson)
+    });
+    let samples = groups
+        .into_iter()
+        .map(|(key, members)| sample_study(key, &members, &styles, full_labels, opts))
+        .collect();
+    let count = |s: &str| jobs.iter().filter(|j| j.state == s).count();
+    AccuracyStudy {
+        schema: SCHEMA,
+        rules: Rules {
+            quantities: QUANTITY_RULE,
+            reference: REFERENCE_RULE,
+            pareto: PARETO_RULE,
+            safety_factor: SAFETY_FACTOR,
+            order_range: ORDER_RANGE,
+            min_series_points: MIN_SERIES_POINTS,
+        },
+        n_jobs: jobs.len(),
+        n_done: count("done"),
+        n_failed: count("failed"),
+        n_pending: count("queued") + count("running"),
+        samples,
+        skipped,
+        figures: Vec::new(),
+    }
+}
+
+fn sample_study(
+    key: SampleKey,
+    members: &[(&JobRecord, VariantKey)],
+    styles: &[VariantKey],
+    full_labels: bool,
+    opts: &AccuracyOptions,
+) -> SampleStudy {
+    let mut keys: Vec<VariantKey> = members.iter().map(|m| m.1.clone()).collect();
+    keys.sort_by(|a, b| a.order_key().cmp(&b.order_key()));
+    keys.dedup();
+    let variants: Vec<VariantInfo> = keys
+        .iter()
+        .map(|k| {
+            let of = members.iter().filter(|m| &m.1 == k);
+            VariantInfo {
+                label: k.label(),
+                key: k.clone(),
+                style: styles.iter().position(|s| *s == k.fixed()).unwrap_or(0),
+                jobs: of.clone().count(),
+                done: of.clone().filter(|m| m.0.state == "done").count(),
+                failed: of.filter(|m| m.0.state == "failed").count(),
+            }
+        })
+        .collect();
+    let mut entries: Vec<JobEntry> = members
+        .iter()
+        .map(|(j, v)| {
+            let vi = keys.iter().position(|k| k == v).expect("variant listed");
+            let qv = |q: StudyQuantity| {
+                let val = j
+                    .result
+                    .as_ref()
+                    .filter(|_| j.state == "done")
+                    .and_then(|r| q.value(v.is_quasistatic(), r));
+                JobValue {
+                    value: val.map(|x| x.0),
+                    source: val.map(|x| x.1),
+                    rel_error: None,
+                    on_front: false,
+                }
+            };
+            JobEntry {
+                job_id: j.job_id.clone(),
+                state: j.state.clone(),
+                failure_class: (j.state == "failed")
+                    .then(|| j.last_error.as_deref().map(failure_class))
+                    .flatten(),
+                last_error: j.last_error.clone(),
+                variant: variants[vi].label.clone(),
+                variant_index: vi,
+                target_error: target_error(&j.params),
+                nodes_requested: j.params.get("nodes").and_then(serde_json::Value::as_u64),
+                nodes: j.result.as_ref().map(|r| r.nodes),
+                wall_s: j.result.as_ref().map(|r| r.wall_s),
+                phase: j.result.as_ref().map(|r| r.phase.clone()),
+                alpha_c: qv(StudyQuantity::AlphaC),
+                lambda: qv(StudyQuantity::Lambda),
+            }
+        })
+        .collect();
+
+    let continuum = opts.continuum.then(|| {
+        let spec = StripSpec {
+            h_over_w: key.h_over_w,
+            tension: key.tension,
+            poisson: key.poisson,
+            aspect: key.length / key.width,
+        };
+        match lsa::onset(&spec, &LsaSettings::default()) {
+            Ok(o) => Continuum {
+                alpha_c: Some(o.alpha_c),
+                lambda_over_l: Some(o.lambda_over_l),
+                phase: Some(o.phase.to_string()),
+                error: None,
+            },
+            Err(e) => Continuum {
+                alpha_c: None,
+                lambda_over_l: None,
+                phase: None,
+                error: Some(e.to_string()),
+            },
+        }
+    });
+
+    let mut references = Vec::new();
+    for q in StudyQuantity::ALL {
+        let candidates: Vec<Candidate> = keys
+            .iter()
+            .enumerate()
+            .filter(|(_, k)| k.is_quasistatic() && !k.auto)
+            .filter_map(|(vi, k)| {
+                let pts: Vec<(u64, f64)> = entries
+                    .iter()
+                    .filter(|e| e.variant_index == vi)
+                    .filter_map(|e| Some((e.nodes?, e.value(q).value?)))
+                    .collect();
+                (!pts.is_empty()).then(|| candidate(&k.label(), &pts))
+            })
+            .collect();
+        let mut r = choose_reference(q, candidates);
+        r.continuum = continuum.as_ref().and_then(|c| match q {
+            StudyQuantity::AlphaC => c.alpha_c,
+            StudyQuantity::Lambda => c.lambda_over_l,
+        });
+        if let (Some(c), Some(f)) = (r.continuum, r.value) {
+            r.continuum_rel_diff = Some((c - f) / f.abs());
+        }
+        if let Some(f) = r.value {
+            for e in entries.iter_mut() {
+                let v = e.value_mut(q);
+                v.rel_error = v.value.map(|x| (x - f).abs() / f.abs());
+            }
+            let pts: Vec<(usize, (f64, f64))> = entries
+                .iter()
+                .enumerate()
+                .filter_map(|(i, e)| Some((i, (e.wall_s?, e.value(q).rel_error?))))
+                .collect();
+            let front = pareto_front(&pts.iter().map(|p| p.1).collect::<Vec<_>>());
+            for ((i, _), on) in pts.iter().zip(front) {
+                entries[*i].value_mut(q).on_front = on;
+            }
+        }
+        references.push(r);
+    }
+    SampleStudy {
+        label: key.label(full_labels),
+        inv_eps: key.inv_eps(),
+        key,
+        variants,
+        references,
+        continuum,
+        jobs: entries,
+        figure: None,
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Files.
+
+/// What [`write_study`] wrote.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AccuracyFiles {
+    pub json: PathBuf,
+    pub csv: PathBuf,
+    pub figures: Vec<FigureFile>,
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// `accuracy.csv`: one row per job.
+pub fn csv_text(study: &AccuracyStudy) -> String {
+    let mut out = String::from(
+        "sample,variant,job_id,state,failure_class,target_error,nodes_requested,nodes,wall_s,\
+         phase,alpha_c,alpha_c_source,alpha_c_rel_error,alpha_c_on_front,lambda_over_l,\
+         lambda_source,lambda_rel_error,lambda_on_front\n",
+    );
+    let f = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
+    let u = |v: Option<u64>| v.map_or(String::new(), |x| x.to_string());
+    for s in &study.samples {
+        for j in &s.jobs {
+            let cells = [
+                csv_field(&s.label),
+                csv_field(&j.variant),
+                j.job_id.clone(),
+                j.state.clone(),
+                csv_field(j.failure_class.as_deref().unwrap_or("")),
+                f(j.target_error),
+                u(j.nodes_requested),
+                u(j.nodes),
+                f(j.wall_s),
+                csv_field(j.phase.as_deref().unwrap_or("")),
+                f(j.alpha_c.value),
+                j.alpha_c.source.unwrap_or("").to_string(),
+                f(j.alpha_c.rel_error),
+                u8::from(j.alpha_c.on_front).to_string(),
+                f(j.lambda.value),
+                j.lambda.source.unwrap_or("").to_string(),
+                f(j.lambda.rel_error),
+                u8::from(j.lambda.on_front).to_string(),
+            ];
+            out.push_str(&cells.join(","));
+            out.push('\n');
+        }
+    }
+    out
+}
+
+const FRONT_COLOR: RGBColor = RGBColor(0, 0, 0);
+
+/// The figure of one sample: error in `alpha_c` and in `lambda` against
+/// wall time, log–log.
+fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
+    let mut panels = Vec::new();
+    let mut notes = Vec::new();
+    for q in StudyQuantity::ALL {
+        let r = s.reference(q);
+        let mut p = Panel::new(
+            &format!("{}: error against cost", q.symbol()),
+            "wall time (s)",
+            &format!("|{0} − {0}_ref| / |{0}_ref|", q.symbol()),
+            true,
+            true,
+        );
+        let Some(f_ref) = r.value else {
+            p.empty_note = format!("No reference for {}: {}", q.symbol(), r.reason);
+            panels.push(p);
+            continue;
+        };
+        // the front as a step line: the best error reachable within a budget
+        let mut front: Vec<(f64, f64)> = s
+            .jobs
+            .iter()
+            .filter(|j| j.value(q).on_front)
+            .filter_map(|j| Some((j.wall_s?, j.value(q).rel_error?)))
+            .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+            .collect();
+        front.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let max_wall = s
+            .jobs
+            .iter()
+            .filter_map(|j| j.wall_s.filter(|_| j.value(q).rel_error.is_some()))
+            .fold(0.0f64, f64::max);
+        if !front.is_empty() {
+            let mut step = Vec::new();
+            for (k, &pt) in front.iter().enumerate() {
+                if k > 0 {
+                    step.push((pt.0, front[k - 1].1));
+                }
+                step.push(pt);
+            }
+            let last = *front.last().expect("non-empty");
+            if max_wall > last.0 {
+                step.push((max_wall, last.1));
+            }
+            p.layers.push(Layer::Line {
+                label: Some("Pareto front".into()),
+                color: FRONT_COLOR,
+                width: 1,
+                dashed: false,
+                pts: step,
+            });
+        }
+        let mut unplottable = 0;
+        for (vi, v) in s.variants.iter().enumerate() {
+            let pts: Vec<(f64, f64, Option<f64>)> = s
+                .jobs
+                .iter()
+                .filter(|j| j.variant_index == vi)
+                .filter_map(|j| Some((j.wall_s?, j.value(q).rel_error?, j.target_error)))
+                .collect();
+            let (ok, bad): (Vec<_>, Vec<_>) =
+                pts.into_iter().partition(|p| p.0 > 0.0 && p.1 > 0.0);
+            unplottable += bad.len();
+            if ok.is_empty() {
+                continue;
+            }
+            let marker = Marker {
+                shape: SHAPES[v.style % SHAPES.len()],
+                color: PALETTE[v.style % PALETTE.len()],
+                filled: !v.key.auto,
+                size: if v.key.auto { 7 } else { 5 },
+            };
+            p.layers.push(Layer::Points {
+                label: Some(if v.key.auto {
+                    format!("{} (open; target error above)", v.label)
+                } else {
+                    v.label.clone()
+                }),
+                marker,
+                pts: ok.iter().map(|p| (p.0, p.1)).collect(),
+            });
+            if v.key.auto {
+                for &(x, y, t) in &ok {
+                    if let Some(t) = t {
+                        p.layers.push(Layer::Text {
+                            at: (x, y),
+                            text: format!("target {}", figures::fmt_num(t)),
+                        });
+                    }
+                }
+            }
+        }
+        p.empty_note = format!("No job of this sample has an error in {}", q.symbol());
+        let rich = r.richardson().expect("a value comes from a valid candidate");
+        notes.push(format!(
+            "{}: reference {} ± {} (Richardson of {}, p = {:.2}, GCI {:.2} %){}{}.",
+            q.symbol(),
+            figures::fmt_num(f_ref),
+            figures::fmt_num(rich.uncertainty),
+            r.variant.as_deref().unwrap_or("?"),
+            rich.order,
+            100.0 * rich.gci,
+            match (r.continuum, r.continuum_rel_diff) {
+                (Some(c), Some(d)) => format!(
+                    "; continuum {} ({:+.2} %)",
+                    figures::fmt_num(c),
+                    100.0 * d
+                ),
+                _ => String::new(),
+            },
+            if unplottable > 0 {
+                format!("; {unplottable} point(s) with zero error or time not drawn")
+            } else {
+                String::new()
+            }
+        ));
+        panels.push(p);
+    }
+    (panels, notes.join(" "))
+}
+
+/// Write `accuracy.json`, `accuracy.csv` and the figures into `out_dir`
+/// (created if needed); records the figures in `study`.
+pub fn write_study(study: &mut AccuracyStudy, out_dir: &Path) -> Result<AccuracyFiles, ReportError> {
+    std::fs::create_dir_all(out_dir).map_err(|e| ReportError::io(out_dir, e))?;
+    figures::ensure_font()?;
+    let mut figs = Vec::new();
+    for (k, s) in study.samples.iter_mut().enumerate() {
+        let name = format!("accuracy_sample{}", k + 1);
+        let (panels, notes) = sample_panels(s);
+        let (png, svg) = figures::render(out_dir, &name, &panels)?;
+        figs.push(FigureFile {
+            name: name.clone(),
+            title: format!("Accuracy against cost: {}", s.label),
+            caption: format!(
+                "Relative error of each finished job against its wall time (log–log), left \
+                 α_c, right λ/L, one colour and marker per variant (mesh, stretch, method); \
+                 open markers: node count chosen automatically, labelled with the target \
+                 error; black steps: the Pareto front (the smallest error reached within a \
+                 given wall time). Failed jobs are not drawn. {notes}"
+            ),
+            png,
+            svg,
+        });
+        s.figure = Some(name);
+    }
+    study.figures = figs.clone();
+    let json = out_dir.join("accuracy.json");
+    let text = serde_json::to_string_pretty(&study)?;
+    std::fs::write(&json, text).map_err(|e| ReportError::io(&json, e))?;
+    let csv = out_dir.join("accuracy.csv");
+    std::fs::write(&csv, csv_text(study)).map_err(|e| ReportError::io(&csv, e))?;
+    Ok(AccuracyFiles {
+        json,
+        csv,
+        figures: figs,
+    })
+}
+
+// ---------------------------------------------------------------------------
+// Text and HTML.
+
+fn opt_sig(v: Option<f64>, n: usize) -> String {
+    v.map_or_else(|| "-".into(), |x| crate::cli::sig(x, n))
+}
+
+fn pct(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".into(), |x| format!("{:.3} %", 100.0 * x))
+}
+
+/// One line per reference: value, uncertainty, order, series, continuum.
+fn reference_line(r: &Reference) -> String {
+    let name = r.quantity.name();
+    match (r.value, r.richardson()) {
+        (Some(v), Some(x)) => format!(
+            "{name} reference {} ± {} (GCI {:.2} %, p {:.2}, {} on {}..{} nodes); continuum {}{}",
+            crate::cli::sig(v, 6),
+            crate::cli::sig(x.uncertainty, 2),
+            100.0 * x.gci,
+            x.order,
+            r.variant.as_deref().unwrap_or("?"),
+            x.nodes[2],
+            x.nodes[0],
+            opt_sig(r.continuum, 6),
+            r.continuum_rel_diff
+                .map_or(String::new(), |d| format!(" ({:+.2} %)", 100.0 * d)),
+        ),
+        _ => format!(
+            "{name}: no reference ({}); continuum {}",
+            r.reason,
+            opt_sig(r.continuum, 6)
+        ),
+    }
+}
+
+fn state_text(j: &JobEntry) -> String {
+    match &j.failure_class {
+        Some(c) => format!("failed ({c})"),
+        None => j.state.clone(),
+    }
+}
+
+/// The study as text: per sample its references and one row per job.
+pub fn render_text(study: &AccuracyStudy) -> String {
+    let mut out = format!(
+        "accuracy study: {} sample(s), {} job(s): {} done, {} failed, {} queued or running\n",
+        study.samples.len(),
+        study.n_jobs,
+        study.n_done,
+        study.n_failed,
+        study.n_pending
+    );
+    for s in &study.skipped {
+        out.push_str(&format!("  skipped {}: {}\n", s.job_id, s.reason));
+    }
+    for (k, s) in study.samples.iter().enumerate() {
+        out.push_str(&format!(
+            "\nsample {}: {}, 1/eps {}\n",
+            k + 1,
+            s.label,
+            crate::cli::sig(s.inv_eps, 4)
+        ));
+        for r in &s.references {
+            out.push_str(&format!("  {}\n", reference_line(r)));
+        }
+        let mut jobs: Vec<&JobEntry> = s.jobs.iter().collect();
+        jobs.sort_by(|a, b| {
+            a.variant_index
+                .cmp(&b.variant_index)
+                .then(a.nodes.or(a.nodes_requested).cmp(&b.nodes.or(b.nodes_requested)))
+        });
+        let rows: Vec<Vec<String>> = jobs
+            .iter()
+            .map(|j| {
+                let front = |v: &JobValue| if v.on_front { "*" } else { "" };
+                vec![
+                    j.variant.clone(),
+                    j.target_error.map_or(String::new(), |t| crate::cli::sig(t, 3)),
+                    j.nodes
+                        .or(j.nodes_requested)
+                        .map_or("-".into(), |n| n.to_string()),
+                    opt_sig(j.wall_s, 3),
+                    opt_sig(j.alpha_c.value, 6),
+                    format!("{}{}", pct(j.alpha_c.rel_error), front(&j.alpha_c)),
+                    opt_sig(j.lambda.value, 4),
+                    format!("{}{}", pct(j.lambda.rel_error), front(&j.lambda)),
+                    state_text(j),
+                ]
+            })
+            .collect();
+        let t = crate::cli::table(
+            &[
+                "variant", "target", "nodes", "wall_s", "alpha_c", "err", "lambda/L", "err",
+                "state",
+            ],
+            &rows,
+            &[false, true, true, true, true, true, true, true, false],
+        );
+        for line in t.lines() {
+            out.push_str(&format!("  {line}\n"));
+        }
+    }
+    if !study.samples.is_empty() {
+        out.push_str("\n* on the Pareto front (no other job both cheaper-or-equal and at least as accurate)\n");
+    }
+    out
+}
+
+/// The "Accuracy study" section of `report.html`: the rules, per sample the
+/// reference choice, the figure and the table of jobs.
+pub fn html_section(study: &AccuracyStudy) -> Result<String, ReportError> {
+    let mut h = String::new();
+    let _ = writeln!(
+        h,
+        "<h2 id=\"accuracy\">Accuracy study</h2>\n<p>{} sample(s), {} job(s): {} done, {} \
+         failed, {} queued or running. Files: <code>accuracy.json</code>, \
+         <code>accuracy.csv</code>.</p>\n<p class=\"rule\"><b>Quantities.</b> {}</p>\n\
+         <p class=\"rule\"><b>Reference.</b> {}</p>\n<p class=\"rule\"><b>Pareto front.</b> {}</p>",
+        study.samples.len(),
+        study.n_jobs,
+        study.n_done,
+        study.n_failed,
+        study.n_pending,
+        esc(QUANTITY_RULE),
+        esc(REFERENCE_RULE),
+        esc(PARETO_RULE)
+    );
+    for s in &study.samples {
+        let _ = writeln!(
+            h,
+            "<h3>{} (1/ε = {})</h3>\n<table><tr><th>quantity</th><th>reference</th>\
+             <th>± (GCI |f₁|)</th><th>order p</th><th>series</th><th>finest three N</th>\
+             <th>continuum</th><th>continuum − ref</th><th>choice</th></tr>",
+            esc(&s.label),
+            num(Some(s.inv_eps), 2)
+        );
+        for r in &s.references {
+            let x = r.richardson();
+            let _ = writeln!(
+                h,
+                "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td>\
+                 <td>{}</td><td>{}</td><td>{}</td><td class=\"note\">{}</td></tr>",
+                r.quantity.name(),
+                num(r.value, 5),
+                num(x.map(|x| x.uncertainty), 2),
+                num(x.map(|x| x.order), 2),
+                esc(r.variant.as_deref().unwrap_or("none")),
+                x.map_or("".into(), |x| format!(
+                    "{}, {}, {}",
+                    x.nodes[2], x.nodes[1], x.nodes[0]
+                )),
+                num(r.continuum, 5),
+                r.continuum_rel_diff
+                    .map_or("".into(), |d| format!("{:+.2} %", 100.0 * d)),
+                esc(&r.reason)
+            );
+        }
+        h.push_str("</table>\n");
+        if let Some(f) = s
+            .figure
+            .as_ref()
+            .and_then(|n| study.figures.iter().find(|f| &f.name == n))
+        {
+            h.push_str(&figure_html(f)?);
+        }
+        h.push_str(
+            "<details><summary>Jobs</summary><table><tr><th>variant</th><th>target</th>\
+             <th>nodes</th><th>wall s</th><th>α<sub>c</sub></th><th>error</th><th>front</th>\
+             <th>λ/L</th><th>error</th><th>front</th><th>state</th><th>job</th></tr>\n",
+        );
+        for j in &s.jobs {
+            let front = |v: &JobValue| if v.on_front { "●" } else { "" };
+            let _ = writeln!(
+                h,
+                "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
+                 <td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td>\
+                 <td class=\"l\"><code>{}</code></td></tr>",
+                esc(&j.variant),
+                j.target_error.map_or(String::new(), |t| num(Some(t), 3)),
+                j.nodes
+                    .or(j.nodes_requested)
+                    .map_or(String::new(), |n| n.to_string()),
+                num(j.wall_s, 2),
+                num(j.alpha_c.value, 5),
+                pct(j.alpha_c.rel_error),
+                front(&j.alpha_c),
+                num(j.lambda.value, 5),
+                pct(j.lambda.rel_error),
+                front(&j.lambda),
+                esc(&state_text(j)),
+                esc(&j.job_id[..j.job_id.len().min(12)])
+            );
+        }
+        h.push_str("</table></details>\n");
+    }
+    Ok(h)
+}
+
+#[cfg(test)]
+mod tests;
