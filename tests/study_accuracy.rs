@@ -79,8 +79,16 @@ fn accuracy_study_on_a_real_campaign() {
 
     let r = run(
         &[
-            "report", "--db", "acc.sqlite", "--study", "accuracy", "--out", "out", "--json",
-            "--resamples", "20",
+            "report",
+            "--db",
+            "acc.sqlite",
+            "--study",
+            "accuracy",
+            "--out",
+            "out",
+            "--json",
+            "--resamples",
+            "20",
         ],
         dir.path(),
     );
@@ -88,7 +96,10 @@ fn accuracy_study_on_a_real_campaign() {
     let out = dir.path().join("out");
     let printed: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
     let v = read_json(&out.join("accuracy.json"));
-    assert_eq!(printed["study"], v, "--json prints what accuracy.json holds");
+    assert_eq!(
+        printed["study"], v,
+        "--json prints what accuracy.json holds"
+    );
     assert_eq!(v["schema"], "ribbon.report.accuracy/1");
     assert_eq!(v["n_jobs"], 5);
     assert_eq!(v["n_done"], 4);
@@ -125,7 +136,10 @@ fn accuracy_study_on_a_real_campaign() {
             .iter()
             .map(|x| x.as_f64().unwrap())
             .collect();
-        assert!((vals[0] - vals[1]) * (f_ref - vals[0]) > 0.0, "{q}: {vals:?} -> {f_ref}");
+        assert!(
+            (vals[0] - vals[1]) * (f_ref - vals[0]) > 0.0,
+            "{q}: {vals:?} -> {f_ref}"
+        );
         // and the finest three node counts are those the series reached
         let mut reached: Vec<u64> = series
             .iter()
@@ -167,20 +181,30 @@ fn accuracy_study_on_a_real_campaign() {
     assert!(failed[0]["alpha_c"]["value"].is_null());
     let csv = std::fs::read_to_string(out.join("accuracy.csv")).unwrap();
     assert_eq!(csv.lines().count(), 6, "{csv}");
-    assert!(csv.lines().next().unwrap().starts_with("sample,variant,job_id,state,failure_class"));
-    assert!(
-        csv.lines().any(|l| l.contains(",failed,stalled,")),
-        "{csv}"
-    );
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .starts_with("sample,variant,job_id,state,failure_class"));
+    assert!(csv.lines().any(|l| l.contains(",failed,stalled,")), "{csv}");
 
     // files: figure, the study section appended to the (scaling) report page
     for ext in ["png", "svg"] {
         let p = out.join(format!("accuracy_sample1.{ext}"));
-        assert!(std::fs::metadata(&p).unwrap().len() > 5000, "{}", p.display());
+        assert!(
+            std::fs::metadata(&p).unwrap().len() > 5000,
+            "{}",
+            p.display()
+        );
     }
-    assert!(out.join("fits.json").is_file(), "the scaling report is written too");
+    assert!(
+        out.join("fits.json").is_file(),
+        "the scaling report is written too"
+    );
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    let study_at = html.find("<h2 id=\"accuracy\">Accuracy study</h2>").unwrap();
+    let study_at = html
+        .find("<h2 id=\"accuracy\">Accuracy study</h2>")
+        .unwrap();
     assert!(html.find("Near-threshold boundary").unwrap() < study_at);
     assert!(html[study_at..].contains("data:image/png;base64,"));
     assert!(html.trim_end().ends_with("</body></html>"));
@@ -188,8 +212,17 @@ fn accuracy_study_on_a_real_campaign() {
     // the text form names the reference and the failure
     let r = run(
         &[
-            "report", "--db", "acc.sqlite", "--study", "accuracy", "--out", "out2",
-            "--campaign", "acc", "--resamples", "0",
+            "report",
+            "--db",
+            "acc.sqlite",
+            "--study",
+            "accuracy",
+            "--out",
+            "out2",
+            "--campaign",
+            "acc",
+            "--resamples",
+            "0",
         ],
         dir.path(),
     );
@@ -211,12 +244,17 @@ fn study_without_samples_writes_a_page_of_its_own() {
     );
     assert_eq!(r.code, 0, "{}", r.stderr);
     let r = run(
-        &["report", "--db", "q.sqlite", "--study", "accuracy", "--out", "o"],
+        &[
+            "report", "--db", "q.sqlite", "--study", "accuracy", "--out", "o",
+        ],
         dir.path(),
     );
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
     let o = dir.path().join("o");
-    assert!(!o.join("fits.json").exists(), "no scaling report without samples");
+    assert!(
+        !o.join("fits.json").exists(),
+        "no scaling report without samples"
+    );
     let html = std::fs::read_to_string(o.join("report.html")).unwrap();
     assert!(html.contains("No scaling sections") && html.contains("Accuracy study"));
     let v = read_json(&o.join("accuracy.json"));
@@ -226,7 +264,15 @@ fn study_without_samples_writes_a_page_of_its_own() {
     assert!(r.stdout.contains("no reference"), "{}", r.stdout);
     // an unknown campaign is bad input
     let r = run(
-        &["report", "--db", "q.sqlite", "--study", "accuracy", "--campaign", "nope"],
+        &[
+            "report",
+            "--db",
+            "q.sqlite",
+            "--study",
+            "accuracy",
+            "--campaign",
+            "nope",
+        ],
         dir.path(),
     );
     assert_eq!(r.code, 2, "{}", r.stderr);

@@ -338,7 +338,7 @@ fn run_accuracy(args: &ReportArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&output)?);
     } else {
         if let Some(r) = &output.report {
-            print!("{}\n", render(r));
+            println!("{}", render(r));
         }
         print!("{}", accuracy::render_text(&output.study));
         println!(

@@ -383,7 +383,8 @@ impl StudyQuantity {
 
     /// The value of a job and the `results` column it came from (module doc).
     pub fn value(self, quasistatic: bool, r: &JobResult) -> Option<(f64, &'static str)> {
-        let pick = |v: Option<f64>, src: &'static str| v.filter(|x| x.is_finite()).map(|x| (x, src));
+        let pick =
+            |v: Option<f64>, src: &'static str| v.filter(|x| x.is_finite()).map(|x| (x, src));
         match (self, quasistatic) {
             (StudyQuantity::AlphaC, true) => pick(r.alpha_c, "alpha_c"),
             (StudyQuantity::AlphaC, false) => pick(r.alpha_c_amplitude, "alpha_c_amplitude"),
@@ -579,7 +580,11 @@ pub fn candidate(variant: &str, points: &[(u64, f64)]) -> Candidate {
     for (v, c) in values.iter_mut().zip(&counts) {
         *v /= c;
     }
-    let xy: Vec<(f64, f64)> = nodes.iter().map(|&n| n as f64).zip(values.clone()).collect();
+    let xy: Vec<(f64, f64)> = nodes
+        .iter()
+        .map(|&n| n as f64)
+        .zip(values.clone())
+        .collect();
     let r = three_grid(&xy);
     Candidate {
         variant: variant.to_string(),
@@ -853,7 +858,7 @@ pub fn analyse(jobs: &[JobRecord], opts: &AccuracyOptions) -> AccuracyStudy {
         .iter()
         .flat_map(|g| g.1.iter().map(|(_, v)| v.fixed()))
         .collect();
-    styles.sort_by(|a, b| a.order_key().cmp(&b.order_key()));
+    styles.sort_by_key(VariantKey::order_key);
     styles.dedup();
     let full_labels = groups.iter().any(|g| {
         let k = &groups[0].0;
@@ -893,7 +898,7 @@ fn sample_study(
     opts: &AccuracyOptions,
 ) -> SampleStudy {
     let mut keys: Vec<VariantKey> = members.iter().map(|m| m.1.clone()).collect();
-    keys.sort_by(|a, b| a.order_key().cmp(&b.order_key()));
+    keys.sort_by_key(VariantKey::order_key);
     keys.dedup();
     let variants: Vec<VariantInfo> = keys
         .iter()
@@ -1080,6 +1085,42 @@ pub fn csv_text(study: &AccuracyStudy) -> String {
 
 const FRONT_COLOR: RGBColor = RGBColor(0, 0, 0);
 
+/// Raise the top of a log–log panel so that its legend (one row per
+/// labelled layer) sits above the data instead of on it: an unlabelled
+/// one-point line (drawn as nothing, but part of the axis range) above the
+/// highest point.
+fn legend_headroom(p: &mut Panel) {
+    let mut n = 0usize;
+    let (mut lo, mut hi, mut x_lo) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
+    for l in &p.layers {
+        if let Layer::Points { pts, label, .. } | Layer::Line { pts, label, .. } = l {
+            n += usize::from(label.is_some());
+            for &(x, y) in pts {
+                if x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite() {
+                    lo = lo.min(y);
+                    hi = hi.max(y);
+                    x_lo = x_lo.min(x);
+                }
+            }
+        }
+    }
+    if n == 0 || hi < lo || hi.is_nan() || lo.is_nan() {
+        return;
+    }
+    // the legend's share of the frame's height (as figures.rs sizes it),
+    // plus a margin; the data keep the rest
+    let share = (0.036 * n as f64 + 0.09).min(0.6);
+    let span = (hi / lo).ln().max(std::f64::consts::LN_2);
+    let k = share / (1.0 - share);
+    p.layers.push(Layer::Line {
+        label: None,
+        color: FRONT_COLOR,
+        width: 1,
+        dashed: false,
+        pts: vec![(x_lo, hi * (k * span * 1.12).exp())],
+    });
+}
+
 /// The figure of one sample: error in `alpha_c` and in `lambda` against
 /// wall time, log–log.
 fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
@@ -1141,8 +1182,7 @@ fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
                 .filter(|j| j.variant_index == vi)
                 .filter_map(|j| Some((j.wall_s?, j.value(q).rel_error?, j.target_error)))
                 .collect();
-            let (ok, bad): (Vec<_>, Vec<_>) =
-                pts.into_iter().partition(|p| p.0 > 0.0 && p.1 > 0.0);
+            let (ok, bad): (Vec<_>, Vec<_>) = pts.into_iter().partition(|p| p.0 > 0.0 && p.1 > 0.0);
             unplottable += bad.len();
             if ok.is_empty() {
                 continue;
@@ -1155,7 +1195,7 @@ fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
             };
             p.layers.push(Layer::Points {
                 label: Some(if v.key.auto {
-                    format!("{} (open; target error above)", v.label)
+                    format!("{} (label: target error)", v.label)
                 } else {
                     v.label.clone()
                 }),
@@ -1174,7 +1214,10 @@ fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
             }
         }
         p.empty_note = format!("No job of this sample has an error in {}", q.symbol());
-        let rich = r.richardson().expect("a value comes from a valid candidate");
+        legend_headroom(&mut p);
+        let rich = r
+            .richardson()
+            .expect("a value comes from a valid candidate");
         notes.push(format!(
             "{}: reference {} ± {} (Richardson of {}, p = {:.2}, GCI {:.2} %){}{}.",
             q.symbol(),
@@ -1184,11 +1227,8 @@ fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
             rich.order,
             100.0 * rich.gci,
             match (r.continuum, r.continuum_rel_diff) {
-                (Some(c), Some(d)) => format!(
-                    "; continuum {} ({:+.2} %)",
-                    figures::fmt_num(c),
-                    100.0 * d
-                ),
+                (Some(c), Some(d)) =>
+                    format!("; continuum {} ({:+.2} %)", figures::fmt_num(c), 100.0 * d),
                 _ => String::new(),
             },
             if unplottable > 0 {
@@ -1204,7 +1244,10 @@ fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
 
 /// Write `accuracy.json`, `accuracy.csv` and the figures into `out_dir`
 /// (created if needed); records the figures in `study`.
-pub fn write_study(study: &mut AccuracyStudy, out_dir: &Path) -> Result<AccuracyFiles, ReportError> {
+pub fn write_study(
+    study: &mut AccuracyStudy,
+    out_dir: &Path,
+) -> Result<AccuracyFiles, ReportError> {
     std::fs::create_dir_all(out_dir).map_err(|e| ReportError::io(out_dir, e))?;
     figures::ensure_font()?;
     let mut figs = Vec::new();
@@ -1308,9 +1351,11 @@ pub fn render_text(study: &AccuracyStudy) -> String {
         }
         let mut jobs: Vec<&JobEntry> = s.jobs.iter().collect();
         jobs.sort_by(|a, b| {
-            a.variant_index
-                .cmp(&b.variant_index)
-                .then(a.nodes.or(a.nodes_requested).cmp(&b.nodes.or(b.nodes_requested)))
+            a.variant_index.cmp(&b.variant_index).then(
+                a.nodes
+                    .or(a.nodes_requested)
+                    .cmp(&b.nodes.or(b.nodes_requested)),
+            )
         });
         let rows: Vec<Vec<String>> = jobs
             .iter()
@@ -1318,7 +1363,8 @@ pub fn render_text(study: &AccuracyStudy) -> String {
                 let front = |v: &JobValue| if v.on_front { "*" } else { "" };
                 vec![
                     j.variant.clone(),
-                    j.target_error.map_or(String::new(), |t| crate::cli::sig(t, 3)),
+                    j.target_error
+                        .map_or(String::new(), |t| crate::cli::sig(t, 3)),
                     j.nodes
                         .or(j.nodes_requested)
                         .map_or("-".into(), |n| n.to_string()),
@@ -1344,7 +1390,7 @@ pub fn render_text(study: &AccuracyStudy) -> String {
         }
     }
     if !study.samples.is_empty() {
-        out.push_str("\n* on the Pareto front (no other job both cheaper-or-equal and at least as accurate)\n");
+        out.push_str("\n* on the Pareto front (no other job is at most as costly and as wrong, and better in one)\n");
     }
     out
 }

@@ -19,7 +19,11 @@ fn three_grid_is_exact_on_a_power_law_with_unequal_ratios() {
         // GCI = 1.25 |f1 - f_inf| / |f1| for an exact law
         let f1 = law(11250.0, 36.0, c, p);
         let expect = SAFETY_FACTOR * (f1 - 36.0).abs() / f1.abs();
-        assert!((r.gci - expect).abs() < 1e-9 * expect.max(1e-12), "{} {expect}", r.gci);
+        assert!(
+            (r.gci - expect).abs() < 1e-9 * expect.max(1e-12),
+            "{} {expect}",
+            r.gci
+        );
         assert!((r.uncertainty - r.gci * f1.abs()).abs() < 1e-12);
     }
 }
@@ -83,15 +87,15 @@ fn three_grid_refuses_oscillating_and_out_of_range_series() {
 #[test]
 fn pareto_front_keeps_the_undominated_points() {
     let pts = [
-        (1.0, 0.10),      // cheapest: on
-        (2.0, 0.05),      // on
-        (3.0, 0.07),      // dominated by (2, 0.05)
-        (4.0, 0.01),      // on
-        (4.0, 0.02),      // same cost, worse: off
-        (5.0, 0.01),      // same error, dearer: off
-        (f64::NAN, 0.0),  // never
-        (0.5, f64::NAN),  // never, and dominates nothing
-        (10.0, 0.001),    // on
+        (1.0, 0.10),     // cheapest: on
+        (2.0, 0.05),     // on
+        (3.0, 0.07),     // dominated by (2, 0.05)
+        (4.0, 0.01),     // on
+        (4.0, 0.02),     // same cost, worse: off
+        (5.0, 0.01),     // same error, dearer: off
+        (f64::NAN, 0.0), // never
+        (0.5, f64::NAN), // never, and dominates nothing
+        (10.0, 0.001),   // on
     ];
     let front = pareto_front(&pts);
     assert_eq!(
@@ -105,10 +109,7 @@ fn pareto_front_keeps_the_undominated_points() {
 
 #[test]
 fn candidates_average_equal_node_counts() {
-    let c = candidate(
-        "x",
-        &[(2000, 1.0), (1000, 3.0), (1000, 5.0), (4000, 0.5)],
-    );
+    let c = candidate("x", &[(2000, 1.0), (1000, 3.0), (1000, 5.0), (4000, 0.5)]);
     assert_eq!(c.nodes, vec![1000, 2000, 4000]);
     assert_eq!(c.values, vec![4.0, 1.0, 0.5]);
 }
@@ -136,7 +137,11 @@ fn reference_is_the_valid_candidate_with_the_smallest_gci() {
     // none valid: no value, and the reason names each series
     let r = choose_reference(StudyQuantity::Lambda, vec![bad]);
     assert_eq!(r.value, None);
-    assert!(r.reason.contains("random cst quasistatic: not monotone"), "{}", r.reason);
+    assert!(
+        r.reason.contains("random cst quasistatic: not monotone"),
+        "{}",
+        r.reason
+    );
     let r = choose_reference(StudyQuantity::Lambda, vec![]);
     assert!(r.value.is_none() && r.reason.contains("no quasi-static"));
 }
@@ -189,7 +194,13 @@ fn analyse_groups_chooses_and_measures() {
         jobs.push(job(
             k as i64,
             params(n, "structured", "cst", "quasistatic", 0.002),
-            Some(res(n, n as f64 / 100.0, Some(a(n as f64)), None, l(n as f64))),
+            Some(res(
+                n,
+                n as f64 / 100.0,
+                Some(a(n as f64)),
+                None,
+                l(n as f64),
+            )),
         ));
     }
     // random springs: cheap, wrong
@@ -209,7 +220,11 @@ fn analyse_groups_chooses_and_measures() {
         Some(res(1480, 4.0, None, Some(37.8), 0.031)),
     ));
     // failed
-    jobs.push(job(13, params(400, "structured", "cst", "quasistatic", 0.002), None));
+    jobs.push(job(
+        13,
+        params(400, "structured", "cst", "quasistatic", 0.002),
+        None,
+    ));
     // another sample with a single job: no reference
     jobs.push(job(
         14,
@@ -269,7 +284,10 @@ fn analyse_groups_chooses_and_measures() {
     // the CSV has a row per job and the failure class
     let csv = csv_text(&study);
     assert_eq!(csv.lines().count(), 1 + 8);
-    assert!(csv.lines().any(|l| l.contains("job013,failed,nan,")), "{csv}");
+    assert!(
+        csv.lines().any(|l| l.contains("job013,failed,nan,")),
+        "{csv}"
+    );
     // text and HTML mention the reason of the missing reference
     let text = render_text(&study);
     assert!(text.contains("no reference"), "{text}");
