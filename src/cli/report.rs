@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use super::{sig, table, DbArg, InputError};
 use crate::report::load::{load_samples_from, LoadError};
-use crate::report::{self, BootstrapOptions, ReportOptions, ReportSummary};
+use crate::report::{self, stability, BootstrapOptions, ReportOptions, ReportSummary};
 use crate::store::StoreError;
 
 /// Arguments of `ribbon report`.
@@ -33,6 +33,19 @@ pub struct ReportArgs {
     /// Print a machine-readable JSON summary instead of text.
     #[arg(long)]
     pub json: bool,
+    /// A study of the campaign's numerics instead of the scaling-law fits
+    /// (`stability`: where each method stops working; see `sweeps/stability.toml`).
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub study: Option<StudyKind>,
+}
+
+/// The studies `ribbon report --study` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StudyKind {
+    /// Where each method stops working: explicit step limits, implicit at
+    /// large steps, Newton with and without the line search, the thin
+    /// limit, poor mesh angles (`stability.json`, `stability.csv`, figures).
+    Stability,
 }
 
 /// One fit at lower bound 0, as printed.
@@ -177,6 +190,10 @@ pub fn render(o: &ReportOutput) -> String {
 
 /// Run `ribbon report`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
+    match args.study {
+        Some(StudyKind::Stability) => return run_stability(args),
+        None => {}
+    }
     let path = &args.db.db;
     let t0 = Instant::now();
     let samples =
@@ -226,6 +243,87 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&output)?);
     } else {
         print!("{}", render(&output));
+    }
+    Ok(())
+}
+
+/// What `ribbon report --study stability --json` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct StabilityOutput {
+    /// The database read.
+    pub db: PathBuf,
+    /// The campaign, if one was chosen.
+    pub campaign: Option<String>,
+    /// The files written.
+    pub files: stability::StudyFiles,
+    /// The tables.
+    pub study: stability::StabilityStudy,
+}
+
+/// The study as text: counts, then every table.
+pub fn render_stability(o: &StabilityOutput) -> String {
+    let s = &o.study;
+    let mut out = format!("stability study of {}", o.db.display());
+    if let Some(c) = &o.campaign {
+        out.push_str(&format!(", campaign `{c}`"));
+    }
+    let files = &o.files;
+    out.push_str(&format!(
+        "\nwritten to {}: report.html, stability.json, stability.csv and {} figures\n",
+        files
+            .json
+            .parent()
+            .map_or_else(|| ".".into(), |p| p.display().to_string()),
+        files.figures.len()
+    ));
+    let join = |m: &BTreeMap<String, usize>| {
+        if m.is_empty() {
+            "none".to_string()
+        } else {
+            m.iter()
+                .map(|(k, v)| format!("{v} {k}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    };
+    out.push_str(&format!(
+        "jobs: {}; failures by class: {}\n",
+        join(&s.jobs_by_state),
+        join(&s.failures_by_class)
+    ));
+    for t in stability::tables(s) {
+        out.push_str(&format!("\n{}:\n", t.title));
+        if t.rows.is_empty() {
+            out.push_str("  (no jobs)\n");
+            continue;
+        }
+        let right: Vec<bool> = t.head.iter().map(|h| *h != "outcome").collect();
+        out.push_str(&table(&t.head, &t.rows, &right));
+    }
+    out
+}
+
+/// `ribbon report --study stability`.
+fn run_stability(args: &ReportArgs) -> anyhow::Result<()> {
+    let path = &args.db.db;
+    let conn = crate::store::open_read_only(path).map_err(|e| input_error(path, LoadError::Store(e)))?;
+    let jobs = stability::load_jobs(&conn, args.campaign.as_deref()).map_err(|e| input_error(path, e))?;
+    let study = stability::analyse(&jobs);
+    let title = match &args.campaign {
+        Some(c) => format!("ribbon stability study: campaign {c}"),
+        None => format!("ribbon stability study: {}", path.display()),
+    };
+    let files = stability::write_study(&study, &args.out, &title)?;
+    let output = StabilityOutput {
+        db: path.clone(),
+        campaign: args.campaign.clone(),
+        files,
+        study,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&output)?);
+    } else {
+        print!("{}", render_stability(&output));
     }
     Ok(())
 }

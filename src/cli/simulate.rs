@@ -86,6 +86,13 @@ pub struct SampleArgs {
     /// Newton iteration cap per equilibrium or implicit time step [default: 60].
     #[arg(long, value_name = "N")]
     pub newton_max_iterations: Option<usize>,
+    /// Take every Newton step in full (no backtracking line search).
+    #[arg(long)]
+    pub no_line_search: bool,
+    /// Move the free nodes of the mesh by a seeded random fraction of the
+    /// spacing, in [0, 0.4] (poorly shaped triangles; the clamps stay).
+    #[arg(long, value_name = "FRACTION")]
+    pub mesh_jitter: Option<f64>,
 }
 
 impl SampleArgs {
@@ -115,6 +122,10 @@ impl SampleArgs {
             damping: self.damping,
             imperfection: self.imperfection,
             newton_max_iterations: self.newton_max_iterations,
+            line_search: !self.no_line_search,
+            mesh_jitter: self.mesh_jitter,
+            probe: None,
+            probe_alpha: None,
         };
         p.validate().map_err(super::flag_error)?;
         let p = if self.method.is_quasistatic() {

@@ -24,7 +24,8 @@
 //! 3. The state is sampled at the quasi-static protocol's confinement grid
 //!    (multiples of `alpha_step` and the stress confinements; branch
 //!    `dynamic`), and its symmetry-breaking amplitude monitored ten times
-//!    per grid step. The amplitude onset `alpha_c_amplitude` is the first
+//!    per grid step (or after every time step, when a step is longer than
+//!    that: a large implicit step is taken whole between sampling points). The amplitude onset `alpha_c_amplitude` is the first
 //!    crossing of `amplitude_threshold` h, interpolated in `log amplitude`
 //!    (the amplitude grows exponentially while the wrinkles are unstable);
 //!    the onset state is recorded and gives `sigma_c`, the onset
@@ -367,7 +368,12 @@ pub fn run_dynamic(
     let is_stress = |a: f64| p.stress_alphas.iter().any(|&s| (s - a).abs() < 1e-12);
     let mut t_rec = Instant::now();
     while alpha < alpha_end - 1e-12 {
-        let target = next_record.min(alpha + monitor_step).min(alpha_end);
+        // A check at least one full time step ahead: a step longer than the
+        // monitoring interval is taken whole, not cut to the interval.
+        let one_step = run.alpha_at(run.omega * (run.state.t + run.dt));
+        let target = next_record
+            .min((alpha + monitor_step).max(one_step))
+            .min(alpha_end);
         let t_adv = Instant::now();
         run.advance_to(target)?;
         integration_s += t_adv.elapsed().as_secs_f64();
@@ -469,6 +475,8 @@ pub fn run_dynamic(
         wall_s: start.elapsed().as_secs_f64(),
         steps: std::mem::take(&mut r.steps),
         dynamics: Some(summary),
+        min_angle_deg: r.ribbon.mesh.quality().min_angle_deg,
+        probe: None,
     })
 }
 
@@ -585,6 +593,15 @@ pub fn explicit_stable_step(
     search: &StableStepSearch,
 ) -> Result<StableStep, SampleError> {
     let (mut r, _) = Stepper::new(p)?;
+    explicit_stable_step_on(&mut r, p, search)
+}
+
+/// [`explicit_stable_step`] on a stepper already built for `p`.
+pub(crate) fn explicit_stable_step_on(
+    r: &mut Stepper,
+    p: &SampleParams,
+    search: &StableStepSearch,
+) -> Result<StableStep, SampleError> {
     let estimate = stable_step_estimate(&r.ribbon.model, &r.mass);
     let helicoid = r.ribbon.helicoid();
     let (q_eq, _) = r.solve(search.alpha, &helicoid)?;

@@ -4,6 +4,7 @@ pub mod calibration;
 pub mod dynamic;
 pub mod observables;
 pub mod params;
+pub mod probe;
 pub mod progress;
 pub mod protocol;
 pub mod sample;

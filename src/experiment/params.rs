@@ -89,6 +89,65 @@ pub struct SampleParams {
     /// step (implicit). `None`: the solver's default (60).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub newton_max_iterations: Option<usize>,
+    /// Newton's Armijo backtracking line search (default on). Off: every
+    /// Newton step is taken in full, to chart Newton without the line
+    /// search (the stability study). Left out of the job id when on.
+    #[serde(default = "default_true", skip_serializing_if = "is_true")]
+    pub line_search: bool,
+    /// Seeded random displacement of the mesh's interior nodes, as a
+    /// fraction of the spacing (see `mesh::Mesh::jittered`): poorly shaped
+    /// triangles for the stability study. `None`: the mesh as generated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_jitter: Option<f64>,
+    /// Instead of the twist protocol, a numerical probe of the method (see
+    /// `experiment::probe`). `None`: the sample itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe: Option<Probe>,
+    /// Confinement of the equilibrium a probe starts from. `None`: 0 (the
+    /// untwisted ribbon under tension).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe_alpha: Option<f64>,
+}
+
+/// A numerical probe run in place of the twist protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Probe {
+    /// The explicit integrator's largest stable time step, by bisection
+    /// (`experiment::dynamic::explicit_stable_step`), beside the stiffest
+    /// element's estimate.
+    ExplicitStep,
+}
+
+impl Probe {
+    /// The name as in sweep files.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Probe::ExplicitStep => "explicit_step",
+        }
+    }
+}
+
+impl std::str::FromStr for Probe {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "explicit_step" => Ok(Probe::ExplicitStep),
+            other => Err(format!("expected \"explicit_step\", got \"{other}\"")),
+        }
+    }
+}
+
+/// Largest `mesh_jitter` (fraction of the spacing): beyond about 0.43 two
+/// displaced neighbours could fold a triangle over.
+pub const MAX_MESH_JITTER: f64 = 0.4;
+
+fn default_true() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 /// How a sample reaches its states (PHYSICS.md, "Solving").
@@ -217,6 +276,10 @@ impl Default for SampleParams {
             damping: None,
             imperfection: None,
             newton_max_iterations: None,
+            line_search: true,
+            mesh_jitter: None,
+            probe: None,
+            probe_alpha: None,
         }
     }
 }
@@ -396,6 +459,38 @@ impl SampleParams {
                     message: format!("must be between 1 and 100000, got {n}"),
                 });
             }
+        }
+        if let Some(j) = self.mesh_jitter {
+            finite("mesh_jitter", j)?;
+            if !(0.0..=MAX_MESH_JITTER).contains(&j) {
+                return Err(ParamError {
+                    name: "mesh_jitter",
+                    message: format!(
+                        "must be in [0, {MAX_MESH_JITTER}] (a fraction of the mesh spacing), got {j}"
+                    ),
+                });
+            }
+        }
+        if let Some(a) = self.probe_alpha {
+            if self.probe.is_none() {
+                return Err(ParamError {
+                    name: "probe_alpha",
+                    message: "applies only to a probe job (`probe = \"explicit_step\"`)".into(),
+                });
+            }
+            finite("probe_alpha", a)?;
+            if !(0.0..1e4).contains(&a) {
+                return Err(ParamError {
+                    name: "probe_alpha",
+                    message: format!("must be a confinement in [0, 1e4), got {a}"),
+                });
+            }
+        }
+        if self.probe.is_some() && !self.method.is_quasistatic() {
+            return Err(ParamError {
+                name: "probe",
+                message: "a probe runs in place of the method: leave `method` quasistatic".into(),
+            });
         }
         for &a in &self.stress_alphas {
             range(

@@ -166,6 +166,8 @@ impl SampleError {
 /// deep at each end, so the mesh is made longer by those strips: the free
 /// length between the clamps is the sample's `L` (to a fraction of a
 /// spacing, as the strip depth follows the spacing the generator picks).
+/// A `mesh_jitter` then moves the free nodes (`Mesh::jittered`; the clamps
+/// stay, so the free length does too).
 pub fn sample_mesh(p: &SampleParams) -> Result<Mesh, MeshError> {
     let spec = |length: f64| MeshSpec {
         width: 1.0,
@@ -182,7 +184,10 @@ pub fn sample_mesh(p: &SampleParams) -> Result<Mesh, MeshError> {
         length += target - crate::mechanics::ribbon::free_length(&mesh);
         mesh = Mesh::generate(&spec(length))?;
     }
-    Ok(mesh)
+    match p.mesh_jitter {
+        Some(j) if j > 0.0 => mesh.jittered(j, p.seed),
+        _ => Ok(mesh),
+    }
 }
 
 /// Calibrate the discrete model on the mesh and build the ribbon at zero twist.

@@ -126,6 +126,12 @@ pub struct SampleResult {
     /// for quasi-static samples).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dynamics: Option<super::dynamic::DynamicSummary>,
+    /// Smallest triangle angle of the mesh, degrees (`mesh::MeshQuality`).
+    pub min_angle_deg: f64,
+    /// What a probe job measured (absent for samples); its other
+    /// observables are `None`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub probe: Option<super::probe::ProbeResult>,
 }
 
 /// How far past `alpha_c` (relative) the branch switch happens.
@@ -184,6 +190,7 @@ impl<'a> Stepper<'a> {
         if let Some(n) = p.newton_max_iterations {
             settings = settings.max_iterations(n);
         }
+        settings = settings.line_search(p.line_search);
         let symmetry = ribbon.symmetry();
         let mut s = Stepper {
             p,
@@ -455,6 +462,9 @@ pub fn run_sample_from(
     mut on_step: impl FnMut(&StepRecord),
     mut on_checkpoint: impl FnMut(&SampleProgress),
 ) -> Result<SampleResult, SampleError> {
+    if p.probe.is_some() {
+        return super::probe::run_probe(p, resume);
+    }
     if !p.method.is_quasistatic() {
         return super::dynamic::run_dynamic(p, resume, on_step);
     }
@@ -534,6 +544,8 @@ pub fn run_sample_from(
         wall_s,
         steps: Vec::new(),
         dynamics: None,
+        min_angle_deg: r.ribbon.mesh.quality().min_angle_deg,
+        probe: None,
     };
     match end {
         End::NoOnset(phase) => res.phase = phase,

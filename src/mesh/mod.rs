@@ -38,6 +38,7 @@
 //! Nodes are sorted by `(y, x)`, so the clamp rows come first and last and
 //! the stiffness matrix is banded (bandwidth about one row of nodes).
 
+mod jitter;
 mod quality;
 mod random;
 mod sampling;

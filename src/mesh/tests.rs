@@ -355,3 +355,37 @@ fn random_quality_over_seeds() {
         }
     }
 }
+
+#[test]
+fn jitter_lowers_the_min_angle_deterministically_by_seed() {
+    let mesh = Mesh::generate(&spec(MeshKind::Structured, 800, 1.0, 6.0, 1, true)).unwrap();
+    let base = mesh.quality().min_angle_deg;
+    let a = mesh.jittered(0.3, 5).unwrap();
+    let b = mesh.jittered(0.3, 5).unwrap();
+    let c = mesh.jittered(0.3, 6).unwrap();
+    assert_eq!(a.nodes, b.nodes, "same seed, same mesh");
+    assert_ne!(a.nodes, c.nodes, "another seed, another mesh");
+    let (qa, qc) = (a.quality(), c.quality());
+    assert!(
+        qa.min_angle_deg < base - 10.0 && qc.min_angle_deg < base - 10.0,
+        "{base} -> {} / {}",
+        qa.min_angle_deg,
+        qc.min_angle_deg
+    );
+    // Larger jitter, worse angles; zero jitter, the mesh itself.
+    let worse = mesh.jittered(0.4, 5).unwrap().quality().min_angle_deg;
+    let milder = mesh.jittered(0.1, 5).unwrap().quality().min_angle_deg;
+    assert!(worse < qa.min_angle_deg && qa.min_angle_deg < milder && milder < base);
+    assert_eq!(mesh.jittered(0.0, 5).unwrap().nodes, mesh.nodes);
+    // Area, clamps, edges, mirror symmetry and the edge lines are kept.
+    assert!((qa.total_area - mesh.quality().total_area).abs() < 1e-9);
+    assert!(a.mirror_map().is_some());
+    for &i in mesh.clamp_bottom.iter().chain(&mesh.clamp_top) {
+        assert_eq!(a.nodes[i], mesh.nodes[i]);
+    }
+    for (p, q) in mesh.nodes.iter().zip(&a.nodes) {
+        if (p[0].abs() - 0.5).abs() < 1e-12 {
+            assert_eq!(p[0], q[0], "edge node left its line");
+        }
+    }
+}

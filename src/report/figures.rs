@@ -24,7 +24,7 @@ use super::{ReportError, SampleRecord, ThresholdFree};
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 const FONT_FAMILY: &str = "sans-serif";
 
-fn ensure_font() -> Result<(), ReportError> {
+pub(super) fn ensure_font() -> Result<(), ReportError> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, FONT)
@@ -83,7 +83,7 @@ type PResult = Result<(), PlotError>;
 // Declarative plot description.
 
 #[derive(Clone, Copy, PartialEq)]
-enum Shape {
+pub(super) enum Shape {
     Circle,
     Triangle,
     Square,
@@ -92,7 +92,7 @@ enum Shape {
     Pentagon,
 }
 
-const SHAPES: [Shape; 6] = [
+pub(super) const SHAPES: [Shape; 6] = [
     Shape::Circle,
     Shape::Square,
     Shape::Triangle,
@@ -102,7 +102,7 @@ const SHAPES: [Shape; 6] = [
 ];
 
 /// Okabe–Ito colours (colour-blind safe), then dark grey.
-const PALETTE: [RGBColor; 7] = [
+pub(super) const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 114, 178),
     RGBColor(230, 159, 0),
     RGBColor(0, 158, 115),
@@ -111,7 +111,7 @@ const PALETTE: [RGBColor; 7] = [
     RGBColor(213, 94, 0),
     RGBColor(60, 60, 60),
 ];
-const GREY: RGBColor = RGBColor(120, 120, 120);
+pub(super) const GREY: RGBColor = RGBColor(120, 120, 120);
 
 fn desaturate(c: RGBColor) -> RGBColor {
     let m = |v: u8| (v as f64 + 0.72 * (255.0 - v as f64)).round() as u8;
@@ -119,14 +119,14 @@ fn desaturate(c: RGBColor) -> RGBColor {
 }
 
 #[derive(Clone, Copy)]
-struct Marker {
-    shape: Shape,
-    color: RGBColor,
-    filled: bool,
-    size: i32,
+pub(super) struct Marker {
+    pub(super) shape: Shape,
+    pub(super) color: RGBColor,
+    pub(super) filled: bool,
+    pub(super) size: i32,
 }
 
-enum Layer {
+pub(super) enum Layer {
     Points {
         label: Option<String>,
         marker: Marker,
@@ -148,17 +148,17 @@ enum Layer {
     },
 }
 
-struct Panel {
-    title: String,
-    x_label: String,
-    y_label: String,
-    x_log: bool,
-    y_log: bool,
-    layers: Vec<Layer>,
+pub(super) struct Panel {
+    pub(super) title: String,
+    pub(super) x_label: String,
+    pub(super) y_label: String,
+    pub(super) x_log: bool,
+    pub(super) y_log: bool,
+    pub(super) layers: Vec<Layer>,
     /// Clip the automatic y range to this interval.
-    y_clip: Option<(f64, f64)>,
+    pub(super) y_clip: Option<(f64, f64)>,
     /// Shown instead of axes when the panel has no points or bars.
-    empty_note: String,
+    pub(super) empty_note: String,
 }
 
 /// Marker outline in pixel offsets (`None` for a circle).
@@ -387,7 +387,7 @@ pub(super) fn range_of(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64)
 }
 
 impl Panel {
-    fn new(title: &str, x_label: &str, y_label: &str, x_log: bool, y_log: bool) -> Self {
+    pub(super) fn new(title: &str, x_label: &str, y_label: &str, x_log: bool, y_log: bool) -> Self {
         Panel {
             title: title.into(),
             x_label: x_label.into(),
@@ -696,7 +696,7 @@ where
     Ok(())
 }
 
-fn render(out_dir: &Path, name: &str, panels: &[Panel]) -> Result<(PathBuf, PathBuf), ReportError> {
+pub(super) fn render(out_dir: &Path, name: &str, panels: &[Panel]) -> Result<(PathBuf, PathBuf), ReportError> {
     let size = (820 * panels.len() as u32, 620);
     let png = out_dir.join(format!("{name}.png"));
     let svg = out_dir.join(format!("{name}.svg"));

@@ -26,7 +26,7 @@ pub struct HtmlInput<'a> {
     pub figures: &'a [FigureFile],
 }
 
-fn esc(s: &str) -> String {
+pub(super) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
@@ -125,9 +125,9 @@ fn phase_table(others: &[&SampleRecord], h: &mut String) {
 }
 
 /// Write `report.html` into `out_dir`.
-pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::PathBuf, ReportError> {
-    let mut h = String::with_capacity(1 << 20);
-    let title = esc(&inp.opts.title);
+/// The page's head and title (`title` already escaped), up to the body's `<h1>`.
+fn page_head(title: &str) -> String {
+    let mut h = String::new();
     let _ = writeln!(
         h,
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
@@ -144,6 +144,39 @@ pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::Path
          code{{background:#f4f4f4;padding:0 0.2em}}\
          </style></head><body>\n<h1>{title}</h1>"
     );
+    h
+}
+
+/// One figure as an HTML `<figure>`, its PNG embedded.
+pub fn figure_html(f: &FigureFile) -> Result<String, ReportError> {
+    let bytes = std::fs::read(&f.png).map_err(|e| ReportError::io(&f.png, e))?;
+    let b64 = base64::engine::general_purpose::STANDARD.encode(bytes);
+    Ok(format!(
+        "<figure id=\"{name}\"><h3>{}</h3><img alt=\"{}\" src=\"data:image/png;base64,{b64}\">\
+         <figcaption>{} <i>Files: <code>{name}.png</code>, <code>{name}.svg</code>.</i>\
+         </figcaption></figure>\n",
+        esc(&f.title),
+        esc(&f.title),
+        esc(&f.caption),
+        name = esc(&f.name)
+    ))
+}
+
+/// A `report.html` in `out_dir` holding one section (such as a study's,
+/// `report::stability::html_section`) under the page title.
+pub fn write_page(title: &str, section: &str, out_dir: &Path) -> Result<std::path::PathBuf, ReportError> {
+    let mut h = page_head(&esc(title));
+    h.push_str(section);
+    h.push_str("</body></html>\n");
+    let path = out_dir.join("report.html");
+    std::fs::write(&path, h).map_err(|e| ReportError::io(&path, e))?;
+    Ok(path)
+}
+
+pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::PathBuf, ReportError> {
+    let mut h = String::with_capacity(1 << 20);
+    let title = esc(&inp.opts.title);
+    h.push_str(&page_head(&title));
     let b = &inp.opts.bootstrap;
     let _ = writeln!(
         h,
@@ -326,18 +359,7 @@ pub fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<std::path::Path
     // figures
     h.push_str("<h2>Figures</h2>\n");
     for f in inp.figures {
-        let bytes = std::fs::read(&f.png).map_err(|e| ReportError::io(&f.png, e))?;
-        let b64 = base64::engine::general_purpose::STANDARD.encode(bytes);
-        let _ = writeln!(
-            h,
-            "<figure id=\"{name}\"><h3>{}</h3><img alt=\"{}\" src=\"data:image/png;base64,{b64}\">\
-             <figcaption>{} <i>Files: <code>{name}.png</code>, <code>{name}.svg</code>.</i>\
-             </figcaption></figure>",
-            esc(&f.title),
-            esc(&f.title),
-            esc(&f.caption),
-            name = esc(&f.name)
-        );
+        h.push_str(&figure_html(f)?);
     }
     h.push_str("</body></html>\n");
     let path = out_dir.join("report.html");

@@ -40,6 +40,7 @@ SELECT j.seq, j.id, j.h_over_w, j.width, j.length, j.tension,
   JOIN jobs j ON j.id = r.job_id
   LEFT JOIN stress_points s ON s.job_id = r.job_id
  WHERE j.state = 'done'
+   AND json_extract(r.result_json, '$.probe') IS NULL
    AND (?1 IS NULL OR j.seq IN (SELECT cj.job_seq FROM campaign_jobs cj WHERE cj.campaign_id = ?1))
  ORDER BY j.seq, s.alpha";
 

@@ -22,6 +22,7 @@ pub mod fit;
 pub mod html;
 pub mod load;
 pub mod scan;
+pub mod stability;
 pub mod synthetic;
 
 pub use figures::FigureFile;

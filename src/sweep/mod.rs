@@ -21,7 +21,7 @@ use toml::Spanned;
 pub use error::SweepError;
 pub use id::{job_id, params_json};
 
-use crate::experiment::params::ParamError;
+use crate::experiment::params::{ParamError, Probe, MAX_MESH_JITTER};
 use crate::experiment::{Method, Observe, SampleParams};
 use crate::mechanics::StretchModel;
 use crate::mesh::MeshKind;
@@ -90,6 +90,10 @@ const OVERRIDES: &[&str] = &[
     "damping",
     "imperfection",
     "newton_max_iterations",
+    "line_search",
+    "mesh_jitter",
+    "probe",
+    "probe_alpha",
 ];
 const SEED_KEYS: &[&str] = &["seed", "replicas"];
 
@@ -127,6 +131,10 @@ struct Settings {
     damping: Option<f64>,
     imperfection: Option<f64>,
     newton_max_iterations: Option<usize>,
+    line_search: Option<bool>,
+    mesh_jitter: Option<f64>,
+    probe: Option<Probe>,
+    probe_alpha: Option<f64>,
     origins: HashMap<&'static str, Origin>,
 }
 
@@ -180,6 +188,18 @@ impl Settings {
         }
         if self.newton_max_iterations.is_some() {
             p.newton_max_iterations = self.newton_max_iterations;
+        }
+        if let Some(v) = self.line_search {
+            p.line_search = v;
+        }
+        if self.mesh_jitter.is_some() {
+            p.mesh_jitter = self.mesh_jitter;
+        }
+        if self.probe.is_some() {
+            p.probe = self.probe;
+        }
+        if self.probe_alpha.is_some() {
+            p.probe_alpha = self.probe_alpha;
         }
     }
 }
@@ -703,6 +723,36 @@ impl<'a> Parser<'a> {
                 }
                 s.newton_max_iterations = Some(n as usize);
                 "newton_max_iterations"
+            }
+            "line_search" => {
+                s.line_search = Some(self.boolean(key, v)?);
+                "line_search"
+            }
+            "mesh_jitter" => {
+                let what = "a jitter in [0, 0.4] (a fraction of the mesh spacing)";
+                let x = self.number(key, v, what)?;
+                if !(0.0..=MAX_MESH_JITTER).contains(&x) {
+                    return Err(self.err(key, Some(&v.span()), format!("expected {what}, got {x}")));
+                }
+                s.mesh_jitter = Some(x);
+                "mesh_jitter"
+            }
+            "probe" => {
+                let m = self.string(key, v)?;
+                s.probe = Some(
+                    m.parse::<Probe>()
+                        .map_err(|e| self.err(key, Some(&v.span()), e))?,
+                );
+                "probe"
+            }
+            "probe_alpha" => {
+                let what = "a confinement in [0, 1e4)";
+                let x = self.number(key, v, what)?;
+                if !(0.0..1e4).contains(&x) {
+                    return Err(self.err(key, Some(&v.span()), format!("expected {what}, got {x}")));
+                }
+                s.probe_alpha = Some(x);
+                "probe_alpha"
             }
             "alpha_max" => {
                 s.alpha_max =
