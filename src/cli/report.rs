@@ -297,7 +297,7 @@ pub fn render_stability(o: &StabilityOutput) -> String {
             out.push_str("  (no jobs)\n");
             continue;
         }
-        let right: Vec<bool> = t.head.iter().map(|h| *h != "outcome").collect();
+        let right: Vec<bool> = t.head.iter().map(|h| !matches!(*h, "outcome" | "series")).collect();
         out.push_str(&table(&t.head, &t.rows, &right));
     }
     out

@@ -555,9 +555,35 @@ mod tests {
             "damping",
             "imperfection",
             "newton_max_iterations",
+            "line_search",
+            "mesh_jitter",
+            "probe",
+            "probe_alpha",
         ] {
             assert!(json.get(key).is_none(), "{key} in {json}");
         }
+        // Off, the line search is in the id; a probe reads back.
+        let p2 = SampleParams {
+            line_search: false,
+            probe: Some(Probe::ExplicitStep),
+            probe_alpha: Some(10.0),
+            ..p.clone()
+        };
+        p2.validate().unwrap();
+        let json2 = serde_json::to_value(&p2).unwrap();
+        assert_eq!(json2["line_search"], false);
+        assert_eq!(json2["probe"], "explicit_step");
+        assert_eq!(serde_json::from_value::<SampleParams>(json2).unwrap(), p2);
+        let bad = SampleParams {
+            mesh_jitter: Some(0.5),
+            ..p.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().name, "mesh_jitter");
+        let bad = SampleParams {
+            probe_alpha: Some(1.0),
+            ..p.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().name, "probe_alpha");
         let d = p.clone().with_method(Method::Implicit);
         let json = serde_json::to_value(&d).unwrap();
         assert_eq!(json["method"], "implicit");

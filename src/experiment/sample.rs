@@ -952,3 +952,33 @@ fn wrinkled(
     }
     Ok(leg)
 }
+
+#[cfg(test)]
+mod line_search_tests {
+    use super::*;
+
+    #[test]
+    fn full_newton_steps_reach_the_same_equilibrium_on_an_easy_step() {
+        let on = SampleParams {
+            nodes: 500,
+            ..Default::default()
+        };
+        let off = SampleParams {
+            line_search: false,
+            ..on.clone()
+        };
+        let solve = |p: &SampleParams| {
+            let (mut r, _) = Stepper::new(p).unwrap();
+            assert_eq!(r.settings.line_search, p.line_search);
+            let start = r.ribbon.helicoid();
+            let (q0, _) = r.solve(0.0, &start).unwrap();
+            r.solve(4.0, &q0).unwrap()
+        };
+        let (qa, ra) = solve(&on);
+        let (qb, rb) = solve(&off);
+        assert!(ra.converged() && rb.converged());
+        let diff = qa.iter().zip(&qb).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(diff < 1e-7, "equilibria differ by {diff}");
+        assert!((ra.energy.total() - rb.energy.total()).abs() < 1e-12 * ra.energy.total().abs().max(1e-12));
+    }
+}

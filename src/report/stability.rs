@@ -226,6 +226,9 @@ pub struct StudyRow {
     /// `lambda_max / lambda_min_0`.
     pub condition: Option<f64>,
     pub wall_s: Option<f64>,
+    /// The series of the job in its study's chart (the thin limit: `T = ...`
+    /// or `1/eps = ...`, and whether the line search was off).
+    pub series: Option<String>,
 }
 
 fn method_name(p: &SampleParams) -> String {
@@ -311,6 +314,7 @@ fn row(study: &'static str, j: &StudyJob) -> StudyRow {
         lambda_max: None,
         condition: None,
         wall_s: j.num("wall_s"),
+        series: None,
     }
 }
 
@@ -455,23 +459,38 @@ pub fn analyse(jobs: &[StudyJob]) -> StabilityStudy {
             .partial_cmp(&(b.h_over_w, !b.line_search, b.alpha_step))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
-    // thin: one mesh (line search on, one alpha_step) at three or more h/W
+    // thin: one mesh and alpha_step at three or more h/W, either at one
+    // tension or at one bendability 1/eps, line search on or off
     let mut thin: BTreeMap<String, Vec<&StudyJob>> = BTreeMap::new();
-    for j in jobs.iter().filter(|j| {
-        is_plain_quasistatic(&j.params) && j.params.line_search && j.params.mesh_jitter.is_none()
-    }) {
-        let key = format!("{}|{}", mesh_key(&j.params), j.params.alpha_step);
-        thin.entry(key).or_default().push(j);
+    for j in jobs
+        .iter()
+        .filter(|j| is_plain_quasistatic(&j.params) && j.params.mesh_jitter.is_none())
+    {
+        let p = &j.params;
+        let mesh = mesh_key(&SampleParams {
+            tension: 0.5,
+            ..p.clone()
+        });
+        let off = if p.line_search { "" } else { ", no line search" };
+        for series in [
+            format!("T = {}{off}", p.tension),
+            format!("1/eps = {}{off}", crate::cli::sig(p.inv_eps(), 6)),
+        ] {
+            let key = format!("{mesh}|{}|{series}", p.alpha_step);
+            thin.entry(key).or_default().push(j);
+        }
     }
-    for g in thin.values() {
+    for (key, g) in &thin {
         let mut h: Vec<f64> = g.iter().map(|j| j.params.h_over_w).collect();
         h.sort_by(f64::total_cmp);
         h.dedup();
-        if h.len() < 3 {
+        if h.len() < 3 || h.len() != g.len() {
             continue;
         }
+        let series = key.rsplit('|').next().unwrap_or_default().to_string();
         for j in g {
             let mut r = row("thin", j);
+            r.series = Some(series.clone());
             let key = base_key(&j.params);
             let probe = probes
                 .iter()
@@ -487,9 +506,9 @@ pub fn analyse(jobs: &[StudyJob]) -> StabilityStudy {
         }
     }
     s.thin.sort_by(|a, b| {
-        (a.nodes, -a.h_over_w)
-            .partial_cmp(&(b.nodes, -b.h_over_w))
-            .unwrap_or(std::cmp::Ordering::Equal)
+        (&a.series, a.nodes)
+            .cmp(&(&b.series, b.nodes))
+            .then(b.h_over_w.total_cmp(&a.h_over_w))
     });
     // angles: jittered quasi-static jobs, against the unjittered one
     for j in jobs.iter().filter(|j| {
@@ -594,7 +613,7 @@ fn explicit_figure(s: &StabilityStudy) -> Vec<Panel> {
     let plain: Vec<&StudyRow> = s
         .explicit
         .iter()
-        .filter(|r| r.mesh_jitter.unwrap_or(0.0) == 0.0)
+        .filter(|r| r.mesh_jitter.is_none())
         .collect();
     let mut b = Panel::new(
         "Measured limit / stiffest-element estimate",
@@ -749,32 +768,51 @@ fn thin_figure(s: &StabilityStudy) -> Vec<Panel> {
         true,
     );
     b.empty_note = "no explicit probe on the thin-limit mesh (λ_max comes from it)".into();
-    let rows: Vec<&StudyRow> = s.thin.iter().collect();
-    let total = sorted(
-        rows.iter()
-            .filter_map(|r| Some((r.h_over_w, r.newton_total? as f64)))
-            .collect(),
-    );
-    let reg = sorted(
-        rows.iter()
-            .filter_map(|r| Some((r.h_over_w, r.regularized? as f64)))
-            .collect(),
-    );
-    a.layers.extend(line(PALETTE[0], false, total.clone()));
-    a.layers.extend(points("Newton iterations", marker(0, true), total));
-    a.layers.extend(line(PALETTE[1], true, reg.clone()));
-    a.layers
-        .extend(points("regularised-Hessian iterations", marker(1, true), reg));
-    a.layers.extend(failures(&rows, 5, |r| {
-        Some((r.h_over_w, r.newton_total.unwrap_or(0) as f64))
-    }));
-    let cond = sorted(
-        rows.iter()
-            .filter_map(|r| Some((r.h_over_w, r.condition?)))
-            .collect(),
-    );
-    b.layers.extend(line(PALETTE[2], false, cond.clone()));
-    b.layers.extend(points("λ_max (probe) / λ_min (step 0)", marker(2, true), cond));
+    let mut names: Vec<&String> = s.thin.iter().filter_map(|r| r.series.as_ref()).collect();
+    names.sort();
+    names.dedup();
+    for (k, name) in names.into_iter().enumerate() {
+        let rows: Vec<&StudyRow> = s
+            .thin
+            .iter()
+            .filter(|r| r.series.as_ref() == Some(name))
+            .collect();
+        let color = PALETTE[k % PALETTE.len()];
+        let total = sorted(
+            rows.iter()
+                .filter_map(|r| Some((r.h_over_w, r.newton_total? as f64)))
+                .collect(),
+        );
+        let reg = sorted(
+            rows.iter()
+                .filter_map(|r| Some((r.h_over_w, r.regularized? as f64)))
+                .collect(),
+        );
+        a.layers.extend(line(color, false, total.clone()));
+        a.layers
+            .extend(points(format!("Newton, {name}"), marker(k, true), total));
+        a.layers.extend(line(color, true, reg.clone()));
+        a.layers
+            .extend(points(format!("regularised, {name}"), marker(k, false), reg));
+        a.layers.extend(failures(&rows, k, |r| {
+            Some((r.h_over_w, r.newton_total.unwrap_or(0) as f64))
+        }));
+        for r in rows.iter().filter(|r| r.state == "done" && r.alpha_c.is_none()) {
+            if let Some(n) = r.newton_total {
+                a.layers.push(Layer::Text {
+                    at: (r.h_over_w, n as f64),
+                    text: "unstable at α = 0".into(),
+                });
+            }
+        }
+        let cond = sorted(
+            rows.iter()
+                .filter_map(|r| Some((r.h_over_w, r.condition?)))
+                .collect(),
+        );
+        b.layers.extend(line(color, false, cond.clone()));
+        b.layers.extend(points(name.clone(), marker(k, true), cond));
+    }
     vec![a, b]
 }
 
@@ -1019,7 +1057,7 @@ pub fn tables(s: &StabilityStudy) -> Vec<Table> {
         Table {
             title: "The thin limit",
             head: vec![
-                "nodes", "h/W", "1/eps", "steps", "Newton", "Newton max", "regularised",
+                "series", "nodes", "h/W", "1/eps", "steps", "Newton", "Newton max", "regularised",
                 "lambda_min(0)", "lambda_max", "condition", "alpha_c", "outcome",
             ],
             rows: s
@@ -1027,6 +1065,7 @@ pub fn tables(s: &StabilityStudy) -> Vec<Table> {
                 .iter()
                 .map(|r| {
                     vec![
+                        r.series.clone().unwrap_or_default(),
                         r.nodes.to_string(),
                         r.h_over_w.to_string(),
                         opt(Some(r.inv_eps), 1),

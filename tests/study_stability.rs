@@ -1,0 +1,162 @@
+//! `ribbon report --study stability` end to end: a tiny stability-like
+//! campaign run by the real runner (one probe, a line-search pair, implicit
+//! steps, a jittered mesh, and two jobs that must fail), then the study.
+
+use std::path::Path;
+
+mod common;
+use common::{run, write_sweep};
+
+const SWEEP: &str = r#"campaign = "tiny-stability"
+[fixed]
+nodes = 600
+observe = "onset"
+alpha_max = 40
+stress_alphas = [40]
+
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+probe = "explicit_step"
+
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+alpha_step = 4
+
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+alpha_step = 8
+line_search = false
+
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+method = "implicit"
+time_step = 200
+
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+method = "implicit"
+time_step = 100
+newton_max_iterations = 1
+
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+method = "explicit"
+time_step = 1.0
+
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+mesh = "structured"
+mesh_jitter = 0
+
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+mesh = "structured"
+mesh_jitter = 0.3
+"#;
+
+fn json(dir: &Path, args: &[&str]) -> serde_json::Value {
+    let out = run(args, dir);
+    assert_eq!(out.code, 0, "{args:?}: {}", out.stderr);
+    serde_json::from_str(&out.stdout).unwrap()
+}
+
+#[test]
+fn stability_study_records_failures_and_writes_its_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let sweep = write_sweep(dir, "tiny.toml", SWEEP);
+    let sweep = sweep.to_str().unwrap();
+    // Failed jobs end the run with status 1, never a crash.
+    let out = run(&["run", sweep, "--db", "s.sqlite", "--workers", "1"], dir);
+    assert_eq!(out.code, 1, "{}\n{}", out.stdout, out.stderr);
+    assert!(out.stderr.contains("6 done, 2 failed") || out.stdout.contains("6 done, 2 failed"), "{}", out.stderr);
+
+    let v = json(
+        dir,
+        &["report", "--db", "s.sqlite", "--study", "stability", "--out", "study", "--json"],
+    );
+    let study = &v["study"];
+    assert_eq!(study["jobs_by_state"]["done"], 6, "{study}");
+    assert_eq!(study["jobs_by_state"]["failed"], 2, "{study}");
+    // The implicit job capped at one Newton iteration stalls; the explicit
+    // step 15 times its limit blows up (diverged or nan).
+    let classes = &study["failures_by_class"];
+    assert_eq!(classes["stalled"], 1, "{classes}");
+    let blowups = classes["diverged"].as_u64().unwrap_or(0) + classes["nan"].as_u64().unwrap_or(0);
+    assert_eq!(blowups, 1, "{classes}");
+
+    let explicit = study["explicit"].as_array().unwrap();
+    assert_eq!(explicit.len(), 1);
+    let (dt, est) = (
+        explicit[0]["dt_measured"].as_f64().unwrap(),
+        explicit[0]["dt_estimate"].as_f64().unwrap(),
+    );
+    assert!(dt > 0.5 * est && dt < 3.0 * est, "{dt} vs {est}");
+
+    let implicit = study["implicit"].as_array().unwrap();
+    assert_eq!(implicit.len(), 2);
+    let failed = implicit.iter().find(|r| r["state"] == "failed").unwrap();
+    assert_eq!(failed["failure_class"], "stalled");
+    assert!(failed["error"].as_str().unwrap().starts_with("stalled: "));
+    let ok = implicit.iter().find(|r| r["state"] == "done").unwrap();
+    let reference = ok["alpha_c_reference"].as_f64().expect("the quasi-static reference");
+    assert!(reference > 10.0 && reference < 40.0, "{ok}");
+
+    let newton = study["newton"].as_array().unwrap();
+    assert_eq!(newton.len(), 2, "{newton:?}");
+    assert!(newton.iter().any(|r| r["line_search"] == false));
+
+    let angles = study["angles"].as_array().unwrap();
+    assert_eq!(angles.len(), 2);
+    let angle = |j: f64| {
+        angles
+            .iter()
+            .find(|r| r["mesh_jitter"].as_f64() == Some(j))
+            .and_then(|r| r["min_angle_deg"].as_f64())
+            .unwrap()
+    };
+    assert!(angle(0.3) < angle(0.0) - 5.0, "{angles:?}");
+    assert_eq!(
+        angles.iter().find(|r| r["mesh_jitter"].as_f64() == Some(0.0)).unwrap()["alpha_c_rel_error"],
+        0.0
+    );
+
+    for f in [
+        "stability.json",
+        "stability.csv",
+        "report.html",
+        "stability_explicit.png",
+        "stability_explicit.svg",
+        "stability_implicit.png",
+        "stability_newton.png",
+        "stability_thin.png",
+        "stability_angles.png",
+    ] {
+        let p = dir.join("study").join(f);
+        assert!(p.metadata().map(|m| m.len() > 0).unwrap_or(false), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(dir.join("study/stability.csv")).unwrap();
+    assert!(csv.lines().count() >= 1 + 7, "{csv}");
+    let html = std::fs::read_to_string(dir.join("study/report.html")).unwrap();
+    assert!(html.contains("Stability study") && html.contains("stalled"));
+
+    // The scaling-law report leaves the probe out: 5 finished samples.
+    let r = json(dir, &["report", "--db", "s.sqlite", "--out", "fits", "--json"]);
+    assert_eq!(r["summary"]["n_samples"], 5, "{}", r["summary"]);
+}
