@@ -1,5 +1,5 @@
 //! `ribbon report --study stability` end to end: a tiny stability-like
-//! campaign run by the real runner (one probe, a line-search pair, implicit
+//! campaign run by the real runner (800-node meshes: one probe, a line-search pair, implicit
 //! steps, a jittered mesh, and two jobs that must fail), then the study.
 
 use std::path::Path;
@@ -9,10 +9,10 @@ use common::{run, write_sweep};
 
 const SWEEP: &str = r#"campaign = "tiny-stability"
 [fixed]
-nodes = 600
+nodes = 800
 observe = "onset"
-alpha_max = 40
-stress_alphas = [40]
+alpha_max = 60
+stress_alphas = [60]
 
 [[ribbon]]
 h_over_w = 0.01
