@@ -85,11 +85,24 @@ fn stability_study_records_failures_and_writes_its_files() {
     // Failed jobs end the run with status 1, never a crash.
     let out = run(&["run", sweep, "--db", "s.sqlite", "--workers", "1"], dir);
     assert_eq!(out.code, 1, "{}\n{}", out.stdout, out.stderr);
-    assert!(out.stderr.contains("6 done, 2 failed") || out.stdout.contains("6 done, 2 failed"), "{}", out.stderr);
+    assert!(
+        out.stderr.contains("6 done, 2 failed") || out.stdout.contains("6 done, 2 failed"),
+        "{}",
+        out.stderr
+    );
 
     let v = json(
         dir,
-        &["report", "--db", "s.sqlite", "--study", "stability", "--out", "study", "--json"],
+        &[
+            "report",
+            "--db",
+            "s.sqlite",
+            "--study",
+            "stability",
+            "--out",
+            "study",
+            "--json",
+        ],
     );
     let study = &v["study"];
     assert_eq!(study["jobs_by_state"]["done"], 6, "{study}");
@@ -115,7 +128,9 @@ fn stability_study_records_failures_and_writes_its_files() {
     assert_eq!(failed["failure_class"], "stalled");
     assert!(failed["error"].as_str().unwrap().starts_with("stalled: "));
     let ok = implicit.iter().find(|r| r["state"] == "done").unwrap();
-    let reference = ok["alpha_c_reference"].as_f64().expect("the quasi-static reference");
+    let reference = ok["alpha_c_reference"]
+        .as_f64()
+        .expect("the quasi-static reference");
     assert!(reference > 10.0 && reference < 40.0, "{ok}");
 
     let newton = study["newton"].as_array().unwrap();
@@ -133,7 +148,10 @@ fn stability_study_records_failures_and_writes_its_files() {
     };
     assert!(angle(0.3) < angle(0.0) - 5.0, "{angles:?}");
     assert_eq!(
-        angles.iter().find(|r| r["mesh_jitter"].as_f64() == Some(0.0)).unwrap()["alpha_c_rel_error"],
+        angles
+            .iter()
+            .find(|r| r["mesh_jitter"].as_f64() == Some(0.0))
+            .unwrap()["alpha_c_rel_error"],
         0.0
     );
 
@@ -149,14 +167,20 @@ fn stability_study_records_failures_and_writes_its_files() {
         "stability_angles.png",
     ] {
         let p = dir.join("study").join(f);
-        assert!(p.metadata().map(|m| m.len() > 0).unwrap_or(false), "{f} missing");
+        assert!(
+            p.metadata().map(|m| m.len() > 0).unwrap_or(false),
+            "{f} missing"
+        );
     }
     let csv = std::fs::read_to_string(dir.join("study/stability.csv")).unwrap();
-    assert!(csv.lines().count() >= 1 + 7, "{csv}");
+    assert_eq!(csv.lines().count(), 1 + 7, "{csv}");
     let html = std::fs::read_to_string(dir.join("study/report.html")).unwrap();
     assert!(html.contains("Stability study") && html.contains("stalled"));
 
     // The scaling-law report leaves the probe out: 5 finished samples.
-    let r = json(dir, &["report", "--db", "s.sqlite", "--out", "fits", "--json"]);
+    let r = json(
+        dir,
+        &["report", "--db", "s.sqlite", "--out", "fits", "--json"],
+    );
     assert_eq!(r["summary"]["n_samples"], 5, "{}", r["summary"]);
 }

@@ -297,7 +297,11 @@ pub fn render_stability(o: &StabilityOutput) -> String {
             out.push_str("  (no jobs)\n");
             continue;
         }
-        let right: Vec<bool> = t.head.iter().map(|h| !matches!(*h, "outcome" | "series")).collect();
+        let right: Vec<bool> = t
+            .head
+            .iter()
+            .map(|h| !matches!(*h, "outcome" | "series"))
+            .collect();
         out.push_str(&table(&t.head, &t.rows, &right));
     }
     out
@@ -306,8 +310,10 @@ pub fn render_stability(o: &StabilityOutput) -> String {
 /// `ribbon report --study stability`.
 fn run_stability(args: &ReportArgs) -> anyhow::Result<()> {
     let path = &args.db.db;
-    let conn = crate::store::open_read_only(path).map_err(|e| input_error(path, LoadError::Store(e)))?;
-    let jobs = stability::load_jobs(&conn, args.campaign.as_deref()).map_err(|e| input_error(path, e))?;
+    let conn =
+        crate::store::open_read_only(path).map_err(|e| input_error(path, LoadError::Store(e)))?;
+    let jobs =
+        stability::load_jobs(&conn, args.campaign.as_deref()).map_err(|e| input_error(path, e))?;
     let study = stability::analyse(&jobs);
     let title = match &args.campaign {
         Some(c) => format!("ribbon stability study: campaign {c}"),

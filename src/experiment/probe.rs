@@ -140,7 +140,10 @@ mod tests {
         // The bracket is a real one, around a limit near the estimate
         // (1.31 times it on the 500-node reference mesh, tests/dynamics.rs).
         let [lo, hi] = probe.bracket;
-        assert!(lo < hi && hi - lo <= PROBE_TOLERANCE * lo * 1.0001, "{probe:?}");
+        assert!(
+            lo < hi && hi - lo <= PROBE_TOLERANCE * lo * 1.0001,
+            "{probe:?}"
+        );
         let ratio = probe.measured_step / probe.estimate;
         assert!((0.8..2.5).contains(&ratio), "{probe:?}");
         let (row, _) = result_rows(&res);

@@ -977,8 +977,14 @@ mod line_search_tests {
         let (qa, ra) = solve(&on);
         let (qb, rb) = solve(&off);
         assert!(ra.converged() && rb.converged());
-        let diff = qa.iter().zip(&qb).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let diff = qa
+            .iter()
+            .zip(&qb)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         assert!(diff < 1e-7, "equilibria differ by {diff}");
-        assert!((ra.energy.total() - rb.energy.total()).abs() < 1e-12 * ra.energy.total().abs().max(1e-12));
+        assert!(
+            (ra.energy.total() - rb.energy.total()).abs()
+                < 1e-12 * ra.energy.total().abs().max(1e-12)
+        );
     }
 }

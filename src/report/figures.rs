@@ -696,7 +696,11 @@ where
     Ok(())
 }
 
-pub(super) fn render(out_dir: &Path, name: &str, panels: &[Panel]) -> Result<(PathBuf, PathBuf), ReportError> {
+pub(super) fn render(
+    out_dir: &Path,
+    name: &str,
+    panels: &[Panel],
+) -> Result<(PathBuf, PathBuf), ReportError> {
     let size = (820 * panels.len() as u32, 620);
     let png = out_dir.join(format!("{name}.png"));
     let svg = out_dir.join(format!("{name}.svg"));

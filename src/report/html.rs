@@ -164,7 +164,11 @@ pub fn figure_html(f: &FigureFile) -> Result<String, ReportError> {
 
 /// A `report.html` in `out_dir` holding one section (such as a study's,
 /// `report::stability::html_section`) under the page title.
-pub fn write_page(title: &str, section: &str, out_dir: &Path) -> Result<std::path::PathBuf, ReportError> {
+pub fn write_page(
+    title: &str,
+    section: &str,
+    out_dir: &Path,
+) -> Result<std::path::PathBuf, ReportError> {
     let mut h = page_head(&esc(title));
     h.push_str(section);
     h.push_str("</body></html>\n");

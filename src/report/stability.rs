@@ -255,7 +255,9 @@ fn row(study: &'static str, j: &StudyJob) -> StudyRow {
         j.num("alpha_c")
     };
     let newton_total = if dynamic {
-        dnum("newton_iterations").map(|v| v as u64).or(j.newton_total)
+        dnum("newton_iterations")
+            .map(|v| v as u64)
+            .or(j.newton_total)
     } else {
         j.newton_total
     };
@@ -471,7 +473,11 @@ pub fn analyse(jobs: &[StudyJob]) -> StabilityStudy {
             tension: 0.5,
             ..p.clone()
         });
-        let off = if p.line_search { "" } else { ", no line search" };
+        let off = if p.line_search {
+            ""
+        } else {
+            ", no line search"
+        };
         for series in [
             format!("T = {}{off}", p.tension),
             format!("1/eps = {}{off}", crate::cli::sig(p.inv_eps(), 6)),
@@ -518,8 +524,10 @@ pub fn analyse(jobs: &[StudyJob]) -> StabilityStudy {
             mesh_jitter: None,
             ..j.params.clone()
         });
-        s.angles
-            .push(with_reference(row("angles", j), reference_onset(jobs, &key)));
+        s.angles.push(with_reference(
+            row("angles", j),
+            reference_onset(jobs, &key),
+        ));
     }
     s.angles.sort_by(|a, b| {
         (a.nodes, a.h_over_w, a.mesh_jitter.unwrap_or(0.0))
@@ -560,7 +568,11 @@ fn line(color: RGBColor, dashed: bool, pts: Vec<(f64, f64)>) -> Option<Layer> {
 }
 
 /// Failed rows drawn as open grey-edged markers at `(x, y)` with their class above.
-fn failures(rows: &[&StudyRow], k: usize, at: impl Fn(&StudyRow) -> Option<(f64, f64)>) -> Vec<Layer> {
+fn failures(
+    rows: &[&StudyRow],
+    k: usize,
+    at: impl Fn(&StudyRow) -> Option<(f64, f64)>,
+) -> Vec<Layer> {
     let mut out = Vec::new();
     let mut pts = Vec::new();
     for r in rows.iter().filter(|r| r.state == "failed") {
@@ -623,16 +635,42 @@ fn explicit_figure(s: &StabilityStudy) -> Vec<Panel> {
         false,
     );
     b.empty_note = a.empty_note.clone();
-    for (k, h) in distinct(plain.iter().map(|r| r.h_over_w)).into_iter().enumerate() {
+    for (k, h) in distinct(plain.iter().map(|r| r.h_over_w))
+        .into_iter()
+        .enumerate()
+    {
         let rows: Vec<&&StudyRow> = plain.iter().filter(|r| r.h_over_w == h).collect();
-        let meas = sorted(rows.iter().filter_map(|r| Some((r.spacing?, r.dt_measured?))).collect());
-        let est = sorted(rows.iter().filter_map(|r| Some((r.spacing?, r.dt_estimate?))).collect());
-        let ratio = sorted(rows.iter().filter_map(|r| Some((r.spacing?, r.dt_ratio?))).collect());
-        a.layers.extend(line(PALETTE[k % PALETTE.len()], false, meas.clone()));
-        a.layers.extend(points(format!("measured, {}", fmt_h(h)), marker(k, true), meas));
-        a.layers.extend(line(PALETTE[k % PALETTE.len()], true, est.clone()));
-        a.layers.extend(points(format!("estimate, {}", fmt_h(h)), marker(k, false), est));
-        b.layers.extend(line(PALETTE[k % PALETTE.len()], false, ratio.clone()));
+        let meas = sorted(
+            rows.iter()
+                .filter_map(|r| Some((r.spacing?, r.dt_measured?)))
+                .collect(),
+        );
+        let est = sorted(
+            rows.iter()
+                .filter_map(|r| Some((r.spacing?, r.dt_estimate?)))
+                .collect(),
+        );
+        let ratio = sorted(
+            rows.iter()
+                .filter_map(|r| Some((r.spacing?, r.dt_ratio?)))
+                .collect(),
+        );
+        a.layers
+            .extend(line(PALETTE[k % PALETTE.len()], false, meas.clone()));
+        a.layers.extend(points(
+            format!("measured, {}", fmt_h(h)),
+            marker(k, true),
+            meas,
+        ));
+        a.layers
+            .extend(line(PALETTE[k % PALETTE.len()], true, est.clone()));
+        a.layers.extend(points(
+            format!("estimate, {}", fmt_h(h)),
+            marker(k, false),
+            est,
+        ));
+        b.layers
+            .extend(line(PALETTE[k % PALETTE.len()], false, ratio.clone()));
         b.layers.extend(points(fmt_h(h), marker(k, true), ratio));
     }
     vec![a, b]
@@ -673,9 +711,11 @@ fn implicit_figure(s: &StabilityStudy) -> Vec<Panel> {
                 .filter_map(|r| Some((r.time_step?, r.newton_per_step?)))
                 .collect(),
         );
-        a.layers.extend(line(PALETTE[k % PALETTE.len()], false, err.clone()));
+        a.layers
+            .extend(line(PALETTE[k % PALETTE.len()], false, err.clone()));
         a.layers.extend(points(label.clone(), marker(k, true), err));
-        b.layers.extend(line(PALETTE[k % PALETTE.len()], false, it.clone()));
+        b.layers
+            .extend(line(PALETTE[k % PALETTE.len()], false, it.clone()));
         b.layers.extend(points(label, marker(k, true), it));
         a.layers
             .extend(failures(&g, k, |r| Some((r.time_step?, 0.0))));
@@ -726,7 +766,11 @@ fn newton_figure(s: &StabilityStudy) -> Vec<Panel> {
         if g.is_empty() {
             continue;
         }
-        let label = if ls { "line search on" } else { "line search off (full steps)" };
+        let label = if ls {
+            "line search on"
+        } else {
+            "line search off (full steps)"
+        };
         let it = sorted(
             g.iter()
                 .filter(|r| r.state == "done")
@@ -745,7 +789,8 @@ fn newton_figure(s: &StabilityStudy) -> Vec<Panel> {
         }));
         b.layers.extend(line(PALETTE[k], false, err.clone()));
         b.layers.extend(points(label, marker(k, true), err));
-        b.layers.extend(failures(&g, k, |r| Some((r.alpha_step, 0.0))));
+        b.layers
+            .extend(failures(&g, k, |r| Some((r.alpha_step, 0.0))));
         k += 1;
     }
     vec![a, b]
@@ -792,12 +837,18 @@ fn thin_figure(s: &StabilityStudy) -> Vec<Panel> {
         a.layers
             .extend(points(format!("Newton, {name}"), marker(k, true), total));
         a.layers.extend(line(color, true, reg.clone()));
-        a.layers
-            .extend(points(format!("regularised, {name}"), marker(k, false), reg));
+        a.layers.extend(points(
+            format!("regularised, {name}"),
+            marker(k, false),
+            reg,
+        ));
         a.layers.extend(failures(&rows, k, |r| {
             Some((r.h_over_w, r.newton_total.unwrap_or(0) as f64))
         }));
-        for r in rows.iter().filter(|r| r.state == "done" && r.alpha_c.is_none()) {
+        for r in rows
+            .iter()
+            .filter(|r| r.state == "done" && r.alpha_c.is_none())
+        {
             if let Some(n) = r.newton_total {
                 a.layers.push(Layer::Text {
                     at: (r.h_over_w, n as f64),
@@ -845,9 +896,13 @@ fn angles_figure(s: &StabilityStudy) -> Vec<Panel> {
                 .filter_map(|r| Some((r.min_angle_deg?, 100.0 * r.alpha_c_rel_error?)))
                 .collect(),
         );
-        a.layers.extend(line(PALETTE[k % PALETTE.len()], false, err.clone()));
         a.layers
-            .extend(points(format!("{n} nodes, {}", fmt_h(h)), marker(k, true), err));
+            .extend(line(PALETTE[k % PALETTE.len()], false, err.clone()));
+        a.layers.extend(points(
+            format!("{n} nodes, {}", fmt_h(h)),
+            marker(k, true),
+            err,
+        ));
         a.layers.extend(failures(&g, k, |r| {
             Some((r.min_angle_deg.unwrap_or(f64::NAN), 0.0))
         }));
@@ -862,12 +917,30 @@ fn angles_figure(s: &StabilityStudy) -> Vec<Panel> {
             .iter()
             .filter(|r| r.nodes == n && r.h_over_w == h)
             .collect();
-        let meas = sorted(g.iter().filter_map(|r| Some((r.min_angle_deg?, r.dt_measured?))).collect());
-        let est = sorted(g.iter().filter_map(|r| Some((r.min_angle_deg?, r.dt_estimate?))).collect());
-        b.layers.extend(line(PALETTE[k % PALETTE.len()], false, meas.clone()));
-        b.layers.extend(points(format!("measured, {n} nodes"), marker(k, true), meas));
-        b.layers.extend(line(PALETTE[k % PALETTE.len()], true, est.clone()));
-        b.layers.extend(points(format!("estimate, {n} nodes"), marker(k, false), est));
+        let meas = sorted(
+            g.iter()
+                .filter_map(|r| Some((r.min_angle_deg?, r.dt_measured?)))
+                .collect(),
+        );
+        let est = sorted(
+            g.iter()
+                .filter_map(|r| Some((r.min_angle_deg?, r.dt_estimate?)))
+                .collect(),
+        );
+        b.layers
+            .extend(line(PALETTE[k % PALETTE.len()], false, meas.clone()));
+        b.layers.extend(points(
+            format!("measured, {n} nodes"),
+            marker(k, true),
+            meas,
+        ));
+        b.layers
+            .extend(line(PALETTE[k % PALETTE.len()], true, est.clone()));
+        b.layers.extend(points(
+            format!("estimate, {n} nodes"),
+            marker(k, false),
+            est,
+        ));
     }
     vec![a, b]
 }
@@ -881,8 +954,10 @@ pub fn write_figures(s: &StabilityStudy, out_dir: &Path) -> Result<Vec<FigureFil
             "Explicit integrator: largest stable time step",
             "Left: the largest stable velocity-Verlet step found by bisection (filled, solid) \
              and the stiffest element's bound min √(m/k) (open, dashed) against the mesh \
-             spacing, one colour per h/W. Right: their ratio. Probes start from the \
-             untwisted equilibrium under tension, kicked at random, undamped."
+             spacing, one colour per h/W (the series coincide: the bending hinges are far \
+             softer than stretching and do not move the limit). Right: their ratio. Probes \
+             start from the untwisted equilibrium under tension, kicked at random, undamped; \
+             probes whose equilibrium failed are in the table, not here."
                 .into(),
             explicit_figure(s),
         ),
@@ -982,8 +1057,15 @@ pub fn tables(s: &StabilityStudy) -> Vec<Table> {
         Table {
             title: "Explicit integrator: largest stable step (probes)",
             head: vec![
-                "nodes", "h/W", "jitter", "spacing/W", "min angle", "dt measured", "dt estimate",
-                "ratio", "outcome",
+                "nodes",
+                "h/W",
+                "jitter",
+                "spacing/W",
+                "min angle",
+                "dt measured",
+                "dt estimate",
+                "ratio",
+                "outcome",
             ],
             rows: s
                 .explicit
@@ -1006,8 +1088,16 @@ pub fn tables(s: &StabilityStudy) -> Vec<Table> {
         Table {
             title: "Implicit integrator against its time step",
             head: vec![
-                "nodes", "h/W", "dt", "mean dt", "time steps", "Newton/step", "alpha_c(amp)",
-                "alpha_c(qs)", "error", "outcome",
+                "nodes",
+                "h/W",
+                "dt",
+                "mean dt",
+                "time steps",
+                "Newton/step",
+                "alpha_c(amp)",
+                "alpha_c(qs)",
+                "error",
+                "outcome",
             ],
             rows: s
                 .implicit
@@ -1031,8 +1121,17 @@ pub fn tables(s: &StabilityStudy) -> Vec<Table> {
         Table {
             title: "Newton with and without the line search against the twist step",
             head: vec![
-                "nodes", "h/W", "line search", "alpha_step", "steps", "Newton max",
-                "Newton/step", "regularised", "alpha_c", "error", "outcome",
+                "nodes",
+                "h/W",
+                "line search",
+                "alpha_step",
+                "steps",
+                "Newton max",
+                "Newton/step",
+                "regularised",
+                "alpha_c",
+                "error",
+                "outcome",
             ],
             rows: s
                 .newton
@@ -1057,8 +1156,19 @@ pub fn tables(s: &StabilityStudy) -> Vec<Table> {
         Table {
             title: "The thin limit",
             head: vec![
-                "series", "nodes", "h/W", "1/eps", "steps", "Newton", "Newton max", "regularised",
-                "lambda_min(0)", "lambda_max", "condition", "alpha_c", "outcome",
+                "series",
+                "nodes",
+                "h/W",
+                "1/eps",
+                "steps",
+                "Newton",
+                "Newton max",
+                "regularised",
+                "lambda_min(0)",
+                "lambda_max",
+                "condition",
+                "alpha_c",
+                "outcome",
             ],
             rows: s
                 .thin
@@ -1085,8 +1195,17 @@ pub fn tables(s: &StabilityStudy) -> Vec<Table> {
         Table {
             title: "Meshes with poor minimum angles",
             head: vec![
-                "nodes", "h/W", "jitter", "min angle", "steps", "Newton max", "regularised",
-                "alpha_c", "alpha_c(0)", "error", "outcome",
+                "nodes",
+                "h/W",
+                "jitter",
+                "min angle",
+                "steps",
+                "Newton max",
+                "regularised",
+                "alpha_c",
+                "alpha_c(0)",
+                "error",
+                "outcome",
             ],
             rows: s
                 .angles
@@ -1151,7 +1270,9 @@ pub fn csv(s: &StabilityStudy) -> String {
 /// embedded), ready to be appended to a page.
 pub fn html_section(s: &StabilityStudy, figures: &[FigureFile]) -> Result<String, ReportError> {
     let mut h = String::new();
-    h.push_str("<section id=\"stability\"><h2>Stability study: where each method stops working</h2>\n");
+    h.push_str(
+        "<section id=\"stability\"><h2>Stability study: where each method stops working</h2>\n",
+    );
     let states: Vec<String> = s
         .jobs_by_state
         .iter()
@@ -1259,7 +1380,12 @@ pub fn write_study(
 mod tests {
     use super::*;
 
-    fn job(state: &str, p: SampleParams, result: Option<serde_json::Value>, err: Option<&str>) -> StudyJob {
+    fn job(
+        state: &str,
+        p: SampleParams,
+        result: Option<serde_json::Value>,
+        err: Option<&str>,
+    ) -> StudyJob {
         StudyJob {
             job_id: format!("{:032x}", rand_id(&p)),
             state: state.into(),
@@ -1276,13 +1402,20 @@ mod tests {
 
     fn rand_id(p: &SampleParams) -> u128 {
         let s = serde_json::to_string(p).unwrap();
-        s.bytes().fold(7u128, |h, b| h.wrapping_mul(131).wrapping_add(b as u128))
+        s.bytes()
+            .fold(7u128, |h, b| h.wrapping_mul(131).wrapping_add(b as u128))
     }
 
     #[test]
     fn classes_are_the_first_word_of_the_error() {
-        assert_eq!(failure_class_of("stalled: equilibrium failed at step 3"), "stalled");
-        assert_eq!(failure_class_of("factorization_failed: stability"), "factorization_failed");
+        assert_eq!(
+            failure_class_of("stalled: equilibrium failed at step 3"),
+            "stalled"
+        );
+        assert_eq!(
+            failure_class_of("factorization_failed: stability"),
+            "factorization_failed"
+        );
         assert_eq!(failure_class_of("nan: explicit time step 4"), "nan");
         assert_eq!(failure_class_of("panic: index out of bounds"), "other");
         assert_eq!(failure_class_of(""), "other");
@@ -1300,15 +1433,22 @@ mod tests {
             ..base.clone()
         };
         let onset = |a: f64| Some(serde_json::json!({"alpha_c": a, "nodes": 790}));
-        let implicit = |dt: f64| SampleParams {
-            time_step: Some(dt),
-            ..base.clone()
-        }
-        .with_method(Method::Implicit);
+        let implicit = |dt: f64| {
+            SampleParams {
+                time_step: Some(dt),
+                ..base.clone()
+            }
+            .with_method(Method::Implicit)
+        };
         let jobs = vec![
             job("done", qs(2.0, true), onset(30.0), None),
             job("done", qs(8.0, true), onset(30.3), None),
-            job("failed", qs(8.0, false), None, Some("stalled: equilibrium failed")),
+            job(
+                "failed",
+                qs(8.0, false),
+                None,
+                Some("stalled: equilibrium failed"),
+            ),
             job(
                 "done",
                 implicit(100.0),
@@ -1320,7 +1460,11 @@ mod tests {
         ];
         let s = analyse(&jobs);
         assert_eq!(s.newton.len(), 3);
-        let r = s.newton.iter().find(|r| r.alpha_step == 8.0 && r.line_search).unwrap();
+        let r = s
+            .newton
+            .iter()
+            .find(|r| r.alpha_step == 8.0 && r.line_search)
+            .unwrap();
         assert_eq!(r.alpha_c_reference, Some(30.0));
         assert!((r.alpha_c_rel_error.unwrap() - 0.01).abs() < 1e-12);
         let f = s.newton.iter().find(|r| !r.line_search).unwrap();

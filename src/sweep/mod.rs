@@ -732,7 +732,11 @@ impl<'a> Parser<'a> {
                 let what = "a jitter in [0, 0.4] (a fraction of the mesh spacing)";
                 let x = self.number(key, v, what)?;
                 if !(0.0..=MAX_MESH_JITTER).contains(&x) {
-                    return Err(self.err(key, Some(&v.span()), format!("expected {what}, got {x}")));
+                    return Err(self.err(
+                        key,
+                        Some(&v.span()),
+                        format!("expected {what}, got {x}"),
+                    ));
                 }
                 s.mesh_jitter = Some(x);
                 "mesh_jitter"
@@ -749,7 +753,11 @@ impl<'a> Parser<'a> {
                 let what = "a confinement in [0, 1e4)";
                 let x = self.number(key, v, what)?;
                 if !(0.0..1e4).contains(&x) {
-                    return Err(self.err(key, Some(&v.span()), format!("expected {what}, got {x}")));
+                    return Err(self.err(
+                        key,
+                        Some(&v.span()),
+                        format!("expected {what}, got {x}"),
+                    ));
                 }
                 s.probe_alpha = Some(x);
                 "probe_alpha"

@@ -457,3 +457,71 @@ fn shipped_sweeps_expand() {
     // for h/W = 0.005 at L/W = 18, 160 for the 5.08 cm ribbons).
     assert!(lo < 3.0 && hi > 100.0, "paper spans {lo}..{hi}");
 }
+
+#[test]
+fn stability_keys_set_the_params_and_are_checked() {
+    let s = parse_str(
+        r#"
+campaign = "s"
+[fixed]
+nodes = 800
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+line_search = false
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+mesh = "structured"
+mesh_jitter = 0.2
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+probe = "explicit_step"
+probe_alpha = 10
+[[ribbon]]
+h_over_w = 0.01
+width = 0.0254
+tension = 0.005
+line_search = true
+"#,
+    )
+    .unwrap();
+    let p: Vec<&SampleParams> = s.jobs.iter().map(|j| &j.params).collect();
+    assert!(!p[0].line_search);
+    assert_eq!(p[1].mesh_jitter, Some(0.2));
+    assert_eq!(
+        p[2].probe,
+        Some(crate::experiment::params::Probe::ExplicitStep)
+    );
+    assert_eq!(p[2].probe_alpha, Some(10.0));
+    // line_search = true is the default: the job id of a plain job.
+    let plain = SampleParams {
+        nodes: 800,
+        h_over_w: 0.01,
+        width: 0.0254,
+        tension: 0.005,
+        ..Default::default()
+    };
+    assert_eq!(p[3], &plain);
+    assert_ne!(s.jobs[0].id, s.jobs[3].id);
+    let base = "campaign = \"s\"\n[[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\ntension = 0.005\n";
+    refused(
+        &format!("{base}mesh_jitter = 0.5\n"),
+        "ribbon[0].mesh_jitter",
+        "[0, 0.4]",
+    );
+    refused(
+        &format!("{base}probe = \"implicit\"\n"),
+        "ribbon[0].probe",
+        "explicit_step",
+    );
+    refused(
+        &format!("{base}probe_alpha = 3\n"),
+        "ribbon[0].probe_alpha",
+        "probe job",
+    );
+}
