@@ -1059,6 +1059,7 @@ pub fn tables(s: &StabilityStudy) -> Vec<Table> {
             head: vec![
                 "nodes",
                 "h/W",
+                "T",
                 "jitter",
                 "spacing/W",
                 "min angle",
@@ -1074,6 +1075,7 @@ pub fn tables(s: &StabilityStudy) -> Vec<Table> {
                     vec![
                         r.nodes.to_string(),
                         r.h_over_w.to_string(),
+                        r.tension.to_string(),
                         opt(r.mesh_jitter, 2),
                         opt(r.spacing, 4),
                         opt(r.min_angle_deg, 1),
