@@ -16,7 +16,9 @@ use serde::Serialize;
 use super::{sig, table, DbArg, InputError};
 use crate::report::accuracy::{self, AccuracyFiles, AccuracyOptions, AccuracyStudy};
 use crate::report::load::{load_samples_from, LoadError};
-use crate::report::{self, BootstrapOptions, ReportOptions, ReportSummary, SampleRecord};
+use crate::report::{
+    self, stability, BootstrapOptions, ReportOptions, ReportSummary, SampleRecord,
+};
 use crate::store::StoreError;
 
 /// A study `ribbon report --study` adds to the report.
@@ -25,6 +27,10 @@ pub enum StudyKind {
     /// Error against cost of mesh sizes, mesh kinds, stretch models and methods,
     /// per sample, against a Richardson-extrapolated reference.
     Accuracy,
+    /// Where each method stops working: explicit step limits, implicit at
+    /// large steps, Newton with and without the line search, the thin
+    /// limit, poor mesh angles (`stability.json`, `stability.csv`, figures).
+    Stability,
 }
 
 const STUDY_HELP: &str = "Studies (--study KIND):
@@ -44,6 +50,15 @@ const STUDY_HELP: &str = "Studies (--study KIND):
             accuracy_sample<k>.png/.svg (error against wall time, log-log, with the
             Pareto front), and an \"Accuracy study\" section at the end of
             report.html; prints the table (--json: one object).
+  stability Where each method stops working (sweeps/stability.toml): the explicit
+            integrator's largest stable step (probe jobs) against mesh spacing and
+            h/W beside the stiffest element's estimate; implicit alpha_c error
+            against the time step; Newton with and without the line search against
+            the twist step; the thin limit (conditioning, failures, regularised
+            iterations); alpha_c against the mesh's minimum angle. Failed jobs are
+            data, with their class (diverged, nan, stalled, factorization_failed).
+            Writes stability.json, stability.csv, stability_*.png/.svg and its own
+            report.html; prints the tables.
 
 Examples:
   ribbon report --out report/
@@ -365,5 +380,93 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
             Ok(())
         }
         Some(StudyKind::Accuracy) => run_accuracy(args),
+        Some(StudyKind::Stability) => run_stability(args),
     }
+}
+
+/// What `ribbon report --study stability --json` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct StabilityOutput {
+    /// The database read.
+    pub db: PathBuf,
+    /// The campaign, if one was chosen.
+    pub campaign: Option<String>,
+    /// The files written.
+    pub files: stability::StudyFiles,
+    /// The tables.
+    pub study: stability::StabilityStudy,
+}
+
+/// The study as text: counts, then every table.
+pub fn render_stability(o: &StabilityOutput) -> String {
+    let s = &o.study;
+    let mut out = format!("stability study of {}", o.db.display());
+    if let Some(c) = &o.campaign {
+        out.push_str(&format!(", campaign `{c}`"));
+    }
+    let files = &o.files;
+    out.push_str(&format!(
+        "\nwritten to {}: report.html, stability.json, stability.csv and {} figures\n",
+        files
+            .json
+            .parent()
+            .map_or_else(|| ".".into(), |p| p.display().to_string()),
+        files.figures.len()
+    ));
+    let join = |m: &BTreeMap<String, usize>| {
+        if m.is_empty() {
+            "none".to_string()
+        } else {
+            m.iter()
+                .map(|(k, v)| format!("{v} {k}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    };
+    out.push_str(&format!(
+        "jobs: {}; failures by class: {}\n",
+        join(&s.jobs_by_state),
+        join(&s.failures_by_class)
+    ));
+    for t in stability::tables(s) {
+        out.push_str(&format!("\n{}:\n", t.title));
+        if t.rows.is_empty() {
+            out.push_str("  (no jobs)\n");
+            continue;
+        }
+        let right: Vec<bool> = t
+            .head
+            .iter()
+            .map(|h| !matches!(*h, "outcome" | "series"))
+            .collect();
+        out.push_str(&table(&t.head, &t.rows, &right));
+    }
+    out
+}
+
+/// `ribbon report --study stability`.
+fn run_stability(args: &ReportArgs) -> anyhow::Result<()> {
+    let path = &args.db.db;
+    let conn =
+        crate::store::open_read_only(path).map_err(|e| input_error(path, LoadError::Store(e)))?;
+    let jobs =
+        stability::load_jobs(&conn, args.campaign.as_deref()).map_err(|e| input_error(path, e))?;
+    let study = stability::analyse(&jobs);
+    let title = match &args.campaign {
+        Some(c) => format!("ribbon stability study: campaign {c}"),
+        None => format!("ribbon stability study: {}", path.display()),
+    };
+    let files = stability::write_study(&study, &args.out, &title)?;
+    let output = StabilityOutput {
+        db: path.clone(),
+        campaign: args.campaign.clone(),
+        files,
+        study,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&output)?);
+    } else {
+        print!("{}", render_stability(&output));
+    }
+    Ok(())
 }

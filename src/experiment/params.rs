@@ -96,6 +96,65 @@ pub struct SampleParams {
     /// `None` so earlier ids hold.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_error: Option<f64>,
+    /// Newton's Armijo backtracking line search (default on). Off: every
+    /// Newton step is taken in full, to chart Newton without the line
+    /// search (the stability study). Left out of the job id when on.
+    #[serde(default = "default_true", skip_serializing_if = "is_true")]
+    pub line_search: bool,
+    /// Seeded random displacement of the mesh's interior nodes, as a
+    /// fraction of the spacing (see `mesh::Mesh::jittered`): poorly shaped
+    /// triangles for the stability study. `None`: the mesh as generated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_jitter: Option<f64>,
+    /// Instead of the twist protocol, a numerical probe of the method (see
+    /// `experiment::probe`). `None`: the sample itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe: Option<Probe>,
+    /// Confinement of the equilibrium a probe starts from. `None`: 0 (the
+    /// untwisted ribbon under tension).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe_alpha: Option<f64>,
+}
+
+/// A numerical probe run in place of the twist protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Probe {
+    /// The explicit integrator's largest stable time step, by bisection
+    /// (`experiment::dynamic::explicit_stable_step`), beside the stiffest
+    /// element's estimate.
+    ExplicitStep,
+}
+
+impl Probe {
+    /// The name as in sweep files.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Probe::ExplicitStep => "explicit_step",
+        }
+    }
+}
+
+impl std::str::FromStr for Probe {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "explicit_step" => Ok(Probe::ExplicitStep),
+            other => Err(format!("expected \"explicit_step\", got \"{other}\"")),
+        }
+    }
+}
+
+/// Largest `mesh_jitter` (fraction of the spacing): beyond about 0.43 two
+/// displaced neighbours could fold a triangle over.
+pub const MAX_MESH_JITTER: f64 = 0.4;
+
+fn default_true() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 /// How a sample reaches its states (PHYSICS.md, "Solving").
@@ -225,6 +284,10 @@ impl Default for SampleParams {
             imperfection: None,
             newton_max_iterations: None,
             target_error: None,
+            line_search: true,
+            mesh_jitter: None,
+            probe: None,
+            probe_alpha: None,
         }
     }
 }
@@ -414,6 +477,38 @@ impl SampleParams {
                 "a relative error in (1e-4, 0.5)",
             )?;
         }
+        if let Some(j) = self.mesh_jitter {
+            finite("mesh_jitter", j)?;
+            if !(0.0..=MAX_MESH_JITTER).contains(&j) {
+                return Err(ParamError {
+                    name: "mesh_jitter",
+                    message: format!(
+                        "must be in [0, {MAX_MESH_JITTER}] (a fraction of the mesh spacing), got {j}"
+                    ),
+                });
+            }
+        }
+        if let Some(a) = self.probe_alpha {
+            if self.probe.is_none() {
+                return Err(ParamError {
+                    name: "probe_alpha",
+                    message: "applies only to a probe job (`probe = \"explicit_step\"`)".into(),
+                });
+            }
+            finite("probe_alpha", a)?;
+            if !(0.0..1e4).contains(&a) {
+                return Err(ParamError {
+                    name: "probe_alpha",
+                    message: format!("must be a confinement in [0, 1e4), got {a}"),
+                });
+            }
+        }
+        if self.probe.is_some() && !self.method.is_quasistatic() {
+            return Err(ParamError {
+                name: "probe",
+                message: "a probe runs in place of the method: leave `method` quasistatic".into(),
+            });
+        }
         for &a in &self.stress_alphas {
             range(
                 "stress_alphas",
@@ -477,9 +572,35 @@ mod tests {
             "damping",
             "imperfection",
             "newton_max_iterations",
+            "line_search",
+            "mesh_jitter",
+            "probe",
+            "probe_alpha",
         ] {
             assert!(json.get(key).is_none(), "{key} in {json}");
         }
+        // Off, the line search is in the id; a probe reads back.
+        let p2 = SampleParams {
+            line_search: false,
+            probe: Some(Probe::ExplicitStep),
+            probe_alpha: Some(10.0),
+            ..p.clone()
+        };
+        p2.validate().unwrap();
+        let json2 = serde_json::to_value(&p2).unwrap();
+        assert_eq!(json2["line_search"], false);
+        assert_eq!(json2["probe"], "explicit_step");
+        assert_eq!(serde_json::from_value::<SampleParams>(json2).unwrap(), p2);
+        let bad = SampleParams {
+            mesh_jitter: Some(0.5),
+            ..p.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().name, "mesh_jitter");
+        let bad = SampleParams {
+            probe_alpha: Some(1.0),
+            ..p.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().name, "probe_alpha");
         let d = p.clone().with_method(Method::Implicit);
         let json = serde_json::to_value(&d).unwrap();
         assert_eq!(json["method"], "implicit");

@@ -111,7 +111,7 @@ pub(super) const PALETTE: [RGBColor; 7] = [
     RGBColor(213, 94, 0),
     RGBColor(60, 60, 60),
 ];
-const GREY: RGBColor = RGBColor(120, 120, 120);
+pub(super) const GREY: RGBColor = RGBColor(120, 120, 120);
 
 fn desaturate(c: RGBColor) -> RGBColor {
     let m = |v: u8| (v as f64 + 0.72 * (255.0 - v as f64)).round() as u8;
