@@ -17,6 +17,26 @@ fn bad_input_is_refused_with_the_flag_and_range() {
         (&["--width", "inf"], "--width"),
         (&["--length", "0.01"], "--length"),
         (&["--mesh", "hexagonal"], "--mesh"),
+        (&["--nodes", "fine"], "--nodes"),
+        // auto sizes only a discretisation with a measured error law
+        (&["--nodes", "auto"], "--nodes auto"),
+        (
+            &["--nodes", "3000", "--target-error", "0.01"],
+            "--target-error",
+        ),
+        (
+            &[
+                "--nodes",
+                "auto",
+                "--mesh",
+                "structured",
+                "--stretch",
+                "cst",
+                "--target-error",
+                "0.9",
+            ],
+            "target_error",
+        ),
     ];
     for (args, flag) in cases {
         let out = ribbon().arg("simulate").args(*args).output().unwrap();

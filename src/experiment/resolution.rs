@@ -90,6 +90,18 @@ pub const STRUCTURED_CST: ErrorModel = ErrorModel {
     },
 };
 
+/// Structured CST, a predicted *transverse* mode (the cross-sections bow):
+/// `alpha_c` converges at order 1.7 in the spacing over the width, far
+/// slower than the longitudinal onset, from above. Measured at h/W 0.005,
+/// T 0.01 (1/eps 400), onset only, against the Richardson limit 6.13 of the
+/// three finest: 1 586 / 2 887 / 5 862 / 11 784 / 25 169 nodes give 9.31 /
+/// 8.13 / 7.20 / 6.71 / 6.43 (errors 52 / 33 / 17 / 9.5 / 4.9 %). The resolved
+/// length of a transverse mode is the width.
+pub const STRUCTURED_CST_TRANSVERSE: ErrorLaw = ErrorLaw {
+    coefficient: 24.0,
+    order: 1.74,
+};
+
 /// The measured error model of a discretisation, or why there is none.
 pub fn error_model(mesh: MeshKind, stretch: StretchModel) -> Result<ErrorModel, String> {
     match (mesh, stretch) {
@@ -142,13 +154,15 @@ pub struct AutoResolution {
     pub nodes: usize,
     /// Lattice spacing in `W`.
     pub spacing: f64,
-    /// Resolved length in `W`: the smaller of the predicted wavelength and
-    /// the mode's full width at half maximum across the ribbon.
+    /// Resolved length in `W`: for a longitudinal mode the smaller of the
+    /// predicted wavelength and the mode's full width at half maximum
+    /// across the ribbon; for a transverse one the width.
     pub resolved_length: f64,
     /// Points per resolved length at that spacing.
     pub points: f64,
     /// Predicted relative error on `alpha_c` and on `lambda_lon` at that
-    /// spacing (below the target unless the node floor or ceiling bound).
+    /// spacing (below the target unless the node floor or ceiling bound;
+    /// `lambda_lon` NaN for a transverse mode).
     pub predicted_alpha_error: f64,
     pub predicted_lambda_error: f64,
     /// The continuum prediction: `alpha_c`, `lambda/W`, phase.
@@ -159,7 +173,11 @@ pub struct AutoResolution {
 
 /// The resolved length (in `W`) of a predicted mode.
 pub fn resolved_length(mode: &LsaOnset) -> f64 {
-    mode.wavelength_over_w.min(2.0 * mode.half_width)
+    if mode.phase == "transverse" {
+        1.0
+    } else {
+        mode.wavelength_over_w.min(2.0 * mode.half_width)
+    }
 }
 
 /// Size the mesh of `p` for a relative error `target` on `alpha_c` and
@@ -174,12 +192,20 @@ pub fn auto_nodes(p: &SampleParams, target: f64) -> Result<AutoResolution, Strin
     let mode = predict_mode(p)?;
     let aspect = p.length / p.width;
     let length = resolved_length(&mode);
-    let points = model
-        .alpha_c
-        .points_for(target)
-        .max(model.lambda.points_for(target));
+    // A transverse mode has no wrinkle wavelength to resolve: only its
+    // onset's (slower) law applies.
+    let transverse = mode.phase == "transverse";
+    let alpha_law = if transverse {
+        STRUCTURED_CST_TRANSVERSE
+    } else {
+        model.alpha_c
+    };
+    let mut points = alpha_law.points_for(target);
+    if !transverse {
+        points = points.max(model.lambda.points_for(target));
+    }
     let wanted = lattice_nodes(length / points, aspect);
-    let nodes = (wanted.ceil() as usize).clamp(MIN_AUTO_NODES, MAX_AUTO_NODES);
+    let nodes = (wanted.ceil().min(MAX_AUTO_NODES as f64) as usize).max(MIN_AUTO_NODES);
     let spacing = lattice_spacing(nodes, aspect);
     let points = length / spacing;
     Ok(AutoResolution {
@@ -187,8 +213,12 @@ pub fn auto_nodes(p: &SampleParams, target: f64) -> Result<AutoResolution, Strin
         spacing,
         resolved_length: length,
         points,
-        predicted_alpha_error: model.alpha_c.error(points),
-        predicted_lambda_error: model.lambda.error(points),
+        predicted_alpha_error: alpha_law.error(points),
+        predicted_lambda_error: if transverse {
+            f64::NAN
+        } else {
+            model.lambda.error(points)
+        },
         predicted_alpha_c: mode.alpha_c,
         predicted_wavelength: mode.wavelength_over_w,
         predicted_phase: mode.phase,
@@ -257,6 +287,20 @@ mod tests {
         let b = auto_nodes(&thick, 0.003).unwrap();
         assert!(a.resolved_length < b.resolved_length);
         assert!(a.nodes > b.nodes);
+    }
+
+    #[test]
+    fn transverse_modes_are_sized_by_their_slower_law() {
+        let transverse = SampleParams {
+            tension: 0.01,
+            ..thin()
+        };
+        let a = auto_nodes(&transverse, 0.05).unwrap();
+        assert_eq!(a.predicted_phase, "transverse");
+        assert_eq!(a.resolved_length, 1.0);
+        assert!(a.predicted_alpha_error <= 0.05 * (1.0 + 1e-9));
+        // 5 % on a transverse onset takes ~25 000 nodes (measured 4.9 % at 25 169).
+        assert!((20_000..30_000).contains(&a.nodes), "{}", a.nodes);
     }
 
     #[test]

@@ -612,6 +612,10 @@ pub struct Reference {
     pub continuum: Option<f64>,
     /// `(continuum - f_ref) / |f_ref|`.
     pub continuum_rel_diff: Option<f64>,
+    /// When no series is in its asymptotic range: the reference is the
+    /// finest run, and this is its change from the next-finest (a lower
+    /// bound on its own error, not a GCI).
+    pub finest_run_change: Option<f64>,
 }
 
 impl Reference {
@@ -660,7 +664,7 @@ pub fn choose_reference(quantity: StudyQuantity, candidates: Vec<Candidate>) -> 
                 .join("; ")
         ),
     };
-    Reference {
+    let mut reference = Reference {
         quantity,
         value: best.and_then(|k| candidates[k].richardson.as_ref().map(|r| r.extrapolated)),
         variant: best.map(|k| candidates[k].variant.clone()),
@@ -669,7 +673,37 @@ pub fn choose_reference(quantity: StudyQuantity, candidates: Vec<Candidate>) -> 
         candidates,
         continuum: None,
         continuum_rel_diff: None,
+        finest_run_change: None,
+    };
+    if best.is_none() {
+        // No series is in its asymptotic range: the best estimate left is
+        // the finest run there is (of a series with at least three sizes,
+        // so its trend is on the chart), with its last change as the
+        // honest, optimistic, uncertainty.
+        let finest = reference
+            .candidates
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.nodes.len() >= 3)
+            .max_by_key(|(_, c)| *c.nodes.last().expect("three sizes"));
+        if let Some((k, c)) = finest {
+            let n = c.values.len();
+            let (f1, f2) = (c.values[n - 1], c.values[n - 2]);
+            reference.reason = format!(
+                "{}; the finest run is the reference instead: {} on {} nodes, {:+.2} % from the next-finest ({} nodes), not extrapolated",
+                reference.reason,
+                c.variant,
+                c.nodes[n - 1],
+                100.0 * (f1 - f2) / f1.abs(),
+                c.nodes[n - 2]
+            );
+            reference.value = Some(f1);
+            reference.variant = Some(c.variant.clone());
+            reference.chosen = Some(k);
+            reference.finest_run_change = Some((f1 - f2).abs());
+        }
     }
+    reference
 }
 
 /// Which of `points` (`(cost, error)`) are on the Pareto front: no other
@@ -1215,17 +1249,25 @@ fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
         }
         p.empty_note = format!("No job of this sample has an error in {}", q.symbol());
         legend_headroom(&mut p);
-        let rich = r
-            .richardson()
-            .expect("a value comes from a valid candidate");
+        let how = match (r.richardson(), r.finest_run_change) {
+            (Some(rich), _) => format!(
+                "± {} (Richardson of {}, p = {:.2}, GCI {:.2} %)",
+                figures::fmt_num(rich.uncertainty),
+                r.variant.as_deref().unwrap_or("?"),
+                rich.order,
+                100.0 * rich.gci
+            ),
+            (None, change) => format!(
+                "(the finest run of {}, not in its asymptotic range: last change {})",
+                r.variant.as_deref().unwrap_or("?"),
+                figures::fmt_num(change.unwrap_or(f64::NAN))
+            ),
+        };
         notes.push(format!(
-            "{}: reference {} ± {} (Richardson of {}, p = {:.2}, GCI {:.2} %){}{}.",
+            "{}: reference {} {}{}{}.",
             q.symbol(),
             figures::fmt_num(f_ref),
-            figures::fmt_num(rich.uncertainty),
-            r.variant.as_deref().unwrap_or("?"),
-            rich.order,
-            100.0 * rich.gci,
+            how,
             match (r.continuum, r.continuum_rel_diff) {
                 (Some(c), Some(d)) =>
                     format!("; continuum {} ({:+.2} %)", figures::fmt_num(c), 100.0 * d),
@@ -1307,6 +1349,14 @@ fn reference_line(r: &Reference) -> String {
             r.variant.as_deref().unwrap_or("?"),
             x.nodes[2],
             x.nodes[0],
+            opt_sig(r.continuum, 6),
+            r.continuum_rel_diff
+                .map_or(String::new(), |d| format!(" ({:+.2} %)", 100.0 * d)),
+        ),
+        (Some(v), None) => format!(
+            "{name} reference {} (finest run, not extrapolated: {}); continuum {}{}",
+            crate::cli::sig(v, 6),
+            r.reason,
             opt_sig(r.continuum, 6),
             r.continuum_rel_diff
                 .map_or(String::new(), |d| format!(" ({:+.2} %)", 100.0 * d)),
@@ -1431,7 +1481,7 @@ pub fn html_section(study: &AccuracyStudy) -> Result<String, ReportError> {
                  <td>{}</td><td>{}</td><td>{}</td><td class=\"note\">{}</td></tr>",
                 r.quantity.name(),
                 num(r.value, 5),
-                num(x.map(|x| x.uncertainty), 2),
+                num(x.map(|x| x.uncertainty).or(r.finest_run_change), 2),
                 num(x.map(|x| x.order), 2),
                 esc(r.variant.as_deref().unwrap_or("none")),
                 x.map_or("".into(), |x| format!(

@@ -134,11 +134,19 @@ fn reference_is_the_valid_candidate_with_the_smallest_gci() {
     assert_eq!(r.chosen, Some(2));
     assert_eq!(r.variant.as_deref(), Some("structured cst quasistatic"));
     assert!((r.value.unwrap() - 36.0).abs() < 1e-9);
-    // none valid: no value, and the reason names each series
-    let r = choose_reference(StudyQuantity::Lambda, vec![bad]);
-    assert_eq!(r.value, None);
+    // none valid: the finest run of the finest series stands in, flagged,
+    // and the reason names each series
+    let r = choose_reference(StudyQuantity::Lambda, vec![bad.clone()]);
+    let n = bad.values.len();
+    assert_eq!(r.value, Some(bad.values[n - 1]));
+    assert!(r.richardson().is_none());
+    assert_eq!(
+        r.finest_run_change,
+        Some((bad.values[n - 1] - bad.values[n - 2]).abs())
+    );
     assert!(
-        r.reason.contains("random cst quasistatic: not monotone"),
+        r.reason.contains("random cst quasistatic: not monotone")
+            && r.reason.contains("finest run is the reference"),
         "{}",
         r.reason
     );
