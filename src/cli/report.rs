@@ -40,9 +40,10 @@ const STUDY_HELP: &str = "Studies (--study KIND):
             node count fixed or chosen by target_error). The reference is the
             Richardson extrapolation (h ~ N^-1/2, observed order from the three
             finest node counts, GCI with safety factor 1.25) of the quasi-static,
-            fixed-size (mesh, stretch) series with the smallest GCI among those that
-            converge monotonically with an order in 0.5..6; none: no errors for that
-            sample, and the table says why. The continuum onset of the infinite strip
+            fixed-size (mesh, stretch) series that reaches the finest grid, when it
+            converges monotonically with an order in 0.5..6; otherwise its finest
+            run, flagged \"not extrapolated\"; no series of 3 sizes: no errors for
+            that sample, and the table says why. The continuum onset of the infinite strip
             (ribbon onset) is shown beside it as a check. Dynamic jobs contribute
             alpha_c_amplitude (they compute no stability eigenvalues).
             Writes accuracy.json (everything), accuracy.csv (one row per job, with

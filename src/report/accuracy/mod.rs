@@ -29,7 +29,8 @@
 //!   reference because both estimate the same onset.
 //! * `lambda` (`lambda_lon / L`). Quasi-static jobs:
 //!   `results.lambda_over_l_onset`, the wavelength of the critical mode at
-//!   onset. Dynamic jobs: `lambda_over_l_onset` (the wavelength of the
+//!   onset, for longitudinal jobs only (another first mode has no wrinkle
+//!   wavelength). Dynamic jobs: `lambda_over_l_onset` (the wavelength of the
 //!   deflection of the recorded onset state) if present, else
 //!   `lambda_over_l` (the first wrinkled state with 5x the threshold
 //!   amplitude). Each job records which source it used.
@@ -46,9 +47,11 @@
 //! ratios, bisection), requires monotone convergence and
 //! `p` in [`ORDER_RANGE`], and gives the extrapolated value `f_inf` and
 //! Roache's grid convergence index on the finest point,
-//! `GCI = 1.25 |(f1 - f2)/f1| / (r21^p - 1)`. Among the valid candidates the
-//! one with the smallest GCI is the reference; when there is none the sample
-//! has no errors for that quantity and the tables say why. Beside it, as an
+//! `GCI = 1.25 |(f1 - f2)/f1| / (r21^p - 1)`. The reference series is the one
+//! that reaches the finest grid (among several there, the valid one with the
+//! smallest GCI); when it is not in its asymptotic range its finest run
+//! stands in, flagged, with its last change; with no series of three sizes
+//! the sample has no errors for that quantity and the tables say why. Beside it, as an
 //! independent check, the continuum onset of the infinite strip
 //! (`crate::lsa`) and its relative difference from the reference (the
 //! continuum has no clamps and no finite length, so a small difference is
@@ -105,8 +108,9 @@ quasi-static, fixed-size jobs of one (mesh, stretch) with at least 3 distinct no
 (reached; equal N averaged); mesh spacing h ~ N^(-1/2). On the three finest points the observed \
 order p is solved from the three-grid equation with unequal ratios (bisection); monotone \
 convergence and 0.5 <= p <= 6 are required; f_inf = f1 + (f1 - f2)/(r21^p - 1), \
-GCI = 1.25 |(f1 - f2)/f1| / (r21^p - 1). The valid candidate with the smallest GCI is the \
-reference; relative error = |f - f_ref| / |f_ref|.";
+GCI = 1.25 |(f1 - f2)/f1| / (r21^p - 1). The reference is the series that reaches the finest grid \
+(several there: the valid one with the smallest GCI); outside its asymptotic range, its finest \
+run, flagged; relative error = |f - f_ref| / |f_ref|.";
 pub const PARETO_RULE: &str = "Per sample and quantity, over done jobs with an error: a job is on \
 the front when no other job has wall time <= and error <=, with one of them strictly smaller.";
 
@@ -385,6 +389,12 @@ impl StudyQuantity {
     pub fn value(self, quasistatic: bool, r: &JobResult) -> Option<(f64, &'static str)> {
         let pick =
             |v: Option<f64>, src: &'static str| v.filter(|x| x.is_finite()).map(|x| (x, src));
+        // lambda_lon is a wrinkle's wavelength: a job whose first
+        // instability is another mode (a global loop on a too coarse mesh,
+        // a transverse bow) has none to compare.
+        if self == StudyQuantity::Lambda && r.phase != "longitudinal" {
+            return None;
+        }
         match (self, quasistatic) {
             (StudyQuantity::AlphaC, true) => pick(r.alpha_c, "alpha_c"),
             (StudyQuantity::AlphaC, false) => pick(r.alpha_c_amplitude, "alpha_c_amplitude"),
@@ -626,39 +636,44 @@ impl Reference {
     }
 }
 
-/// Pick, among `candidates`, the valid one with the smallest GCI (ties: the
-/// one with more nodes on its finest grid).
+/// Pick the reference among `candidates`: the series that reaches the
+/// finest grid (the issue's "finest quasi-static runs"), and among several
+/// that reach it the valid one with the smallest GCI. A coarser series is
+/// never preferred for a small GCI: a discretisation that converges to a
+/// different limit (springs, whose Poisson ratio is fixed) can look
+/// converged and still be wrong. If the finest series is not in its
+/// asymptotic range, its finest run stands in (see below).
 pub fn choose_reference(quantity: StudyQuantity, candidates: Vec<Candidate>) -> Reference {
+    let finest = candidates
+        .iter()
+        .filter(|c| c.nodes.len() >= 3)
+        .filter_map(|c| c.nodes.last().copied())
+        .max();
     let best = candidates
         .iter()
         .enumerate()
+        .filter(|(_, c)| finest.is_some() && c.nodes.last().copied() == finest)
         .filter_map(|(k, c)| c.richardson.as_ref().map(|r| (k, r)))
-        .min_by(|x, y| {
-            x.1.gci
-                .total_cmp(&y.1.gci)
-                .then(y.1.nodes[0].total_cmp(&x.1.nodes[0]))
-        })
+        .min_by(|x, y| x.1.gci.total_cmp(&y.1.gci))
         .map(|(k, _)| k);
     let reason = match best {
         Some(k) => {
             let r = candidates[k].richardson.as_ref().expect("chosen is valid");
-            let n_valid = candidates.iter().filter(|c| c.richardson.is_some()).count();
             format!(
-                "{}: p = {:.2}, GCI {:.2} % on {} nodes ({} of {} candidate series valid{})",
+                "{}: p = {:.2}, GCI {:.2} % on {} nodes (the series that reaches the finest grid, of {} candidates)",
                 candidates[k].variant,
                 r.order,
                 100.0 * r.gci,
                 r.nodes[0],
-                n_valid,
                 candidates.len(),
-                if n_valid > 1 { "; smallest GCI" } else { "" }
             )
         }
         None if candidates.is_empty() => "no quasi-static fixed-size series with a value".into(),
         None => format!(
-            "no valid series: {}",
+            "no valid series on the finest grid: {}",
             candidates
                 .iter()
+                .filter(|c| finest.is_none() || c.nodes.last().copied() == finest)
                 .map(|c| format!("{}: {}", c.variant, c.error.as_deref().unwrap_or("?")))
                 .collect::<Vec<_>>()
                 .join("; ")
@@ -680,13 +695,13 @@ pub fn choose_reference(quantity: StudyQuantity, candidates: Vec<Candidate>) -> 
         // the finest run there is (of a series with at least three sizes,
         // so its trend is on the chart), with its last change as the
         // honest, optimistic, uncertainty.
-        let finest = reference
+        let finest_series = reference
             .candidates
             .iter()
             .enumerate()
             .filter(|(_, c)| c.nodes.len() >= 3)
             .max_by_key(|(_, c)| *c.nodes.last().expect("three sizes"));
-        if let Some((k, c)) = finest {
+        if let Some((k, c)) = finest_series {
             let n = c.values.len();
             let (f1, f2) = (c.values[n - 1], c.values[n - 2]);
             reference.reason = format!(

@@ -315,11 +315,24 @@ fn dynamic_lambda_falls_back_to_the_wrinkled_branch() {
     let r = JobResult {
         lambda_over_l_onset: None,
         lambda_over_l: Some(0.03),
+        phase: "longitudinal".into(),
         ..Default::default()
     };
     assert_eq!(
         StudyQuantity::Lambda.value(false, &r),
         Some((0.03, "lambda_over_l"))
+    );
+    // a first mode that is not a wrinkle has no lambda_lon; alpha_c stays
+    let global = JobResult {
+        phase: "global".into(),
+        lambda_over_l_onset: Some(0.88),
+        alpha_c: Some(30.0),
+        ..r.clone()
+    };
+    assert_eq!(StudyQuantity::Lambda.value(true, &global), None);
+    assert_eq!(
+        StudyQuantity::AlphaC.value(true, &global),
+        Some((30.0, "alpha_c"))
     );
     // quasi-static jobs do not: the critical mode is their wavelength
     assert_eq!(StudyQuantity::Lambda.value(true, &r), None);
