@@ -557,6 +557,35 @@ fn points(label: impl Into<String>, m: Marker, pts: Vec<(f64, f64)>) -> Option<L
     })
 }
 
+/// One series in colour `k`: its line (dashed or not) and its labelled
+/// markers (filled or open).
+fn series(
+    k: usize,
+    label: impl Into<String>,
+    dashed: bool,
+    filled: bool,
+    pts: Vec<(f64, f64)>,
+) -> impl Iterator<Item = Layer> {
+    line(PALETTE[k % PALETTE.len()], dashed, pts.clone())
+        .into_iter()
+        .chain(points(label, marker(k, filled), pts))
+}
+
+/// `rows` split by `(nodes, h/W)`, the pairs in [`series_keys`] order.
+fn groups<'a>(rows: &[&'a StudyRow]) -> Vec<((usize, f64), Vec<&'a StudyRow>)> {
+    series_keys(rows)
+        .into_iter()
+        .map(|(n, h)| {
+            let g = rows
+                .iter()
+                .copied()
+                .filter(|r| r.nodes == n && r.h_over_w == h)
+                .collect();
+            ((n, h), g)
+        })
+        .collect()
+}
+
 fn line(color: RGBColor, dashed: bool, pts: Vec<(f64, f64)>) -> Option<Layer> {
     (pts.len() >= 2).then_some(Layer::Line {
         label: None,
@@ -655,23 +684,21 @@ fn explicit_figure(s: &StabilityStudy) -> Vec<Panel> {
                 .filter_map(|r| Some((r.spacing?, r.dt_ratio?)))
                 .collect(),
         );
-        a.layers
-            .extend(line(PALETTE[k % PALETTE.len()], false, meas.clone()));
-        a.layers.extend(points(
+        a.layers.extend(series(
+            k,
             format!("measured, {}", fmt_h(h)),
-            marker(k, true),
+            false,
+            true,
             meas,
         ));
-        a.layers
-            .extend(line(PALETTE[k % PALETTE.len()], true, est.clone()));
-        a.layers.extend(points(
+        a.layers.extend(series(
+            k,
             format!("estimate, {}", fmt_h(h)),
-            marker(k, false),
+            true,
+            false,
             est,
         ));
-        b.layers
-            .extend(line(PALETTE[k % PALETTE.len()], false, ratio.clone()));
-        b.layers.extend(points(fmt_h(h), marker(k, true), ratio));
+        b.layers.extend(series(k, fmt_h(h), false, true, ratio));
     }
     vec![a, b]
 }
@@ -694,12 +721,7 @@ fn implicit_figure(s: &StabilityStudy) -> Vec<Panel> {
     );
     b.empty_note = "no implicit jobs".into();
     let rows: Vec<&StudyRow> = s.implicit.iter().collect();
-    for (k, (n, h)) in series_keys(&rows).into_iter().enumerate() {
-        let g: Vec<&StudyRow> = rows
-            .iter()
-            .copied()
-            .filter(|r| r.nodes == n && r.h_over_w == h)
-            .collect();
+    for (k, ((n, h), g)) in groups(&rows).into_iter().enumerate() {
         let label = format!("{n} nodes, {}", fmt_h(h));
         let err = sorted(
             g.iter()
@@ -711,12 +733,8 @@ fn implicit_figure(s: &StabilityStudy) -> Vec<Panel> {
                 .filter_map(|r| Some((r.time_step?, r.newton_per_step?)))
                 .collect(),
         );
-        a.layers
-            .extend(line(PALETTE[k % PALETTE.len()], false, err.clone()));
-        a.layers.extend(points(label.clone(), marker(k, true), err));
-        b.layers
-            .extend(line(PALETTE[k % PALETTE.len()], false, it.clone()));
-        b.layers.extend(points(label, marker(k, true), it));
+        a.layers.extend(series(k, label.clone(), false, true, err));
+        b.layers.extend(series(k, label, false, true, it));
         a.layers
             .extend(failures(&g, k, |r| Some((r.time_step?, 0.0))));
         // a finished run that never crossed the threshold: no onset
@@ -782,13 +800,11 @@ fn newton_figure(s: &StabilityStudy) -> Vec<Panel> {
                 .filter_map(|r| Some((r.alpha_step, 100.0 * r.alpha_c_rel_error?)))
                 .collect(),
         );
-        a.layers.extend(line(PALETTE[k], false, it.clone()));
-        a.layers.extend(points(label, marker(k, true), it));
+        a.layers.extend(series(k, label, false, true, it));
         a.layers.extend(failures(&g, k, |r| {
             Some((r.alpha_step, r.newton_max.unwrap_or(0) as f64))
         }));
-        b.layers.extend(line(PALETTE[k], false, err.clone()));
-        b.layers.extend(points(label, marker(k, true), err));
+        b.layers.extend(series(k, label, false, true, err));
         b.layers
             .extend(failures(&g, k, |r| Some((r.alpha_step, 0.0))));
         k += 1;
@@ -885,22 +901,17 @@ fn angles_figure(s: &StabilityStudy) -> Vec<Panel> {
     );
     b.empty_note = "no jittered explicit-step probes".into();
     let rows: Vec<&StudyRow> = s.angles.iter().collect();
-    for (k, (n, h)) in series_keys(&rows).into_iter().enumerate() {
-        let g: Vec<&StudyRow> = rows
-            .iter()
-            .copied()
-            .filter(|r| r.nodes == n && r.h_over_w == h)
-            .collect();
+    for (k, ((n, h), g)) in groups(&rows).into_iter().enumerate() {
         let err = sorted(
             g.iter()
                 .filter_map(|r| Some((r.min_angle_deg?, 100.0 * r.alpha_c_rel_error?)))
                 .collect(),
         );
-        a.layers
-            .extend(line(PALETTE[k % PALETTE.len()], false, err.clone()));
-        a.layers.extend(points(
+        a.layers.extend(series(
+            k,
             format!("{n} nodes, {}", fmt_h(h)),
-            marker(k, true),
+            false,
+            true,
             err,
         ));
         a.layers.extend(failures(&g, k, |r| {
@@ -928,19 +939,9 @@ fn angles_figure(s: &StabilityStudy) -> Vec<Panel> {
                 .collect(),
         );
         b.layers
-            .extend(line(PALETTE[k % PALETTE.len()], false, meas.clone()));
-        b.layers.extend(points(
-            format!("measured, {n} nodes"),
-            marker(k, true),
-            meas,
-        ));
+            .extend(series(k, format!("measured, {n} nodes"), false, true, meas));
         b.layers
-            .extend(line(PALETTE[k % PALETTE.len()], true, est.clone()));
-        b.layers.extend(points(
-            format!("estimate, {n} nodes"),
-            marker(k, false),
-            est,
-        ));
+            .extend(series(k, format!("estimate, {n} nodes"), true, false, est));
     }
     vec![a, b]
 }
