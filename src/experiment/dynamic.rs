@@ -449,11 +449,9 @@ pub fn run_dynamic(
     };
     r.timings.equilibrium_s += integration_s;
     stress.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
-    let nodes = r.ribbon.mesh.nodes.len();
+    let wall_s = start.elapsed().as_secs_f64();
+    let steps = std::mem::take(&mut r.steps);
     Ok(SampleResult {
-        inv_eps: p.inv_eps(),
-        alpha_c: None,
-        alpha_c_bracket: None,
         alpha_c_amplitude: onset.as_ref().map(|o| o.alpha),
         lambda_over_l: reading.or(last_reading).map(|x| x.1),
         lambda_alpha: reading.or(last_reading).map(|x| x.0),
@@ -463,20 +461,11 @@ pub fn run_dynamic(
         stress,
         phase: onset.as_ref().map_or(Phase::Stable, |o| o.phase),
         mode_centre_fraction: onset.as_ref().map(|o| o.centre_fraction),
-        second_eigenvalue_at_onset: None,
-        nodes,
-        unknowns: r.ribbon.model.n_unknowns,
         solves: r.solves + implicit_steps,
-        onset_solves: 0,
         eigen_solves: 0,
-        wrinkled_branch_stable: false,
-        calibration,
-        timings: r.timings,
-        wall_s: start.elapsed().as_secs_f64(),
-        steps: std::mem::take(&mut r.steps),
+        steps,
         dynamics: Some(summary),
-        min_angle_deg: r.ribbon.mesh.quality().min_angle_deg,
-        probe: None,
+        ..SampleResult::unmeasured(p, &r, calibration, wall_s)
     })
 }
 

@@ -91,32 +91,10 @@ pub fn run_probe(
         min_angle_deg: quality.min_angle_deg,
     };
     Ok(SampleResult {
-        inv_eps: p.inv_eps(),
-        alpha_c: None,
-        alpha_c_bracket: None,
-        alpha_c_amplitude: None,
-        lambda_over_l: None,
-        lambda_alpha: None,
-        lambda_over_l_onset: None,
-        r_wr_over_w: None,
-        sigma_c_over_t: None,
-        stress: Vec::new(),
         phase: Phase::Other,
-        mode_centre_fraction: None,
-        second_eigenvalue_at_onset: None,
-        nodes: quality.nodes,
-        unknowns: r.ribbon.model.n_unknowns,
-        solves: r.solves,
-        onset_solves: 0,
         eigen_solves: 0,
-        wrinkled_branch_stable: false,
-        calibration,
-        timings: r.timings,
-        wall_s: start.elapsed().as_secs_f64(),
-        steps: Vec::new(),
-        dynamics: None,
-        min_angle_deg: quality.min_angle_deg,
         probe: Some(probe),
+        ..SampleResult::unmeasured(p, &r, calibration, start.elapsed().as_secs_f64())
     })
 }
 

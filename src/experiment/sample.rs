@@ -516,36 +516,10 @@ pub fn run_sample_from(
             }
         };
     };
-    let wall_s = cp.elapsed_s();
-    let nodes = r.ribbon.mesh.nodes.len();
     let l = r.ribbon.length();
     let mut res = SampleResult {
-        inv_eps: p.inv_eps(),
-        alpha_c: None,
-        alpha_c_bracket: None,
-        alpha_c_amplitude: None,
-        lambda_over_l: None,
-        lambda_alpha: None,
-        lambda_over_l_onset: None,
-        r_wr_over_w: None,
-        sigma_c_over_t: None,
-        stress: Vec::new(),
-        phase: Phase::Stable,
-        mode_centre_fraction: None,
-        second_eigenvalue_at_onset: None,
-        nodes,
-        unknowns,
-        solves: r.solves,
-        onset_solves: 0,
-        eigen_solves: r.eigen_solves,
         wrinkled_branch_stable: true,
-        calibration,
-        timings: r.timings,
-        wall_s,
-        steps: Vec::new(),
-        dynamics: None,
-        min_angle_deg: r.ribbon.mesh.quality().min_angle_deg,
-        probe: None,
+        ..SampleResult::unmeasured(p, &r, calibration, cp.elapsed_s())
     };
     match end {
         End::NoOnset(phase) => res.phase = phase,
@@ -580,6 +554,46 @@ pub fn run_sample_from(
 }
 
 impl SampleResult {
+    /// A result of `p` with every observable unset and the counters,
+    /// timings and mesh figures of the stepper `r`: the twist protocol, the
+    /// dynamic methods and the probes start from it and fill in what they
+    /// measured.
+    pub(crate) fn unmeasured(
+        p: &SampleParams,
+        r: &Stepper<'_>,
+        calibration: Calibration,
+        wall_s: f64,
+    ) -> SampleResult {
+        SampleResult {
+            inv_eps: p.inv_eps(),
+            alpha_c: None,
+            alpha_c_bracket: None,
+            alpha_c_amplitude: None,
+            lambda_over_l: None,
+            lambda_alpha: None,
+            lambda_over_l_onset: None,
+            r_wr_over_w: None,
+            sigma_c_over_t: None,
+            stress: Vec::new(),
+            phase: Phase::Stable,
+            mode_centre_fraction: None,
+            second_eigenvalue_at_onset: None,
+            nodes: r.ribbon.mesh.nodes.len(),
+            unknowns: r.ribbon.model.n_unknowns,
+            solves: r.solves,
+            onset_solves: 0,
+            eigen_solves: r.eigen_solves,
+            wrinkled_branch_stable: false,
+            calibration,
+            timings: r.timings,
+            wall_s,
+            steps: Vec::new(),
+            dynamics: None,
+            min_angle_deg: r.ribbon.mesh.quality().min_angle_deg,
+            probe: None,
+        }
+    }
+
     /// Fill in what the onset established (free length `l`).
     fn set_onset(&mut self, o: &Onset, l: f64) {
         self.alpha_c = Some(o.alpha_c);
