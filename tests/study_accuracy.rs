@@ -159,7 +159,13 @@ fn accuracy_study_on_a_real_campaign() {
         assert!(d.abs() < 0.05, "{q}: continuum differs by {d}");
         // every job's error is |f - f_ref| / |f_ref|
         for j in jobs.iter().filter(|j| j["state"] == "done") {
-            let f = j[q]["value"].as_f64().unwrap();
+            // a job whose first mode is not a wrinkle has no lambda_lon
+            let Some(f) = j[q]["value"].as_f64() else {
+                assert_eq!(q, "lambda", "{j}");
+                assert_ne!(j["phase"], "longitudinal", "{j}");
+                assert!(j[q]["rel_error"].is_null(), "{j}");
+                continue;
+            };
             let e = j[q]["rel_error"].as_f64().unwrap();
             assert!((e - (f - f_ref).abs() / f_ref.abs()).abs() < 1e-12, "{j}");
         }
