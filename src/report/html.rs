@@ -34,6 +34,12 @@ pub(super) fn esc(s: &str) -> String {
 }
 
 pub(super) fn num(v: Option<f64>, digits: usize) -> String {
+    num_or(v, digits, "null")
+}
+
+/// `v` with `digits` decimals (in exponent form when very small or large),
+/// or `missing` when it is absent or not finite.
+pub(super) fn num_or(v: Option<f64>, digits: usize, missing: &str) -> String {
     match v {
         Some(x) if x.is_finite() => {
             if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e5) {
@@ -42,7 +48,7 @@ pub(super) fn num(v: Option<f64>, digits: usize) -> String {
                 format!("{x:.digits$}")
             }
         }
-        _ => "null".into(),
+        _ => missing.into(),
     }
 }
 

@@ -1018,16 +1018,7 @@ pub fn write_figures(s: &StabilityStudy, out_dir: &Path) -> Result<Vec<FigureFil
 // Tables.
 
 fn opt(v: Option<f64>, digits: usize) -> String {
-    match v {
-        Some(x) if x.is_finite() => {
-            if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e5) {
-                format!("{x:.digits$e}")
-            } else {
-                format!("{x:.digits$}")
-            }
-        }
-        _ => "-".into(),
-    }
+    super::html::num_or(v, digits, "-")
 }
 
 fn optu(v: Option<u64>) -> String {
