@@ -1,4 +1,7 @@
 //! `ribbon bench newton`: time the parts of one Newton iteration.
+//! `ribbon bench sample`: one whole sample, its work counts, and its cost in
+//! numeric factorisations of its own mesh (a figure that does not depend on
+//! the machine, which `wall_s` does by 2x).
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -24,6 +27,23 @@ pub struct BenchArgs {
 pub enum BenchWhat {
     /// Assembly, numeric factorisation, solve and line search of one Newton iteration.
     Newton(NewtonBenchArgs),
+    /// One sample (the `simulate` flags), its work counts and its cost in
+    /// factorisations: wall time / median numeric factorisation of its Hessian.
+    Sample(Box<SampleBenchArgs>),
+}
+
+/// `ribbon bench sample` arguments.
+#[derive(Debug, Clone, Args)]
+pub struct SampleBenchArgs {
+    /// The sample.
+    #[command(flatten)]
+    pub sample: super::simulate::SampleArgs,
+    /// Factorisations timed after the sample (the median is the unit).
+    #[arg(long, default_value_t = 7, value_name = "N")]
+    pub repeat: usize,
+    /// One JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `ribbon bench newton` arguments.
@@ -55,6 +75,7 @@ fn median(v: &mut [f64]) -> f64 {
 pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     match &args.what {
         BenchWhat::Newton(a) => newton(a),
+        BenchWhat::Sample(a) => sample(a),
     }
 }
 
@@ -141,4 +162,89 @@ fn newton(a: &NewtonBenchArgs) -> anyhow::Result<ExitCode> {
         println!("(medians over {} repetitions; line_search_s is one energy evaluation, the common case of a full step)", a.repeat);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Run the sample on this thread (one core, as a campaign worker does), then
+/// time `repeat` numeric factorisations of its Hessian at the untwisted
+/// equilibrium (positive definite: every factorisation runs to the end).
+fn sample(a: &SampleBenchArgs) -> anyhow::Result<ExitCode> {
+    let p = a.sample.params()?;
+    if a.repeat == 0 {
+        return Err(super::UsageError("--repeat must be at least 1".into()).into());
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let res = pool
+        .install(|| crate::experiment::sample::run_sample(&p, |_| {}))
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let factorization_s = pool.install(|| median_factorization(&p, a.repeat))?;
+    let t = &res.timings;
+    let out = serde_json::json!({
+        "nodes": res.nodes,
+        "unknowns": res.unknowns,
+        "alpha_c": res.alpha_c,
+        "phase": res.phase.as_str(),
+        "wall_s": res.wall_s,
+        "factorization_s": factorization_s,
+        "cost_in_factorisations": res.wall_s / factorization_s,
+        "counts": res.counts,
+        "split_s": {
+            "setup": t.setup_s,
+            "equilibria": t.equilibrium_s,
+            "stability": t.stability_s,
+            "observables": t.observables_s,
+        },
+        "split_in_factorisations": {
+            "setup": t.setup_s / factorization_s,
+            "equilibria": t.equilibrium_s / factorization_s,
+            "stability": t.stability_s / factorization_s,
+            "observables": t.observables_s / factorization_s,
+        },
+        "steps": res.steps.len(),
+    });
+    if a.json {
+        println!("{out}");
+    } else {
+        print_tree(&out, 0);
+        println!("(one core; factorization_s is the median of {} numeric factorisations of this mesh's Hessian, timed after the sample in the same process)", a.repeat);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Median time of a numeric factorisation of the sample's Hessian.
+fn median_factorization(p: &SampleParams, repeat: usize) -> anyhow::Result<f64> {
+    let mesh = sample_mesh(p)?;
+    let (ribbon, _) = calibrated_ribbon(p, mesh)?;
+    let mut q = ribbon.helicoid();
+    let mut ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq)?;
+    let report = minimize(&ribbon.model, &mut q, &newton_settings(&ribbon), &mut ws);
+    anyhow::ensure!(report.converged(), "untwisted equilibrium did not converge");
+    let model = &ribbon.model;
+    let mut g = vec![0.0; model.n_unknowns];
+    let mut h = vec![0.0; model.pattern().nnz()];
+    model.assemble(&q, false, &mut g, &mut h);
+    let mut chol = SparseCholesky::analyze(model.pattern(), faer::Par::Seq)?;
+    let mut times = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let t = Instant::now();
+        chol.factorize(&h)?;
+        times.push(t.elapsed().as_secs_f64());
+    }
+    Ok(median(&mut times))
+}
+
+/// Print a JSON object as indented `key  value` lines.
+fn print_tree(v: &serde_json::Value, depth: usize) {
+    let Some(obj) = v.as_object() else { return };
+    for (k, v) in obj {
+        if v.is_object() {
+            println!("{:indent$}{k}", "", indent = 2 * depth);
+            print_tree(v, depth + 1);
+        } else {
+            let shown = match v.as_f64() {
+                Some(x) if !v.is_u64() => super::sig(x, 4),
+                _ => v.to_string(),
+            };
+            println!("{:indent$}{k:<24}  {shown}", "", indent = 2 * depth);
+        }
+    }
 }

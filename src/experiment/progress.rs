@@ -37,7 +37,7 @@ pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RIBBONCK";
 /// Version of the checkpoint layout. Bump it whenever [`SampleProgress`] or
 /// anything inside it changes shape: older checkpoints are then refused
 /// (the job restarts from zero) instead of misread.
-pub const CHECKPOINT_FORMAT: u32 = 2;
+pub const CHECKPOINT_FORMAT: u32 = 3;
 
 /// Why a checkpoint cannot be resumed (the job then starts from zero).
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -95,6 +95,8 @@ pub struct SampleProgress {
     pub(crate) steps: Vec<StepRecord>,
     /// Stress points recorded so far.
     pub(crate) stress: Vec<StressPoint>,
+    /// The sample's work counts at the boundary, over all runs.
+    pub(crate) work: crate::work::WorkCounts,
 }
 
 /// Which loop the sample is in, with that loop's state at an iteration head.

@@ -48,6 +48,7 @@ use crate::solver::newton::{minimize, NewtonReport, NewtonSettings, NewtonWorksp
 use crate::solver::stability::{lowest_eigenpair, Eigenpair, LanczosSettings};
 use crate::solver::symmetry::Reflection;
 use crate::units;
+use crate::work::WorkCounts;
 
 /// Centreline stress at a requested confinement.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -112,6 +113,9 @@ pub struct SampleResult {
     pub onset_solves: usize,
     /// Linear solves inside Lanczos.
     pub eigen_solves: usize,
+    /// The expensive operations the sample did, setup included, over all
+    /// its runs (a resumed sample adds the runs before).
+    pub counts: WorkCounts,
     /// Whether every reported wrinkled state was checked stable.
     pub wrinkled_branch_stable: bool,
     /// Calibration on the mesh.
@@ -173,6 +177,10 @@ pub(crate) struct Stepper<'a> {
     stress: Vec<StressPoint>,
     mode: Option<Vec<f64>>,
     last_shift: f64,
+    /// This thread's counters when the stepper was made, and the work of
+    /// earlier runs of the sample (restored from a checkpoint).
+    work_start: WorkCounts,
+    work_before: WorkCounts,
 }
 
 impl<'a> Stepper<'a> {
@@ -181,6 +189,7 @@ impl<'a> Stepper<'a> {
     pub(crate) fn new(p: &'a SampleParams) -> Result<(Self, Calibration), SampleError> {
         p.validate()?;
         let start = Instant::now();
+        let work_start = WorkCounts::now();
         let mesh = sample_mesh(p)?;
         let (ribbon, calibration) = calibrated_ribbon(p, mesh)?;
         let ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq)
@@ -210,9 +219,16 @@ impl<'a> Stepper<'a> {
             stress: Vec::new(),
             mode: None,
             last_shift: 1e-8,
+            work_start,
+            work_before: WorkCounts::ZERO,
         };
         s.timings.setup_s = start.elapsed().as_secs_f64();
         Ok((s, calibration))
+    }
+
+    /// The work of the sample so far, over all its runs.
+    pub(crate) fn work(&self) -> WorkCounts {
+        self.work_before + (WorkCounts::now() - self.work_start)
     }
 
     pub(crate) fn theta(&self, alpha: f64) -> f64 {
@@ -371,6 +387,7 @@ impl<'a> Stepper<'a> {
             elapsed_s,
             steps: self.steps.clone(),
             stress: self.stress.clone(),
+            work: self.work(),
         }
     }
 
@@ -387,6 +404,8 @@ impl<'a> Stepper<'a> {
         self.timings.setup_s += setup_s;
         self.steps = pr.steps;
         self.stress = pr.stress;
+        // The setup just redone counts on top of the earlier runs' work.
+        self.work_before = pr.work;
         pr.stage
     }
 }
@@ -583,6 +602,7 @@ impl SampleResult {
             solves: r.solves,
             onset_solves: 0,
             eigen_solves: r.eigen_solves,
+            counts: r.work(),
             wrinkled_branch_stable: false,
             calibration,
             timings: r.timings,

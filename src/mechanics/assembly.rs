@@ -340,6 +340,7 @@ impl Model {
         grad: &mut [f64],
         hess: &mut [f64],
     ) -> EnergyParts {
+        crate::work::count(crate::work::Op::Assembly);
         let x = self.positions(q);
         grad.iter_mut().for_each(|g| *g = 0.0);
         hess.iter_mut().for_each(|h| *h = 0.0);

@@ -15,6 +15,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::mechanics::assembly::Pattern;
+use crate::work::{count, Op};
 
 /// Why a factorisation failed.
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
@@ -92,6 +93,7 @@ impl SparseCholesky {
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
         let mat = SparseColMatRef::new(sym, values);
         self.factored = None;
+        count(Op::Factorization);
         let result = self.symbolic.factorize_numeric_llt::<f64>(
             &mut self.l_values,
             mat,
@@ -121,6 +123,7 @@ impl SparseCholesky {
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
         let mat = SparseColMatRef::new(sym, values);
         self.factored = None;
+        count(Op::Factorization);
         let result = self.symbolic.factorize_numeric_ldlt::<f64>(
             &mut self.l_values,
             mat,
@@ -149,6 +152,7 @@ impl SparseCholesky {
     /// Solve `A x = rhs` in place with the last successful factorisation.
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         let n = rhs.len();
+        count(Op::Solve);
         let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
         let stack = MemStack::new(&mut self.solve_buf);
         match self.factored {

@@ -18,6 +18,7 @@ use faer::Par;
 use super::linear::{FactorError, SparseCholesky};
 use super::symmetry::Reflection;
 use crate::mechanics::assembly::{EnergyParts, Model, Pattern};
+use crate::work::{count, Op};
 
 /// Newton settings, built argmin-style: `NewtonSettings::default().gradient_tolerance(1e-10)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -399,6 +400,7 @@ pub fn minimize(
     ws: &mut NewtonWorkspace,
 ) -> NewtonReport {
     let mut tally = Tally::default();
+    count(Op::Equilibrium);
     let pattern = model.pattern();
     if let Some(sym) = &ws.symmetry {
         sym.symmetrize(q);
@@ -425,6 +427,7 @@ pub fn minimize(
             return tally.finish(Termination::MaxIterations, gnorm, energy);
         }
         tally.iterations += 1;
+        count(Op::NewtonIteration);
 
         // Factorise and solve: Cholesky; in the symmetric subspace, else
         // L D L^T of the exact Hessian; else the regularised Hessian.

@@ -126,6 +126,7 @@ pub fn lowest_eigenpair(
         chol.solve_in_place(&mut w);
         w.iter_mut().zip(&sqrt_m).for_each(|(a, b)| *a *= b);
         steps += 1;
+        crate::work::count(crate::work::Op::LanczosIteration);
         let a = dot(&w, &basis[j]);
         alphas.push(a);
         // Full reorthogonalisation (twice is enough).
