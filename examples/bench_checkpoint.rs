@@ -13,7 +13,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use ribbon::experiment::sample::{run_sample_from, SampleProgress, CHECKPOINT_EVERY_STEPS};
+use ribbon::experiment::{run_sample_from, SampleProgress, CHECKPOINT_EVERY_STEPS};
 use ribbon::queue::{self, EnqueueOptions, Provenance};
 use ribbon::store::{self, Checkpoint};
 use ribbon::sweep;

@@ -13,7 +13,7 @@
 use std::time::Instant;
 
 use ribbon::experiment::dynamic::{explicit_stable_step, StableStepSearch};
-use ribbon::experiment::sample::run_sample;
+use ribbon::experiment::run_sample;
 use ribbon::experiment::{Method, Observe, SampleParams};
 
 fn main() -> anyhow::Result<()> {

@@ -7,7 +7,7 @@
 //!
 //! `cargo run --release --example mode_dump -- H_OVER_W T NODES A1,A2,.. [springs|cst]`
 use ribbon::experiment::params::SampleParams;
-use ribbon::experiment::protocol::{calibrated_ribbon, newton_settings, sample_mesh};
+use ribbon::experiment::setup::{calibrated_ribbon, newton_settings, sample_mesh};
 use ribbon::solver::newton::{minimize, NewtonWorkspace};
 use ribbon::solver::stability::{lowest_eigenpair, LanczosSettings};
 use ribbon::units;
@@ -51,6 +51,7 @@ fn main() {
             ws.cholesky(),
             None,
             1e-8,
+            true,
             &LanczosSettings::default(),
         )
         .unwrap();

@@ -5,8 +5,8 @@
 mod common;
 
 use ribbon::experiment::dynamic::{explicit_stable_step, StableStepSearch};
-use ribbon::experiment::protocol::SampleError;
-use ribbon::experiment::sample::run_sample;
+use ribbon::experiment::run_sample;
+use ribbon::experiment::SampleError;
 use ribbon::experiment::{Method, Observe, SampleParams};
 use ribbon::solver::FailureClass;
 
@@ -23,7 +23,7 @@ fn short(method: Method) -> SampleParams {
     .with_method(method)
 }
 
-fn class_of(r: Result<ribbon::experiment::sample::SampleResult, SampleError>) -> FailureClass {
+fn class_of(r: Result<ribbon::experiment::SampleResult, SampleError>) -> FailureClass {
     let e = r.expect_err("the sample should fail");
     let class = e.class().expect("a method's failure has a class");
     // The stored failure reason (the error's message) starts with the class word.

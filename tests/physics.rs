@@ -1,7 +1,7 @@
 //! Physics checks on small meshes (seconds each): PHYSICS.md checks 1-4.
 
 use ribbon::experiment::calibration::{measure_bending, measure_stretch};
-use ribbon::experiment::protocol::run_twist;
+use ribbon::experiment::twist::run_twist;
 use ribbon::experiment::SampleParams;
 use ribbon::mechanics::StretchModel;
 use ribbon::mesh::MeshKind;

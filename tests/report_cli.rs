@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use ribbon::experiment::sample::run_sample;
+use ribbon::experiment::run_sample;
 use ribbon::queue::{self, EnqueueOptions, Provenance};
 use ribbon::report::load::load_samples_from;
 use ribbon::store::{self, ResultRow};

@@ -6,30 +6,35 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use ribbon::experiment::progress::{CheckpointError, CHECKPOINT_FORMAT, CHECKPOINT_MAGIC};
-use ribbon::experiment::sample::{
-    run_sample_from, SampleProgress, SampleResult, CHECKPOINT_EVERY_STEPS,
-};
 use ribbon::experiment::SampleParams;
+use ribbon::experiment::{run_sample_from, SampleProgress, SampleResult, CHECKPOINT_EVERY_STEPS};
 
-/// Goes through all the stages: 8 helicoid steps, the onset refinement,
-/// the branch switch and the wrinkled branch (29 steps in all).
+/// Goes through all the stages, with checkpoints in each: 9 helicoid
+/// steps (the stress confinements to 40, the first unstable), the onset
+/// refinement, the branch switch and the wrinkled branch (about 20 steps
+/// in all).
 fn params() -> SampleParams {
     SampleParams {
         nodes: 1000,
+        tension: 0.002,
         alpha_step: 4.0,
         alpha_max: 60.0,
-        stress_alphas: vec![20.0, 40.0],
+        stress_alphas: vec![
+            4.0, 8.0, 12.0, 16.0, 20.0, 24.0, 28.0, 32.0, 40.0, 44.0, 48.0, 52.0, 56.0,
+        ],
         ..Default::default()
     }
 }
 
-/// The result as JSON without what depends on the clock: `wall_s`,
-/// `timings` and every step's `wall_s`.
+/// The result as JSON without what depends on the clock (`wall_s`,
+/// `timings` and every step's `wall_s`) or on the runs it took (`counts`:
+/// a resumed run builds its mesh and calibration again, and counts it).
 fn physics(r: &SampleResult) -> serde_json::Value {
     let mut v = serde_json::to_value(r).unwrap();
     let obj = v.as_object_mut().unwrap();
     obj.remove("wall_s");
     obj.remove("timings");
+    obj.remove("counts");
     for s in obj["steps"].as_array_mut().unwrap() {
         s.as_object_mut().unwrap().remove("wall_s");
     }
@@ -99,6 +104,8 @@ fn a_stopped_sample_resumes_from_its_last_checkpoint_to_the_uninterrupted_result
     // Only the steps after the checkpoint are computed (and reported) again.
     assert_eq!(reported, (from..n).collect::<Vec<_>>());
     assert_eq!(physics(&resumed), physics(&reference));
+    // The counts add the runs: the same equilibria, and a second setup.
+    assert_eq!(resumed.counts.equilibria, reference.counts.equilibria + 1);
     // The restored steps are the very records of the stopped run, wall
     // times included (a recomputed step would have its own).
     for (a, w) in resumed.steps[..from].iter().zip(&stopped_walls) {
@@ -120,7 +127,7 @@ fn checkpoints_of_another_job_or_format_are_refused() {
     let mut first: Option<Vec<u8>> = None;
     let short = SampleParams {
         alpha_max: 24.0,
-        stress_alphas: vec![20.0],
+        stress_alphas: vec![4.0, 8.0, 12.0, 16.0, 20.0],
         ..params()
     };
     run_sample_from(

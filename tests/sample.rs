@@ -1,7 +1,7 @@
 //! One complete sample on a coarse mesh (seconds): onset bracket, branch
 //! switching onto a stable wrinkled branch, stress points.
 
-use ribbon::experiment::sample::run_sample;
+use ribbon::experiment::run_sample;
 use ribbon::experiment::SampleParams;
 
 #[test]

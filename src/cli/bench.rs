@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use clap::{Args, Subcommand};
 
-use crate::experiment::protocol::{calibrated_ribbon, newton_settings, sample_mesh};
+use crate::experiment::setup::{calibrated_ribbon, newton_settings, sample_mesh};
 use crate::experiment::SampleParams;
 use crate::solver::linear::SparseCholesky;
 use crate::solver::newton::{minimize, NewtonWorkspace};
@@ -174,7 +174,7 @@ fn sample(a: &SampleBenchArgs) -> anyhow::Result<ExitCode> {
     }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let res = pool
-        .install(|| crate::experiment::sample::run_sample(&p, |_| {}))
+        .install(|| crate::experiment::run_sample(&p, |_| {}))
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let factorization_s = pool.install(|| median_factorization(&p, a.repeat))?;
     let t = &res.timings;

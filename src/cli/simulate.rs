@@ -5,9 +5,9 @@ use std::io::Write;
 use clap::Args;
 
 use crate::experiment::params::{Method, Observe, SampleParams};
-use crate::experiment::protocol::StepRecord;
 use crate::experiment::resolution;
-use crate::experiment::sample::run_sample;
+use crate::experiment::run_sample;
+use crate::experiment::StepRecord;
 use crate::mechanics::StretchModel;
 use crate::mesh::MeshKind;
 

@@ -67,9 +67,11 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::error::SampleError;
 use super::params::{Method, Observe, SampleParams, DEFAULT_IMPLICIT_STEP, EXPLICIT_SAFETY};
-use super::protocol::{SampleError, StepRecord};
-use super::sample::{helicoid_schedule, SampleProgress, SampleResult, Stepper, StressPoint};
+use super::progress::SampleProgress;
+use super::result::{SampleResult, StepRecord, StressPoint};
+use super::stepper::{Stability, Stepper};
 use super::wrinkles::{self, Phase};
 use crate::mechanics::assembly::Dof;
 use crate::solver::dynamics::{
@@ -239,11 +241,13 @@ impl Run<'_, '_> {
             energy: model.energy(&self.state.q),
             max_residual: 0.0,
             timings: Timings::default(),
+            inertia: None,
         };
         self.since_record = (0, 0);
         self.max_speed = self.max_speed.max(self.state.max_speed());
         let q = self.state.q.clone();
-        self.r.record(alpha, &q, &report, None, "dynamic", t0)
+        self.r
+            .record(alpha, &q, &report, Stability::default(), "dynamic", t0)
     }
 }
 
@@ -321,7 +325,7 @@ pub fn run_dynamic(
     let t0 = Instant::now();
     let helicoid = r.ribbon.helicoid();
     let (q0, report) = r.solve(0.0, &helicoid)?;
-    let rec = r.record(0.0, &q0, &report, None, "dynamic", t0);
+    let rec = r.record(0.0, &q0, &report, Stability::default(), "dynamic", t0);
     on_step(&rec);
     let imperfection = imperfection_load(&r, p);
     let n = r.ribbon.model.n_unknowns;
@@ -349,7 +353,7 @@ pub fn run_dynamic(
     }
 
     // 2-3. Turn the rods, sample, watch the amplitude.
-    let schedule = helicoid_schedule(p);
+    let schedule = sampling_grid(p);
     let mut integration_s = 0.0;
     let monitor_step = p.alpha_step / MONITOR_PER_STEP;
     let mut alpha = 0.0;
@@ -661,6 +665,25 @@ pub(crate) fn explicit_stable_step_on(
         estimate,
         probes,
     })
+}
+
+/// The sampling grid: multiples of `alpha_step` below `alpha_max`, then
+/// `alpha_max`, with the stress confinements as exact stops.
+pub(crate) fn sampling_grid(p: &SampleParams) -> Vec<f64> {
+    let mut schedule: Vec<f64> = (0..)
+        .map(|k| k as f64 * p.alpha_step)
+        .take_while(|&a| a < p.alpha_max)
+        .collect();
+    schedule.push(p.alpha_max);
+    schedule.extend(
+        p.stress_alphas
+            .iter()
+            .copied()
+            .filter(|&a| a <= p.alpha_max),
+    );
+    schedule.sort_by(f64::total_cmp);
+    schedule.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    schedule
 }
 
 #[cfg(test)]

@@ -1,13 +1,84 @@
-//! One sample: the twist protocol, onset refinement, branch switching, observables.
+//! One sample: parameters, the mesh and calibrated model, the methods that
+//! take it through its onset (quasi-static equilibria, time integration,
+//! probes), observables and results.
+//!
+//! Modules and their arrows (each uses only those after it): this
+//! dispatcher; `quasistatic`, `dynamic`, `probe`, `twist` (the methods);
+//! `stepper` (equilibria, stability, records); `progress` (the resumable
+//! state), `result` (what a sample records), `setup` (mesh, calibration),
+//! `error`; and the leaves `params`, `resolution`, `calibration`,
+//! `observables`, `wrinkles`.
 
 pub mod calibration;
 pub mod dynamic;
+pub mod error;
 pub mod observables;
+mod onset;
 pub mod params;
 pub mod probe;
 pub mod progress;
-pub mod protocol;
+mod quasistatic;
 pub mod resolution;
-pub mod sample;
+pub mod result;
+pub mod setup;
+pub(crate) mod stepper;
+pub mod twist;
 pub mod wrinkles;
+
+use std::time::Instant;
+
+pub use error::SampleError;
 pub use params::{Method, Observe, SampleParams};
+pub use progress::SampleProgress;
+pub use result::{SampleResult, SampleTimings, StepRecord, StressPoint};
+pub use stepper::{CHECKPOINT_EVERY_S, CHECKPOINT_EVERY_STEPS};
+
+/// Run the whole sample, calling `on_step` after every equilibrium.
+pub fn run_sample(
+    p: &SampleParams,
+    on_step: impl FnMut(&StepRecord),
+) -> Result<SampleResult, SampleError> {
+    run_sample_from(p, None, on_step, |_| {})
+}
+
+/// Run the sample from `resume` (or from the start), calling `on_step`
+/// after every new equilibrium and `on_checkpoint` at step boundaries
+/// (quasi-static samples; see `quasistatic`, "Resume"). A resumed run
+/// reports only the steps after the progress's through `on_step`; its
+/// result has all of them.
+///
+/// `resume` must come from this job (check with [`SampleProgress::decode`]);
+/// one whose state vectors do not fit this sample's mesh is an error.
+pub fn run_sample_from(
+    p: &SampleParams,
+    resume: Option<SampleProgress>,
+    mut on_step: impl FnMut(&StepRecord),
+    mut on_checkpoint: impl FnMut(&SampleProgress),
+) -> Result<SampleResult, SampleError> {
+    if p.probe.is_some() {
+        return probe::run_probe(p, resume);
+    }
+    if !p.method.is_quasistatic() {
+        return dynamic::run_dynamic(p, resume, on_step);
+    }
+    let start = Instant::now();
+    let (mut r, calibration) = stepper::Stepper::new(p)?;
+    let unknowns = r.ribbon.model.n_unknowns;
+    let before_s = match &resume {
+        Some(pr) if !pr.vectors_fit(unknowns) => {
+            return Err(SampleError::Resume(format!(
+                "the checkpoint's state vectors do not fit this mesh ({unknowns} unknowns)"
+            )))
+        }
+        Some(pr) => pr.elapsed_s,
+        None => 0.0,
+    };
+    let mut cp = stepper::Checkpoints {
+        on_checkpoint: &mut on_checkpoint,
+        steps: resume.as_ref().map_or(0, |pr| pr.steps().len()),
+        at: Instant::now(),
+        before_s,
+        start,
+    };
+    quasistatic::run(&mut r, calibration, resume, &mut on_step, &mut cp)
+}

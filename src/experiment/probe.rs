@@ -16,9 +16,11 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::dynamic::{explicit_stable_step_on, StableStepSearch};
+use super::error::SampleError;
 use super::params::{Probe, SampleParams};
-use super::protocol::SampleError;
-use super::sample::{SampleProgress, SampleResult, Stepper};
+use super::progress::SampleProgress;
+use super::result::SampleResult;
+use super::stepper::Stepper;
 use super::wrinkles::Phase;
 
 /// Verlet steps per probed step size. A mode just above the limit grows

@@ -27,8 +27,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::params::SampleParams;
-use super::protocol::StepRecord;
-use super::sample::{SampleTimings, StressPoint};
+use super::result::{SampleTimings, StepRecord, StressPoint};
 use super::wrinkles::Phase;
 
 /// First bytes of every checkpoint.
@@ -99,7 +98,8 @@ pub struct SampleProgress {
     pub(crate) work: crate::work::WorkCounts,
 }
 
-/// Which loop the sample is in, with that loop's state at an iteration head.
+/// Which stage the quasi-static sample is in, with that stage's state at
+/// an iteration head (see `experiment::quasistatic`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub(crate) enum Stage {
     Helicoid(HelicoidLeg),
@@ -107,22 +107,35 @@ pub(crate) enum Stage {
     Wrinkled(WrinkledLeg),
 }
 
-/// An equilibrium on the helicoid branch with its lowest eigenvalue.
+/// An equilibrium on the helicoid branch.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub(crate) struct Bound {
     pub(crate) alpha: f64,
-    pub(crate) lambda: f64,
     pub(crate) q: Vec<f64>,
 }
 
-/// Twisting along the helicoid branch.
+/// The continuum's onset and mode (`lsa`), the scale and the start vector
+/// of the search.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct Prediction {
+    pub(crate) alpha_c: f64,
+    /// Wavenumber `k W` along the ribbon.
+    pub(crate) k: f64,
+    /// The mode across the width, at equally spaced `x` from `-1/2` to `1/2`.
+    pub(crate) profile: Vec<f64>,
+}
+
+/// Visiting the helicoid branch below the onset: the stress confinements,
+/// then probes above the predicted onset until one is unstable.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub(crate) struct HelicoidLeg {
-    /// Index into the schedule of the next confinement.
-    pub(crate) next: usize,
-    /// The last equilibrium (the helicoid at zero twist before the first).
-    pub(crate) q: Vec<f64>,
-    /// The last stable equilibrium.
+    /// The continuum onset, if it could be had.
+    pub(crate) predicted: Option<Prediction>,
+    /// The next probe.
+    pub(crate) probe: f64,
+    /// The last equilibrium visited (the start of the next).
+    pub(crate) last: Option<Bound>,
+    /// The highest stable equilibrium visited.
     pub(crate) lower: Option<Bound>,
 }
 
@@ -134,27 +147,53 @@ pub(crate) struct Pair {
     pub(crate) vector: Vec<f64>,
 }
 
-/// Illinois regula falsi on `lambda_min(alpha)`, safeguarded by bisection.
+/// An equilibrium of the onset refinement, with what its steps need: the
+/// branch tangent, the lowest eigenpair and its slope.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct Evaluated {
+    pub(crate) alpha: f64,
+    pub(crate) q: Vec<f64>,
+    /// `dq/dalpha` along the branch (the predictor of the next solve).
+    pub(crate) tangent: Vec<f64>,
+    /// The lowest eigenpair.
+    pub(crate) pair: Pair,
+    /// `d lambda_min / d alpha` along the branch (Hellmann–Feynman).
+    pub(crate) slope: f64,
+}
+
+impl Evaluated {
+    /// Newton's step on `lambda_min` towards the onset.
+    pub(crate) fn step(&self) -> f64 {
+        -self.pair.value / self.slope
+    }
+}
+
+/// Refining the onset inside a bracket: Newton steps on `lambda_min` from
+/// the latest end, safeguarded (`experiment::onset`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub(crate) struct OnsetLeg {
     /// Refinement iterations done.
     pub(crate) iteration: usize,
+    /// The highest confinement known stable (0 with no state: nothing stable
+    /// visited yet), with its state.
     pub(crate) a_lo: f64,
-    pub(crate) l_lo: f64,
-    pub(crate) q_lo: Vec<f64>,
-    pub(crate) a_hi: f64,
-    pub(crate) l_hi: f64,
-    /// Which end moved last (+1 lower, -1 upper, 0 none yet).
-    pub(crate) side: i32,
-    pub(crate) alpha_c: f64,
-    /// The previous iterate (NaN before the first).
-    pub(crate) last: f64,
-    pub(crate) pair: Option<Pair>,
-    pub(crate) q_c: Vec<f64>,
+    pub(crate) q_lo: Option<Vec<f64>>,
+    /// That stable end evaluated, once the refinement reached one.
+    pub(crate) lo: Option<Evaluated>,
+    /// The lowest unstable equilibrium evaluated.
+    pub(crate) hi: Evaluated,
+    /// The unstable one before it, `(alpha, lambda_min)`: with `hi`, the
+    /// secant when Newton's step from `hi` leaves the bracket.
+    pub(crate) previous_hi: Option<(f64, f64)>,
+    /// Whether the latest iterate was the stable end.
+    pub(crate) latest_stable: bool,
+    /// Distances between successive iterates (the stall safeguard).
+    pub(crate) moves: Vec<f64>,
+    /// The converged `alpha_c`, once a step is below the tolerance; the
+    /// other side of it is then checked.
+    pub(crate) alpha_c: Option<f64>,
     /// Solves before the refinement began.
     pub(crate) solves_before: usize,
-    /// Bracket widths after each update (the bisection safeguard reads them).
-    pub(crate) widths: Vec<f64>,
 }
 
 /// What the onset established, needed for the result.
@@ -191,6 +230,9 @@ pub(crate) struct WrinkledLeg {
     pub(crate) last_reading: Option<Reading>,
     /// The accepted state before the last, for the secant predictor.
     pub(crate) previous: Option<(f64, Vec<f64>)>,
+    /// `dq/dalpha` at the last accepted state, once the wavelength is read
+    /// (the predictor of the steps straight to the stress confinements).
+    pub(crate) tangent: Option<Vec<f64>>,
     /// The last accepted state.
     pub(crate) q_w: Vec<f64>,
 }
@@ -244,11 +286,18 @@ impl SampleProgress {
         let ok = |v: &Vec<f64>| v.len() == unknowns;
         let mode = self.mode.as_ref().is_none_or(ok);
         mode && match &self.stage {
-            Stage::Helicoid(h) => ok(&h.q) && h.lower.as_ref().is_none_or(|b| ok(&b.q)),
+            Stage::Helicoid(h) => [&h.last, &h.lower]
+                .iter()
+                .all(|b| b.as_ref().is_none_or(|b| ok(&b.q))),
             Stage::Onset(o) => {
-                ok(&o.q_lo) && ok(&o.q_c) && o.pair.as_ref().is_none_or(|p| ok(&p.vector))
+                let fits = |e: &Evaluated| ok(&e.q) && ok(&e.tangent) && ok(&e.pair.vector);
+                o.q_lo.as_ref().is_none_or(ok) && o.lo.as_ref().is_none_or(fits) && fits(&o.hi)
             }
-            Stage::Wrinkled(w) => ok(&w.q_w) && w.previous.as_ref().is_none_or(|(_, q)| ok(q)),
+            Stage::Wrinkled(w) => {
+                ok(&w.q_w)
+                    && w.previous.as_ref().is_none_or(|(_, q)| ok(q))
+                    && w.tangent.as_ref().is_none_or(ok)
+            }
         }
     }
 
@@ -303,11 +352,20 @@ impl SampleProgress {
     /// How many `f64`s the state vectors hold (to size the encoding buffer).
     fn vector_values(&self) -> usize {
         let stage = match &self.stage {
-            Stage::Helicoid(h) => h.q.len() + h.lower.as_ref().map_or(0, |b| b.q.len()),
+            Stage::Helicoid(h) => [&h.last, &h.lower]
+                .iter()
+                .map(|b| b.as_ref().map_or(0, |b| b.q.len()))
+                .sum(),
             Stage::Onset(o) => {
-                o.q_lo.len() + o.q_c.len() + o.pair.as_ref().map_or(0, |p| p.vector.len())
+                o.q_lo.as_ref().map_or(0, Vec::len)
+                    + 3 * o.hi.q.len()
+                    + o.lo.as_ref().map_or(0, |e| 3 * e.q.len())
             }
-            Stage::Wrinkled(w) => w.q_w.len() + w.previous.as_ref().map_or(0, |(_, q)| q.len()),
+            Stage::Wrinkled(w) => {
+                w.q_w.len()
+                    + w.previous.as_ref().map_or(0, |(_, q)| q.len())
+                    + w.tangent.as_ref().map_or(0, Vec::len)
+            }
         };
         stage + self.mode.as_ref().map_or(0, Vec::len)
     }

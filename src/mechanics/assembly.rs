@@ -376,12 +376,49 @@ impl Model {
         parts
     }
 
-    /// Gradient alone (allocates a throw-away Hessian; for tests and checks).
+    /// Gradient alone.
     pub fn gradient(&self, q: &[f64]) -> Vec<f64> {
         let mut g = vec![0.0; self.n_unknowns];
-        let mut h = vec![0.0; self.pattern.nnz()];
-        self.assemble(q, false, &mut g, &mut h);
+        self.gradient_into(q, &mut g);
         g
+    }
+
+    /// Energy and gradient (into `grad`) at `q`, without the Hessian: the
+    /// element kernels' gradient-only forms, a small fraction of a full
+    /// assembly (tangents along the branch, explicit time steps, checks).
+    pub fn gradient_into(&self, q: &[f64], grad: &mut [f64]) -> EnergyParts {
+        crate::work::count(crate::work::Op::GradientAssembly);
+        let x = self.positions(q);
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        for &(i, f) in &self.loads {
+            grad[i] -= f;
+        }
+        let mut parts = EnergyParts {
+            load: self.load_potential(q),
+            ..Default::default()
+        };
+        parts.stretch += gradient_kind(&self.springs, &self.spring_scatter, grad, |e| {
+            spring::gradient(&x[e.nodes[0]], &x[e.nodes[1]], e.rest, e.k)
+        });
+        parts.stretch += gradient_kind(&self.triangles, &self.triangle_scatter, grad, |e| {
+            cst::gradient(
+                [&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]]],
+                &e.rest,
+                &self.material,
+            )
+        });
+        parts.bend += gradient_kind(&self.hinges, &self.hinge_scatter, grad, |e| {
+            hinge::gradient(
+                [
+                    &x[e.nodes[0]],
+                    &x[e.nodes[1]],
+                    &x[e.nodes[2]],
+                    &x[e.nodes[3]],
+                ],
+                e.k,
+            )
+        });
+        parts
     }
 }
 
@@ -406,6 +443,30 @@ fn assemble_kind<E: Sync, const N: usize>(
         for (local, s) in buffer.iter().zip(sc) {
             energy += local.energy;
             scatter_one::<N>(&local.gradient, &local.hessian, s, grad, hess);
+        }
+    }
+    energy
+}
+
+/// [`assemble_kind`] for the gradient alone.
+fn gradient_kind<E: Sync, const N: usize>(
+    elements: &[E],
+    scatter: &[Scatter],
+    grad: &mut [f64],
+    kernel: impl Fn(&E) -> (f64, SVector<f64, N>) + Sync,
+) -> f64 {
+    let mut energy = 0.0;
+    let mut buffer: Vec<(f64, SVector<f64, N>)> = Vec::with_capacity(CHUNK);
+    for (chunk, sc) in elements.chunks(CHUNK).zip(scatter.chunks(CHUNK)) {
+        buffer.clear();
+        chunk.par_iter().map(&kernel).collect_into_vec(&mut buffer);
+        for ((e, g), s) in buffer.iter().zip(sc) {
+            energy += e;
+            for (l, &(i, w)) in s.dofs.iter().enumerate() {
+                if i != NONE {
+                    grad[i as usize] += w * g[l];
+                }
+            }
         }
     }
     energy

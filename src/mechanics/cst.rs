@@ -89,6 +89,28 @@ pub fn energy(x: [&Vector3<f64>; 3], rest: &TriangleRest, mat: &PlaneStress) -> 
     rest.area * (0.5 * mat.lambda * tr * tr + mat.mu * g.component_mul(&g).sum())
 }
 
+/// Energy and gradient with respect to `[x0, x1, x2]` (no Hessian):
+/// `d/dx_{n,i} = A sum_a b[n][a] P_ia`, `P = F S` the first Piola–Kirchhoff stress.
+pub fn gradient(
+    x: [&Vector3<f64>; 3],
+    rest: &TriangleRest,
+    mat: &PlaneStress,
+) -> (f64, SVector<f64, 9>) {
+    let f = rest.deformation_gradient(x);
+    let g = green_strain(&f);
+    let s = mat.stress(&g);
+    let tr = g.trace();
+    let energy = rest.area * (0.5 * mat.lambda * tr * tr + mat.mu * g.component_mul(&g).sum());
+    let p = f * s;
+    let mut gradient = SVector::<f64, 9>::zeros();
+    for n in 0..3 {
+        for i in 0..3 {
+            gradient[3 * n + i] = rest.area * (rest.b[n][0] * p[(i, 0)] + rest.b[n][1] * p[(i, 1)]);
+        }
+    }
+    (energy, gradient)
+}
+
 /// Energy, gradient and Hessian with respect to `[x0, x1, x2]`.
 pub fn derivatives(
     x: [&Vector3<f64>; 3],
@@ -186,6 +208,32 @@ mod tests {
                 1e-6,
             );
             assert!(eg < 1e-6 && eh < 1e-6, "gradient {eg:e}, hessian {eh:e}");
+        }
+    }
+
+    #[test]
+    fn gradient_only_form_matches_finite_differences_and_the_full_kernel() {
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        let mat = PlaneStress::new(1.0, 1.0 / 3.0);
+        for _ in 0..50 {
+            let rest = TriangleRest::new([
+                [0.0, 0.0],
+                [rng.random_range(0.5..1.5), rng.random_range(-0.2..0.2)],
+                [rng.random_range(-0.3..0.6), rng.random_range(0.5..1.5)],
+            ]);
+            let x = SVector::<f64, 9>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let e = |x: &SVector<f64, 9>| {
+                let n = nodes(x);
+                energy([&n[0], &n[1], &n[2]], &rest, &mat)
+            };
+            let g = |x: &SVector<f64, 9>| {
+                let n = nodes(x);
+                gradient([&n[0], &n[1], &n[2]], &rest, &mat).1
+            };
+            assert!(fd::gradient_error(&x, e, g, 1e-6) < 1e-6);
+            let n = nodes(&x);
+            let full = derivatives([&n[0], &n[1], &n[2]], &rest, &mat);
+            assert!((full.gradient - g(&x)).abs().max() <= 1e-13 * full.gradient.abs().max());
         }
     }
 

@@ -41,6 +41,37 @@ pub fn energy(x: [&Vector3<f64>; 4], k: f64) -> f64 {
     k * t * t
 }
 
+/// Angle and its gradient with respect to `[a, b, c, d]` (the first half
+/// of [`angle_derivatives`]).
+pub fn angle_gradient(x: [&Vector3<f64>; 4]) -> (f64, SVector<f64, 12>) {
+    let (a, b, c, d) = (x[0], x[1], x[2], x[3]);
+    let e = b - a;
+    let u = c - a;
+    let v = d - a;
+    let e2 = e.norm_squared();
+    let el = e2.sqrt();
+    let n1 = e.cross(&u);
+    let n2 = v.cross(&e);
+    let theta = (n1.cross(&n2).dot(&(e / el))).atan2(n1.dot(&n2));
+    let gc = -n1 * (el / n1.norm_squared());
+    let gd = -n2 * (el / n2.norm_squared());
+    let tc = u.dot(&e) / e2;
+    let td = v.dot(&e) / e2;
+    let mut grad = SVector::<f64, 12>::zeros();
+    grad.fixed_rows_mut::<3>(0)
+        .copy_from(&(-gc * (1.0 - tc) - gd * (1.0 - td)));
+    grad.fixed_rows_mut::<3>(3).copy_from(&(-gc * tc - gd * td));
+    grad.fixed_rows_mut::<3>(6).copy_from(&gc);
+    grad.fixed_rows_mut::<3>(9).copy_from(&gd);
+    (theta, grad)
+}
+
+/// Energy and gradient of `k theta^2` (no Hessian).
+pub fn gradient(x: [&Vector3<f64>; 4], k: f64) -> (f64, SVector<f64, 12>) {
+    let (theta, g) = angle_gradient(x);
+    (k * theta * theta, g * (2.0 * k * theta))
+}
+
 /// Angle, its gradient and its Hessian with respect to `[a, b, c, d]`.
 pub fn angle_derivatives(x: [&Vector3<f64>; 4]) -> (f64, SVector<f64, 12>, SMatrix<f64, 12, 12>) {
     let (a, b, c, d) = (x[0], x[1], x[2], x[3]);
@@ -230,6 +261,29 @@ mod tests {
                 1e-6,
             );
             assert!(eg < 1e-6 && eh < 1e-5, "gradient {eg:e}, hessian {eh:e}");
+        }
+    }
+
+    #[test]
+    fn gradient_only_form_matches_finite_differences_and_the_full_kernel() {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        for _ in 0..50 {
+            let x = random_hinge(&mut rng);
+            let k = rng.random_range(0.1..3.0);
+            let e = |x: &SVector<f64, 12>| {
+                let n = nodes(x);
+                energy([&n[0], &n[1], &n[2], &n[3]], k)
+            };
+            let g = |x: &SVector<f64, 12>| {
+                let n = nodes(x);
+                gradient([&n[0], &n[1], &n[2], &n[3]], k).1
+            };
+            assert!(fd::gradient_error(&x, e, g, 1e-6) < 1e-6);
+            let n = nodes(&x);
+            let full = derivatives([&n[0], &n[1], &n[2], &n[3]], k, false);
+            let (energy_only, grad_only) = gradient([&n[0], &n[1], &n[2], &n[3]], k);
+            assert!((full.gradient - grad_only).abs().max() <= 1e-13 * full.gradient.abs().max());
+            assert!((full.energy - energy_only).abs() <= 1e-14 * full.energy.abs());
         }
     }
 

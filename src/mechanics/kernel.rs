@@ -45,6 +45,24 @@ pub mod fd {
     //! Central finite-difference checks shared by the kernel tests.
     use nalgebra::{SMatrix, SVector};
 
+    /// Largest error of an analytic gradient (a gradient-only kernel)
+    /// against central differences of the energy, relative to its largest entry.
+    pub fn gradient_error<const N: usize>(
+        x: &SVector<f64, N>,
+        energy: impl Fn(&SVector<f64, N>) -> f64,
+        gradient: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
+        step: f64,
+    ) -> f64 {
+        let g = gradient(x);
+        let g_fd = SVector::<f64, N>::from_fn(|i, _| {
+            let (mut xp, mut xm) = (*x, *x);
+            xp[i] += step;
+            xm[i] -= step;
+            (energy(&xp) - energy(&xm)) / (2.0 * step)
+        });
+        (g - g_fd).abs().max() / g.abs().max().max(1e-300)
+    }
+
     /// Largest error of an analytic gradient and Hessian against central
     /// differences of the energy and of the gradient, relative to the
     /// largest entry of each.

@@ -23,6 +23,20 @@ pub fn energy(x0: &Vector3<f64>, x1: &Vector3<f64>, rest: f64, k: f64) -> f64 {
     0.5 * k * s * s
 }
 
+/// Energy and gradient with respect to `[x0, x1]` (no Hessian: the
+/// gradient-only assembly of tangents and checks).
+#[inline]
+pub fn gradient(x0: &Vector3<f64>, x1: &Vector3<f64>, rest: f64, k: f64) -> (f64, SVector<f64, 6>) {
+    let d = x1 - x0;
+    let len = d.norm();
+    let stretch = len - rest;
+    let g = d * (k * stretch / len);
+    let mut gradient = SVector::<f64, 6>::zeros();
+    gradient.fixed_rows_mut::<3>(0).copy_from(&(-g));
+    gradient.fixed_rows_mut::<3>(3).copy_from(&g);
+    (0.5 * k * stretch * stretch, gradient)
+}
+
 /// Energy, gradient and Hessian with respect to `[x0, x1]`.
 ///
 /// With `project`, the transverse term is clamped at zero for compressed
@@ -97,6 +111,28 @@ mod tests {
                 1e-6,
             );
             assert!(eg < 1e-6 && eh < 1e-6, "gradient {eg:e}, hessian {eh:e}");
+        }
+    }
+
+    #[test]
+    fn gradient_only_form_matches_finite_differences_and_the_full_kernel() {
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        for _ in 0..50 {
+            let x = SVector::<f64, 6>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let rest = rng.random_range(0.2..1.5);
+            let k = rng.random_range(0.5..2.0);
+            let e = |x: &SVector<f64, 6>| {
+                let (a, b) = split(x);
+                energy(&a, &b, rest, k)
+            };
+            let g = |x: &SVector<f64, 6>| {
+                let (a, b) = split(x);
+                gradient(&a, &b, rest, k).1
+            };
+            assert!(fd::gradient_error(&x, e, g, 1e-6) < 1e-6);
+            let (a, b) = split(&x);
+            let full = derivatives(&a, &b, rest, k, false);
+            assert!((full.gradient - g(&x)).abs().max() <= 1e-13 * full.gradient.abs().max());
         }
     }
 

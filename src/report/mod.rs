@@ -43,7 +43,7 @@ pub use synthetic::{synthetic_campaign, SyntheticLaws};
 /// simulation's type, as the store holds it (`sigma0_over_t` is
 /// `sigma_yy(0) / T`, stress in units of `E h` divided by `T`; `buckled`
 /// says whether the ribbon had wrinkled there).
-pub use crate::experiment::sample::StressPoint;
+pub use crate::experiment::StressPoint;
 
 /// What the report needs of one sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

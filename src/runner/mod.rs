@@ -56,8 +56,8 @@
 //! unreadable) is dropped with a note on stderr, and the job starts from
 //! zero ([`queue::discard_checkpoint`] deletes its steps too).
 //!
-//! [`CHECKPOINT_EVERY_STEPS`]: crate::experiment::sample::CHECKPOINT_EVERY_STEPS
-//! [`CHECKPOINT_EVERY_S`]: crate::experiment::sample::CHECKPOINT_EVERY_S
+//! [`CHECKPOINT_EVERY_STEPS`]: crate::experiment::CHECKPOINT_EVERY_STEPS
+//! [`CHECKPOINT_EVERY_S`]: crate::experiment::CHECKPOINT_EVERY_S
 //!
 //! # Stopping
 //!
@@ -85,9 +85,9 @@ use rusqlite::Connection;
 use progress::Progress;
 pub use progress::ProgressMode;
 
-use crate::experiment::protocol::{SampleError, StepRecord};
-use crate::experiment::sample::{run_sample_from, SampleProgress, SampleResult};
 use crate::experiment::SampleParams;
+use crate::experiment::{run_sample_from, SampleProgress, SampleResult};
+use crate::experiment::{SampleError, StepRecord};
 use crate::queue::{self, Lease, Provenance, QueueError};
 use crate::store::{Checkpoint, ProfileRow, ResultRow, StepRow, StressPoint};
 

@@ -9,7 +9,8 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, LdltRef, LltRef, SymbolicCholesky,
+    factorize_symbolic_cholesky, simplicial::SimplicialLdltRef, supernodal::SupernodalLdltRef,
+    LdltRef, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
@@ -149,6 +150,35 @@ impl SparseCholesky {
         self.factored
     }
 
+    /// Negative eigenvalues of the factorised matrix (Sylvester's law of
+    /// inertia: the negative pivots of `D` in `L D L^T`; none for `L L^T`),
+    /// or `None` without a successful factorisation. The stability test of
+    /// an equilibrium from the factorisation its Newton step needed anyway.
+    pub fn negative_pivots(&self) -> Option<usize> {
+        match self.factored? {
+            Factor::Llt => Some(0),
+            Factor::Ldlt => Some(match self.symbolic.raw() {
+                SymbolicCholeskyRaw::Supernodal(sym) => {
+                    let f = SupernodalLdltRef::new(sym, &self.l_values);
+                    (0..sym.n_supernodes())
+                        .map(|k| {
+                            let block = f.supernode(k).val();
+                            (0..block.ncols()).filter(|&j| block[(j, j)] < 0.0).count()
+                        })
+                        .sum()
+                }
+                SymbolicCholeskyRaw::Simplicial(sym) => {
+                    let f = SimplicialLdltRef::new(sym, &self.l_values);
+                    // Each column of the simplicial factor starts with its diagonal.
+                    sym.col_ptr()[..sym.ncols()]
+                        .iter()
+                        .filter(|&&start| f.values()[start] < 0.0)
+                        .count()
+                }
+            }),
+        }
+    }
+
     /// Solve `A x = rhs` in place with the last successful factorisation.
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         let n = rhs.len();
@@ -235,6 +265,89 @@ mod tests {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(err < 1e-9, "residual {err}");
+    }
+
+    /// 2D Laplacian on a `k x k` grid (5-point stencil) plus `shift`: large
+    /// enough for a supernodal factorisation. Eigenvalues
+    /// `4 - 2 cos(i pi/(k+1)) - 2 cos(j pi/(k+1)) + shift`.
+    fn laplacian_2d(k: usize, shift: f64) -> (Pattern, Vec<f64>) {
+        let mut col_ptr = vec![0];
+        let (mut row_idx, mut diag, mut values) = (vec![], vec![], vec![]);
+        for c in 0..k * k {
+            diag.push(row_idx.len());
+            row_idx.push(c);
+            values.push(4.0 + shift);
+            if (c + 1) % k != 0 {
+                row_idx.push(c + 1);
+                values.push(-1.0);
+            }
+            if c + k < k * k {
+                row_idx.push(c + k);
+                values.push(-1.0);
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let pattern = Pattern {
+            col_ptr,
+            row_idx,
+            diag,
+        };
+        (pattern, values)
+    }
+
+    /// Eigenvalues of [`laplacian_2d`] below zero.
+    fn negative_eigenvalues_2d(k: usize, shift: f64) -> usize {
+        let h = std::f64::consts::PI / (k + 1) as f64;
+        let mut n = 0;
+        for i in 1..=k {
+            for j in 1..=k {
+                let l = 4.0 - 2.0 * (i as f64 * h).cos() - 2.0 * (j as f64 * h).cos() + shift;
+                n += usize::from(l < 0.0);
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn ldlt_pivots_count_the_negative_eigenvalues() {
+        // 2D grids of 150^2 (a supernodal factor) and 40^2 (simplicial), and 1D
+        // (simplicial), positive definite and indefinite.
+        for (k, shift) in [(150, -0.05), (150, 0.0), (150, -0.2), (40, -0.6)] {
+            let (pattern, values) = laplacian_2d(k, shift);
+            let mut chol = SparseCholesky::analyze(&pattern, Par::Seq).unwrap();
+            chol.factorize_indefinite(&values).unwrap();
+            let expected = negative_eigenvalues_2d(k, shift);
+            assert_eq!(
+                chol.negative_pivots(),
+                Some(expected),
+                "k {k}, shift {shift}"
+            );
+        }
+        let supernodal = {
+            let (pattern, _) = laplacian_2d(150, 0.0);
+            let chol = SparseCholesky::analyze(&pattern, Par::Seq).unwrap();
+            matches!(chol.symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_))
+        };
+        assert!(supernodal, "the 2D case exercises the supernodal factor");
+        for shift in [-0.5, -0.01, 0.3] {
+            let (pattern, values) = laplacian(50, shift);
+            let mut chol = SparseCholesky::analyze(&pattern, Par::Seq).unwrap();
+            chol.factorize_indefinite(&values).unwrap();
+            let h = std::f64::consts::PI / 51.0;
+            let expected = (1..=50)
+                .filter(|&i| 2.0 - 2.0 * (i as f64 * h).cos() + shift < 0.0)
+                .count();
+            assert!(matches!(
+                chol.symbolic.raw(),
+                SymbolicCholeskyRaw::Simplicial(_)
+            ));
+            assert_eq!(chol.negative_pivots(), Some(expected), "1D shift {shift}");
+        }
+        let (pattern, values) = laplacian(50, 0.1);
+        let mut chol = SparseCholesky::analyze(&pattern, Par::Seq).unwrap();
+        assert_eq!(chol.negative_pivots(), None);
+        chol.factorize(&values).unwrap();
+        assert_eq!(chol.negative_pivots(), Some(0));
     }
 
     #[test]

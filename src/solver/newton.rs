@@ -118,6 +118,13 @@ pub struct NewtonReport {
     pub max_residual: f64,
     /// Time split.
     pub timings: Timings,
+    /// Negative eigenvalues of the Hessian at the last iterate, from its
+    /// unregularised factorisation (0 after a Cholesky; the pivots of
+    /// `L D L^T` in the symmetric subspace), which the workspace then
+    /// still holds (`NewtonWorkspace::cholesky`): the stability of the
+    /// equilibrium, and a factor for tangent solves, at no extra cost.
+    /// `None` when the last iteration was regularised or none was taken.
+    pub inertia: Option<usize>,
 }
 
 impl NewtonReport {
@@ -290,6 +297,7 @@ struct Tally {
     indefinite: usize,
     max_residual: f64,
     timings: Timings,
+    inertia: Option<usize>,
 }
 
 impl Tally {
@@ -308,6 +316,7 @@ impl Tally {
             energy,
             max_residual: self.max_residual,
             timings: self.timings,
+            inertia: self.inertia,
         }
     }
 }
@@ -429,34 +438,35 @@ pub fn minimize(
         tally.iterations += 1;
         count(Op::NewtonIteration);
 
-        // Factorise and solve: Cholesky; in the symmetric subspace, else
-        // L D L^T of the exact Hessian; else the regularised Hessian.
+        // Factorise and solve: the exact Hessian (Cholesky; in the symmetric
+        // subspace L D L^T, which also takes an indefinite one), else the
+        // regularised Hessian.
         let t = Instant::now();
-        let mut ok = ws.chol.factorize(&ws.hess).is_ok();
+        let mut ok = if ws.symmetry.is_some() {
+            ws.chol.factorize_indefinite(&ws.hess).is_ok()
+        } else {
+            ws.chol.factorize(&ws.hess).is_ok()
+        };
         tally.timings.factorization += t.elapsed().as_secs_f64();
         let mut rel = f64::INFINITY;
         let mut have_step = false;
+        tally.inertia = None;
         if ok {
             let t = Instant::now();
             rel = newton_step(pattern, settings, ws);
+            if let Some(sym) = &ws.symmetry {
+                sym.symmetrize(&mut ws.step);
+            }
             tally.timings.solve += t.elapsed().as_secs_f64();
-            have_step = true;
-        } else if ws.symmetry.is_some() {
-            let t = Instant::now();
-            let factored = ws.chol.factorize_indefinite(&ws.hess).is_ok();
-            tally.timings.factorization += t.elapsed().as_secs_f64();
-            if factored {
-                let t = Instant::now();
-                rel = newton_step(pattern, settings, ws);
-                if let Some(sym) = &ws.symmetry {
-                    sym.symmetrize(&mut ws.step);
-                }
-                tally.timings.solve += t.elapsed().as_secs_f64();
-                if rel <= 1e3 * settings.residual_tolerance && dot(&ws.grad, &ws.step) < 0.0 {
-                    have_step = true;
-                    ok = true;
-                    tally.indefinite += 1;
-                }
+            let negative = ws.chol.negative_pivots().unwrap_or(0);
+            // An indefinite step is taken only where it is accurate and
+            // goes downhill inside the subspace.
+            have_step = negative == 0
+                || (rel <= 1e3 * settings.residual_tolerance && dot(&ws.grad, &ws.step) < 0.0);
+            ok = have_step;
+            if have_step {
+                tally.inertia = Some(negative);
+                tally.indefinite += usize::from(negative > 0);
             }
         }
         if !have_step {

@@ -19,6 +19,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::linear::SparseCholesky;
 use crate::mechanics::assembly::Model;
+use crate::work::{count, Op};
 
 /// Lanczos settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,17 +63,25 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// Relative change of the top Ritz value between two Lanczos steps below
+/// which it counts as converged (the eigenvalue, to about this, whatever
+/// its vector's residual).
+const VALUE_SETTLED: f64 = 1e-10;
+
 /// Factorise `hess + s M`, growing `s` until it succeeds; returns `s`.
+/// With `try_unshifted`, `s = 0` is tried first (the stability test);
+/// without, the caller knows `hess` is indefinite and starts at `first_shift`.
 pub fn factorize_shifted(
     model: &Model,
     hess: &[f64],
     mass: &[f64],
     chol: &mut SparseCholesky,
     first_shift: f64,
+    try_unshifted: bool,
 ) -> Option<f64> {
     let pattern = model.pattern();
     let mut shifted = hess.to_vec();
-    if chol.factorize(&shifted).is_ok() {
+    if try_unshifted && chol.factorize(&shifted).is_ok() {
         return Some(0.0);
     }
     let mut s = first_shift.max(1e-300);
@@ -90,7 +99,10 @@ pub fn factorize_shifted(
 
 /// Lowest eigenpair of `H v = lambda M v` for the Hessian values `hess`.
 /// `guess` (e.g. the previous critical mode) seeds the start vector;
-/// `shift_guess` is the first shift tried if `H` is not positive definite.
+/// `shift_guess` is the first shift tried if `H` is not positive definite
+/// (or, without `try_unshifted`, the first tried at all: see
+/// [`factorize_shifted`]).
+#[allow(clippy::too_many_arguments)]
 pub fn lowest_eigenpair(
     model: &Model,
     hess: &[f64],
@@ -98,10 +110,23 @@ pub fn lowest_eigenpair(
     chol: &mut SparseCholesky,
     guess: Option<&[f64]>,
     shift_guess: f64,
+    try_unshifted: bool,
     settings: &LanczosSettings,
 ) -> Option<Eigenpair> {
-    let n = model.n_unknowns;
-    let shift = factorize_shifted(model, hess, mass, chol, shift_guess)?;
+    let shift = factorize_shifted(model, hess, mass, chol, shift_guess, try_unshifted)?;
+    lanczos(mass, chol, shift, guess, settings)
+}
+
+/// [`lowest_eigenpair`] with `chol` already holding a positive definite
+/// factor of `H + shift M` (`shift = 0`: a stable state's own Hessian).
+pub fn lanczos(
+    mass: &[f64],
+    chol: &mut SparseCholesky,
+    shift: f64,
+    guess: Option<&[f64]>,
+    settings: &LanczosSettings,
+) -> Option<Eigenpair> {
+    let n = mass.len();
     let sqrt_m: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
     let mut q: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -118,7 +143,7 @@ pub fn lowest_eigenpair(
     q.iter_mut().for_each(|x| *x /= norm);
     let mut basis: Vec<Vec<f64>> = vec![q];
     let (mut alphas, mut betas) = (Vec::new(), Vec::new());
-    let mut best: Option<(f64, f64, Vec<f64>)> = None;
+    let mut best: Option<Ritz> = None;
     let mut steps = 0;
     for j in 0..settings.max_steps.min(n) {
         // w = M^{1/2} (H + sM)^{-1} M^{1/2} q_j
@@ -126,7 +151,7 @@ pub fn lowest_eigenpair(
         chol.solve_in_place(&mut w);
         w.iter_mut().zip(&sqrt_m).for_each(|(a, b)| *a *= b);
         steps += 1;
-        crate::work::count(crate::work::Op::LanczosIteration);
+        count(Op::LanczosIteration);
         let a = dot(&w, &basis[j]);
         alphas.push(a);
         // Full reorthogonalisation (twice is enough).
@@ -137,51 +162,41 @@ pub fn lowest_eigenpair(
             }
         }
         let beta = dot(&w, &w).sqrt();
-        // Ritz values of the tridiagonal matrix so far.
-        let m = alphas.len();
-        let mut t = DMatrix::<f64>::zeros(m, m);
-        for i in 0..m {
-            t[(i, i)] = alphas[i];
-            if i + 1 < m {
-                t[(i, i + 1)] = betas[i];
-                t[(i + 1, i)] = betas[i];
-            }
-        }
-        let eig = SymmetricEigen::new(t);
-        let mut order: Vec<usize> = (0..m).collect();
-        order.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
-        let top = order[0];
-        let theta = eig.eigenvalues[top];
-        let second = if m > 1 {
-            eig.eigenvalues[order[1]]
-        } else {
-            0.0
-        };
-        let residual =
-            (beta * eig.eigenvectors[(m - 1, top)]).abs() / theta.abs().max(f64::MIN_POSITIVE);
-        let y: Vec<f64> = eig.eigenvectors.column(top).iter().copied().collect();
-        best = Some((theta, second, y));
-        if residual < settings.tolerance || beta <= 1e-14 * theta.abs() {
+        let ritz = Ritz::of(&alphas, &betas, beta);
+        // Converged: a small residual, or (the lowest eigenvalue in a
+        // cluster of nearly equal ones, whose vectors converge slowly while
+        // the value does not) a value that no longer moves.
+        let settled = best
+            .as_ref()
+            .is_some_and(|b| (ritz.top - b.top).abs() <= VALUE_SETTLED * ritz.top.abs());
+        let done = ritz.residual < settings.tolerance || beta <= 1e-14 * ritz.top.abs() || settled;
+        best = Some(ritz);
+        if done {
             break;
         }
         betas.push(beta);
         w.iter_mut().for_each(|x| *x /= beta);
         basis.push(w);
     }
-    let (theta, second, y) = best?;
-    let mut u = vec![0.0; n];
-    for (b, c) in basis.iter().zip(&y) {
-        u.iter_mut().zip(b).for_each(|(x, v)| *x += c * v);
-    }
-    // v = M^{-1/2} u, M-normalised.
-    let mut v: Vec<f64> = u.iter().zip(&sqrt_m).map(|(a, b)| a / b).collect();
-    let mn = v
-        .iter()
-        .zip(mass)
-        .map(|(a, m)| a * a * m)
-        .sum::<f64>()
-        .sqrt();
-    v.iter_mut().for_each(|x| *x /= mn);
+    let ritz = best?;
+    // v = M^{-1/2} (basis y), M-normalised.
+    let lift = |y: &[f64]| -> Vec<f64> {
+        let mut u = vec![0.0; n];
+        for (b, c) in basis.iter().zip(y) {
+            u.iter_mut().zip(b).for_each(|(x, v)| *x += c * v);
+        }
+        let mut v: Vec<f64> = u.iter().zip(&sqrt_m).map(|(a, b)| a / b).collect();
+        let mn = v
+            .iter()
+            .zip(mass)
+            .map(|(a, m)| a * a * m)
+            .sum::<f64>()
+            .sqrt();
+        v.iter_mut().for_each(|x| *x /= mn);
+        v
+    };
+    let v = lift(&ritz.vector);
+    let (theta, second) = (ritz.top, ritz.second);
     let to_lambda = |t: f64| {
         if t.abs() > 0.0 {
             1.0 / t - shift
@@ -197,6 +212,48 @@ pub fn lowest_eigenpair(
         steps,
         positive_definite: shift == 0.0,
     })
+}
+
+/// The largest Ritz pair of a Lanczos tridiagonal matrix (diagonal
+/// `alphas`, off-diagonal `betas`) whose next off-diagonal would be `beta`.
+struct Ritz {
+    /// Largest Ritz value.
+    top: f64,
+    /// Second largest (0 with one step).
+    second: f64,
+    /// Relative residual `|beta y_m| / |top|` of the top pair.
+    residual: f64,
+    /// Its eigenvector in the Lanczos basis.
+    vector: Vec<f64>,
+}
+
+impl Ritz {
+    fn of(alphas: &[f64], betas: &[f64], beta: f64) -> Ritz {
+        let m = alphas.len();
+        let mut t = DMatrix::<f64>::zeros(m, m);
+        for i in 0..m {
+            t[(i, i)] = alphas[i];
+            if i + 1 < m {
+                t[(i, i + 1)] = betas[i];
+                t[(i + 1, i)] = betas[i];
+            }
+        }
+        let eig = SymmetricEigen::new(t);
+        let mut order: Vec<usize> = (0..m).collect();
+        order.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
+        let top = eig.eigenvalues[order[0]];
+        Ritz {
+            top,
+            second: if m > 1 {
+                eig.eigenvalues[order[1]]
+            } else {
+                0.0
+            },
+            residual: (beta * eig.eigenvectors[(m - 1, order[0])]).abs()
+                / top.abs().max(f64::MIN_POSITIVE),
+            vector: eig.eigenvectors.column(order[0]).iter().copied().collect(),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -255,6 +312,7 @@ mod tests {
             &mut chol,
             None,
             1e-3,
+            true,
             &LanczosSettings::default(),
         )
         .unwrap();
@@ -277,6 +335,7 @@ mod tests {
             &mut chol,
             None,
             1e-3,
+            true,
             &LanczosSettings::default(),
         )
         .unwrap();

@@ -127,7 +127,7 @@ pub struct ResultRow {
 
 /// Centreline stress at one chosen confinement (`stress_points` table): the
 /// simulation's own type, stored as it is (no mapping to keep in step).
-pub use crate::experiment::sample::StressPoint;
+pub use crate::experiment::StressPoint;
 
 /// One bin of a stress profile across the width (`profiles` table).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

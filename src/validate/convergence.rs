@@ -21,7 +21,7 @@
 use serde_json::json;
 
 use super::CheckReport;
-use crate::experiment::sample::run_sample;
+use crate::experiment::run_sample;
 use crate::experiment::{Observe, SampleParams};
 
 /// The sample on a mesh of `nodes` nodes.

@@ -10,7 +10,7 @@ use serde_json::json;
 
 use super::CheckReport;
 use crate::experiment::observables::{binned, bins_for, helicoid_stress_over_t};
-use crate::experiment::protocol::{calibrated_ribbon, newton_settings, sample_mesh};
+use crate::experiment::setup::{calibrated_ribbon, newton_settings, sample_mesh};
 use crate::experiment::SampleParams;
 use crate::mechanics::StretchModel;
 use crate::solver::newton::{minimize, NewtonWorkspace};

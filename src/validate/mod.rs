@@ -64,5 +64,5 @@ pub fn reference_mesh(
         seed,
         ..Default::default()
     };
-    crate::experiment::protocol::sample_mesh(&p).map_err(|e| e.to_string())
+    crate::experiment::setup::sample_mesh(&p).map_err(|e| e.to_string())
 }

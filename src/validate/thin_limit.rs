@@ -36,7 +36,7 @@
 use serde_json::json;
 
 use super::CheckReport;
-use crate::experiment::sample::run_sample;
+use crate::experiment::run_sample;
 use crate::experiment::{Observe, SampleParams};
 use crate::lsa::{self, LsaSettings, StripSpec};
 use crate::mechanics::StretchModel;

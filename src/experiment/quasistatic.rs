@@ -1,0 +1,500 @@
+//! The quasi-static sample (PHYSICS.md, "What one sample measures"), with
+//! equilibria only where the answer is unknown.
+//!
+//! 1. Helicoid branch, in the mirror-symmetric subspace: the equilibria at
+//!    the stress confinements below the onset, then a probe just above the
+//!    continuum onset (`lsa`, milliseconds; [`PROBE_FRACTION`] of it), and
+//!    further ones, [`PROBE_GROWTH`] apart, while they are stable. The
+//!    stability test of each equilibrium is the inertia of the `L D L^T`
+//!    factorisation its last Newton step used.
+//! 2. Onset: from the first unstable equilibrium, Newton's method on
+//!    `lambda_min(alpha)` from the unstable side, where the wrinkle mode is
+//!    the lowest one (below the onset the lowest mode is a stable string
+//!    mode of the tensioned ribbon, ~`T (pi/L)^2`, blind to the twist).
+//!    Newton's step with the Hellmann–Feynman slope `v^T (dH/dalpha) v`,
+//!    each solve started from the tangent predictor, safeguarded by the
+//!    bracket (`experiment::onset`, where the details are).
+//! 3. Critical mode: the eigenvector at the last unstable iterate gives the
+//!    onset wavelength and the phase; its state gives `sigma_c`.
+//! 4. Branch switching (full space): just past `alpha_c`, the critical
+//!    state plus the mode (amplitude `h`), relaxed; the result must be off
+//!    the helicoid and stable, else the perturbation grows or follows the
+//!    new critical mode.
+//! 5. Wrinkled branch: adaptive steps from `min(alpha_step, 0.02 alpha_c)`
+//!    until the wavelength is read (first state with 5x the amplitude
+//!    threshold); then one step to each stress confinement left (tangent
+//!    predictor, halved on a slow solve), and no further: the branch up to
+//!    `max(1.25 alpha_c, the largest stress confinement)` is followed only
+//!    while the reading is still missing.
+//!
+//! Every recorded state has its stability (`stable`); the lowest
+//! eigenvalue (`min_eigenvalue`) is computed where the protocol needs it:
+//! the onset's unstable side and the branch switch.
+//!
+//! # Resume
+//!
+//! The stages offer a [`SampleProgress`] to the checkpoint callback at
+//! their iteration heads (see `stepper::Checkpoints`); the branch switch is
+//! short and offers none. Handed back, a progress continues the sample
+//! exactly where it was: the resumed result equals the uninterrupted one in
+//! every field but the wall times.
+
+use std::time::Instant;
+
+use super::error::SampleError;
+use super::params::{Observe, SampleParams};
+use super::progress::{Bound, HelicoidLeg, Onset, Prediction, SampleProgress, Stage, WrinkledLeg};
+use super::result::{SampleResult, StepRecord, StressPoint};
+use super::stepper::{Checkpoints, Stability, Stepper};
+use super::wrinkles::{self, Phase};
+use crate::solver::newton::Termination;
+use crate::units;
+
+/// How far past `alpha_c` (relative) the branch switch happens.
+const SWITCH_OFFSET: f64 = 0.01;
+/// Amplitude (units of h) below which a state counts as back on the helicoid.
+const ON_HELICOID: f64 = 1e-3;
+/// Amplitude (multiples of the threshold) at which the wrinkled wavelength is read.
+pub(crate) const APPRECIABLE: f64 = 5.0;
+/// Newton iterations above which a wrinkled-branch step is retried with half the increment.
+const MAX_BRANCH_ITERATIONS: usize = 20;
+/// The first probe, relative to the continuum onset: above the onset of
+/// every discretisation measured (the published random springs sit 7-8 %
+/// below the continuum, structured CST within 5 % of it), so that the
+/// refinement starts on the unstable side, close enough for few steps.
+pub(crate) const PROBE_FRACTION: f64 = 1.06;
+/// Ratio of successive probes while they are stable.
+pub(crate) const PROBE_GROWTH: f64 = 1.1;
+
+/// Run the quasi-static sample on `r` from `resume` (or the start).
+pub(crate) fn run(
+    r: &mut Stepper,
+    calibration: super::setup::Calibration,
+    resume: Option<SampleProgress>,
+    on_step: &mut dyn FnMut(&StepRecord),
+    cp: &mut Checkpoints,
+) -> Result<SampleResult, SampleError> {
+    let p = r.p;
+    let mut stage = match resume {
+        None => {
+            let predicted = super::resolution::predict_mode(p).ok().map(|m| Prediction {
+                alpha_c: m.alpha_c,
+                k: m.k,
+                profile: m.mode,
+            });
+            // Without a continuum onset (outside its range), probe from 24,
+            // the thin limit, up.
+            let first = predicted.as_ref().map_or(24.0, |m| m.alpha_c);
+            Stage::Helicoid(HelicoidLeg {
+                probe: PROBE_FRACTION * first,
+                predicted,
+                last: None,
+                lower: None,
+            })
+        }
+        Some(pr) => r.restore(pr),
+    };
+    let end = loop {
+        stage = match stage {
+            Stage::Helicoid(leg) => match helicoid(r, leg, on_step, cp)? {
+                Ok(next) => next,
+                Err(phase) => break End::NoOnset(phase),
+            },
+            Stage::Onset(leg) => match super::onset::refine(r, leg, on_step, cp)? {
+                Ok(critical) if p.observe == Observe::Onset => {
+                    break End::OnsetOnly(Box::new(critical.onset))
+                }
+                Ok(critical) => Stage::Wrinkled(switch_branch(r, critical, on_step)?),
+                Err(phase) => break End::NoOnset(phase),
+            },
+            Stage::Wrinkled(leg) => break End::Wrinkled(Box::new(wrinkled(r, leg, on_step, cp)?)),
+        };
+    };
+    Ok(finish(r, calibration, cp.elapsed_s(), end))
+}
+
+/// How the sample ended.
+enum End {
+    /// No instability up to `alpha_max` (`Stable`), or unstable from the
+    /// start (`Other`).
+    NoOnset(Phase),
+    /// Through the onset, then stopped (`Observe::Onset`).
+    OnsetOnly(Box<Onset>),
+    /// Through the onset and along the wrinkled branch.
+    Wrinkled(Box<WrinkledLeg>),
+}
+
+/// The result of the finished stages.
+fn finish(
+    r: &mut Stepper,
+    calibration: super::setup::Calibration,
+    wall_s: f64,
+    end: End,
+) -> SampleResult {
+    let p = r.p;
+    let l = r.ribbon.length();
+    let mut res = SampleResult {
+        wrinkled_branch_stable: true,
+        ..SampleResult::unmeasured(p, r, calibration, wall_s)
+    };
+    match end {
+        End::NoOnset(phase) => res.phase = phase,
+        End::OnsetOnly(o) => set_onset(&mut res, &o, l),
+        End::Wrinkled(w) => {
+            set_onset(&mut res, &w.onset, l);
+            // Amplitude onset: first crossing of the threshold, interpolated
+            // in amplitude^2 (which grows linearly in alpha past a pitchfork).
+            let thr = p.amplitude_threshold;
+            res.alpha_c_amplitude = w
+                .amplitude_trace
+                .windows(2)
+                .find(|w| w[0].1 < thr && w[1].1 >= thr)
+                .map(|w| {
+                    let (a0, x0) = (w[0].0, w[0].1 * w[0].1);
+                    let (a1, x1) = (w[1].0, w[1].1 * w[1].1);
+                    a0 + (a1 - a0) * (thr * thr - x0) / (x1 - x0)
+                });
+            let reading = w.reading.or(w.last_reading);
+            res.lambda_over_l = reading.map(|x| x.1);
+            res.lambda_alpha = reading.map(|x| x.0);
+            res.r_wr_over_w = reading.and_then(|x| x.2);
+            res.wrinkled_branch_stable = w.all_stable;
+        }
+    }
+    r.stress.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
+    res.stress = std::mem::take(&mut r.stress);
+    res.steps = std::mem::take(&mut r.steps);
+    res
+}
+
+/// Fill in what the onset established (free length `l`).
+fn set_onset(res: &mut SampleResult, o: &Onset, l: f64) {
+    res.alpha_c = Some(o.alpha_c);
+    res.alpha_c_bracket = Some(o.bracket);
+    res.lambda_over_l_onset = o.lambda.map(|x| x / l);
+    res.sigma_c_over_t = Some(o.sigma_c_over_t);
+    res.phase = o.phase;
+    res.mode_centre_fraction = Some(o.centre_fraction);
+    res.second_eigenvalue_at_onset = Some(o.second);
+    res.onset_solves = o.solves;
+}
+
+/// The next confinement to visit on the helicoid: the stress confinements
+/// below the probe, then the probe (or `alpha_max`), and whether it is the
+/// probe.
+fn next_visit(p: &SampleParams, leg: &HelicoidLeg) -> (f64, bool) {
+    let done = leg.last.as_ref().map_or(f64::NEG_INFINITY, |b| b.alpha);
+    match stress_between(p, done, leg.probe) {
+        Some(s) => (s, false),
+        None => (leg.probe.min(p.alpha_max), true),
+    }
+}
+
+/// The smallest stress confinement in `(after, below)` (and within `alpha_max`).
+fn stress_between(p: &SampleParams, after: f64, below: f64) -> Option<f64> {
+    p.stress_alphas
+        .iter()
+        .copied()
+        .filter(|&s| s > after + 1e-12 && s < below - 1e-12 && s <= p.alpha_max)
+        .min_by(f64::total_cmp)
+}
+
+/// Stage 1: the helicoid below the onset, until the first unstable
+/// equilibrium (then the onset refinement, `Ok`), or the phase if there is
+/// none (`Err`: `Stable` up to `alpha_max`).
+fn helicoid(
+    r: &mut Stepper,
+    mut leg: HelicoidLeg,
+    on_step: &mut dyn FnMut(&StepRecord),
+    cp: &mut Checkpoints,
+) -> Result<Result<Stage, Phase>, SampleError> {
+    let p = r.p;
+    r.symmetric(true);
+    loop {
+        cp.offer(r, || Stage::Helicoid(leg.clone()));
+        let (alpha, probe) = next_visit(p, &leg);
+        let t0 = Instant::now();
+        let (q, report) = match &leg.last {
+            Some(b) => r.solve(alpha, &b.q.clone())?,
+            None => {
+                // The analytic helicoid at this twist.
+                r.ribbon.set_twist(r.theta(alpha));
+                let start = r.ribbon.helicoid();
+                r.solve_at_twist(alpha, start)?
+            }
+        };
+        let unstable = r.negative_eigenvalues()?;
+        if unstable > 0 {
+            if r.mode.is_none() {
+                // The continuum's mode: the start vector and the shift.
+                r.mode = leg
+                    .predicted
+                    .as_ref()
+                    .map(|m| r.continuum_mode(m.k, &m.profile));
+            }
+            // No eigenvalue known yet: the tension sets the scale of the
+            // wrinkle modes' (`lambda ~ -T` some ten per cent past the
+            // onset, measured), from which the shift grows if it must.
+            let hi = super::onset::evaluate(r, alpha, q, unstable, 0.5 * p.tension)?;
+            let stability = Stability::from_pair(&hi.pair);
+            let rec = r.record(alpha, &hi.q, &report, stability, "helicoid", t0);
+            on_step(&rec);
+            return Ok(Ok(Stage::Onset(super::onset::start(r, leg.lower, hi))));
+        }
+        let rec = r.record(alpha, &q, &report, Stability::stable(), "helicoid", t0);
+        on_step(&rec);
+        if r.is_stress_alpha(alpha) {
+            r.stress.push(StressPoint {
+                alpha,
+                sigma0_over_t: rec.sigma0_over_t,
+                buckled: false,
+            });
+        }
+        if probe {
+            if alpha >= p.alpha_max {
+                return Ok(Err(Phase::Stable));
+            }
+            leg.probe = PROBE_GROWTH * alpha;
+        }
+        leg.lower = Some(Bound {
+            alpha,
+            q: q.clone(),
+        });
+        leg.last = Some(Bound { alpha, q });
+    }
+}
+
+/// Stage 4, branch switching just past the onset, in the full space: the
+/// critical state plus the mode (amplitude `h`), relaxed; pushed harder if
+/// it falls back onto the helicoid, following the new unstable mode if it
+/// lands on a saddle. Returns the wrinkled branch set up at its first state.
+fn switch_branch(
+    r: &mut Stepper,
+    crit: super::onset::Critical,
+    on_step: &mut dyn FnMut(&StepRecord),
+) -> Result<WrinkledLeg, SampleError> {
+    let p = r.p;
+    let h = p.h_over_w;
+    let l = r.ribbon.length();
+    let super::onset::Critical {
+        onset,
+        mut q_c,
+        mut mode,
+        mode_amp,
+    } = crit;
+    r.symmetric(false);
+    let alpha_c = onset.alpha_c;
+    let alpha_end = p
+        .alpha_max
+        .min((1.25 * alpha_c).max(p.stress_alphas.iter().copied().fold(0.0, f64::max)));
+    let mut alpha = (alpha_c * (1.0 + SWITCH_OFFSET)).min(alpha_end);
+    let mut kick = h / mode_amp.max(f64::MIN_POSITIVE);
+    let mut wrinkled: Option<Vec<f64>> = None;
+    for _attempt in 0..6 {
+        let t0 = Instant::now();
+        let start_state: Vec<f64> = q_c.iter().zip(&mode).map(|(a, v)| a + kick * v).collect();
+        let (qn, report) = r.solve(alpha, &start_state)?;
+        let amp = wrinkles::amplitude(&r.ribbon.mesh, l, &r.ribbon.wrinkle_deflection(&qn)) / h;
+        if amp < ON_HELICOID {
+            // Fell back onto the helicoid: push harder, a little further past the onset.
+            kick *= 4.0;
+            alpha = (alpha * (1.0 + SWITCH_OFFSET)).min(alpha_end);
+            continue;
+        }
+        if !r.stable()? {
+            // A saddle: follow its own unstable mode.
+            let shift = r.shift_for_unstable(0.0);
+            let eig = r.eigen(1e-6, Some(shift))?;
+            let w = r.ribbon.mode_deflection(&qn, &eig.vector);
+            let amp_mode = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            mode = eig.vector.clone();
+            kick = h / amp_mode.max(f64::MIN_POSITIVE);
+            q_c = qn;
+            continue;
+        }
+        let rec = r.record(alpha, &qn, &report, Stability::stable(), "wrinkled", t0);
+        on_step(&rec);
+        wrinkled = Some(qn);
+        break;
+    }
+    let Some(q_w) = wrinkled else {
+        return Err(SampleError::Solve {
+            step: r.steps.len(),
+            alpha,
+            eta: units::eta(r.theta(alpha), 1.0, l),
+            termination: Termination::Stalled,
+            iterations: 0,
+            gradient_norm: f64::NAN,
+        });
+    };
+    // 5. The wrinkled branch starts here, stopping at the stress confinements.
+    let mut stops: Vec<f64> = p
+        .stress_alphas
+        .iter()
+        .copied()
+        .filter(|&s| s > alpha && s <= alpha_end)
+        .collect();
+    stops.push(alpha_end);
+    stops.sort_by(f64::total_cmp);
+    let amplitude_trace = vec![
+        (alpha_c, 0.0),
+        (alpha, r.steps.last().map(|s| s.amplitude).unwrap_or(0.0)),
+    ];
+    let mut reading = None;
+    let mut last_reading = None;
+    if let Some(x) = r.read_observables(&q_w, alpha) {
+        last_reading = Some(x);
+        if amplitude_trace[1].1 >= APPRECIABLE * p.amplitude_threshold {
+            reading = Some(x);
+        }
+    }
+    Ok(WrinkledLeg {
+        onset,
+        alpha,
+        alpha_end,
+        stops,
+        step: p.alpha_step.min(0.02 * alpha_c).max(1e-3),
+        all_stable: true,
+        amplitude_trace,
+        reading,
+        last_reading,
+        previous: None,
+        tangent: None,
+        q_w,
+    })
+}
+
+/// Stage 5: follow the wrinkled branch with adaptive steps until the
+/// wavelength is read, then straight to each stress confinement left.
+fn wrinkled(
+    r: &mut Stepper,
+    mut leg: WrinkledLeg,
+    on_step: &mut dyn FnMut(&StepRecord),
+    cp: &mut Checkpoints,
+) -> Result<WrinkledLeg, SampleError> {
+    let p = r.p;
+    r.symmetric(false);
+    let max_step = p.alpha_step;
+    let alpha_c = leg.onset.alpha_c;
+    let last_stress = p
+        .stress_alphas
+        .iter()
+        .copied()
+        .filter(|&s| s <= leg.alpha_end)
+        .fold(f64::NEG_INFINITY, f64::max);
+    while leg.alpha < leg.alpha_end - 1e-12 {
+        if leg.reading.is_some() && leg.alpha >= last_stress - 1e-12 {
+            break;
+        }
+        cp.offer(r, || Stage::Wrinkled(leg.clone()));
+        let alpha = leg.alpha;
+        let next_stop = leg
+            .stops
+            .iter()
+            .copied()
+            .find(|&s| s > alpha + 1e-12)
+            .unwrap_or(leg.alpha_end);
+        let fast = leg.reading.is_some();
+        let target = if fast {
+            next_stop
+        } else {
+            (alpha + leg.step).min(next_stop)
+        };
+        let t0 = Instant::now();
+        let attempt = if fast {
+            // The tangent predictor or the turned state, whichever is
+            // nearer equilibrium (see `onset`).
+            let turned = r
+                .ribbon
+                .rotate_by(&leg.q_w, r.theta(target) - r.ribbon.theta);
+            r.ribbon.set_twist(r.theta(target));
+            let start = match &leg.tangent {
+                Some(t) => {
+                    let d = target - alpha;
+                    let tangent = leg.q_w.iter().zip(t).map(|(a, b)| a + d * b).collect();
+                    r.better_start(tangent, turned)
+                }
+                None => turned,
+            };
+            r.solve_at_twist(target, start)
+        } else {
+            // Secant predictor: extrapolate the last two accepted states
+            // linearly in alpha (the wrinkle pattern moves smoothly along
+            // the branch; turning the cross-sections alone would shear it).
+            let predicted: Vec<f64> = match &leg.previous {
+                Some((a_prev, q_prev)) if alpha > *a_prev => {
+                    let f = (target - alpha) / (alpha - a_prev);
+                    leg.q_w
+                        .iter()
+                        .zip(q_prev)
+                        .map(|(a, b)| a + f * (a - b))
+                        .collect()
+                }
+                _ => leg.q_w.clone(),
+            };
+            // The predictor already carries the new twist: set it first so `solve` turns nothing.
+            let theta = r.theta(target);
+            let rotated_back = r.ribbon.rotate_by(&predicted, r.ribbon.theta - theta);
+            r.solve(target, &rotated_back)
+        };
+        let (qn, report) = match attempt {
+            Ok(x) if x.1.iterations <= MAX_BRANCH_ITERATIONS => x,
+            Ok(_) | Err(_) if !fast && leg.step > 1e-3 * alpha_c => {
+                leg.step *= 0.5;
+                r.ribbon.set_twist(r.theta(alpha));
+                continue;
+            }
+            Ok(_) | Err(_) if fast && target - alpha > 1e-3 * alpha_c => {
+                // Too far for one step: put an intermediate stop halfway.
+                let mid = 0.5 * (alpha + target);
+                let at = leg.stops.partition_point(|&s| s < mid);
+                leg.stops.insert(at, mid);
+                r.ribbon.set_twist(r.theta(alpha));
+                continue;
+            }
+            Ok(x) => x,
+            Err(e) => return Err(e),
+        };
+        let stable = r.stable()?;
+        leg.all_stable &= stable;
+        let rec = r.record(
+            target,
+            &qn,
+            &report,
+            Stability::checked(stable),
+            "wrinkled",
+            t0,
+        );
+        on_step(&rec);
+        if r.is_stress_alpha(target) {
+            r.stress.push(StressPoint {
+                alpha: target,
+                sigma0_over_t: rec.sigma0_over_t,
+                buckled: true,
+            });
+        }
+        leg.amplitude_trace.push((target, rec.amplitude));
+        if let Some(x) = r.read_observables(&qn, target) {
+            leg.last_reading = Some(x);
+            if leg.reading.is_none() && rec.amplitude >= APPRECIABLE * p.amplitude_threshold {
+                leg.reading = Some(x);
+            }
+        }
+        // From the reading on, steps go straight to the stops: keep the
+        // tangent of the accepted state for their predictor.
+        leg.tangent = if leg.reading.is_some() {
+            r.tangent(&qn)
+        } else {
+            None
+        };
+        leg.previous = Some((alpha, std::mem::replace(&mut leg.q_w, qn)));
+        leg.alpha = target;
+        // Aim at about six Newton iterations per step.
+        if report.iterations <= 6 {
+            leg.step = (leg.step * 1.6).min(max_step);
+        } else if report.iterations > 10 {
+            leg.step *= 0.7;
+        }
+    }
+    Ok(leg)
+}
