@@ -11,7 +11,7 @@
 pub mod error;
 pub mod id;
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -252,13 +252,51 @@ impl Settings {
 }
 
 /// A `[grid]` or one `[[ribbon]]`: three axes and overrides.
-struct Block {
+struct Block<'n, 'i> {
     name: String,
     span: Range<usize>,
     axes: [Vec<Point>; 3],
-    /// One complete set of overrides per combination of the block's
-    /// list-valued keys (a single entry when it has none).
-    variants: Vec<Settings>,
+    /// The single-valued overrides.
+    overrides: Settings,
+    /// The list-valued keys in file order, each value already checked on
+    /// its own: every combination of their values is one variant of the
+    /// block. They are combined only once the block's job count is known
+    /// to be within [`MAX_JOBS`], so a product of many lists is refused
+    /// without being built.
+    lists: Vec<ListKey<'n, 'i>>,
+}
+
+/// A key of a block written as a list of values.
+struct ListKey<'n, 'i> {
+    key: String,
+    /// Where the list is written (lists combine in file order).
+    span: Range<usize>,
+    name: &'n str,
+    k: &'n Spanned<toml::de::DeString<'i>>,
+    items: &'n [Node<'i>],
+}
+
+impl Block<'_, '_> {
+    /// How many jobs the block expands to (saturating), and the keys that
+    /// multiply it (`h_over_w 2 x nodes 10 x replicas 3`).
+    fn count(&self, replicas: u64) -> (u128, String) {
+        let mut factors: Vec<(&str, usize)> = AXES
+            .iter()
+            .zip(&self.axes)
+            .map(|(a, points)| (*a, points.len()))
+            .collect();
+        factors.extend(self.lists.iter().map(|l| (l.name, l.items.len())));
+        factors.push(("replicas", replicas as usize));
+        let n = factors
+            .iter()
+            .fold(1u128, |n, (_, f)| n.saturating_mul(*f as u128));
+        let shown: Vec<String> = factors
+            .iter()
+            .filter(|(_, f)| *f > 1)
+            .map(|(k, f)| format!("{k} {f}"))
+            .collect();
+        (n, shown.join(" x "))
+    }
 }
 
 /// Keys of a block that stay single even when written as a TOML array
@@ -288,14 +326,15 @@ fn round12(x: f64) -> f64 {
     format!("{x:.11e}").parse().unwrap_or(x)
 }
 
-/// Whether two TOML values of a list are the same (the text of scalars).
-fn same_value(a: &Node<'_>, b: &Node<'_>) -> bool {
-    match (a.get_ref(), b.get_ref()) {
-        (DeValue::String(x), DeValue::String(y)) => x == y,
-        (DeValue::Boolean(x), DeValue::Boolean(y)) => x == y,
-        (x, y) => match (as_number(x), as_number(y)) {
-            (Some(x), Some(y)) => x == y,
-            _ => false,
+/// What makes two values of a list the same: the text of a string or a
+/// boolean, the value of a number (`3000` and `3000.0` are the same).
+fn value_key(v: &Node<'_>) -> String {
+    match v.get_ref() {
+        DeValue::String(x) => format!("s{x}"),
+        DeValue::Boolean(x) => format!("b{x}"),
+        x => match as_number(x) {
+            Some(n) => format!("n{}", (n + 0.0).to_bits()),
+            None => format!("@{}", v.span().start),
         },
     }
 }
@@ -577,35 +616,41 @@ impl<'a> Parser<'a> {
             ));
         }
 
-        // Size before expansion, so a huge grid is refused without building it.
-        let mut total: usize = 0;
-        for b in &blocks {
-            let n = b
-                .axes
+        // Count before expanding: a product of many axes and lists is
+        // refused at once, without building any of it.
+        let counts: Vec<(u128, String)> = blocks.iter().map(|b| b.count(replicas)).collect();
+        let total = counts.iter().fold(0u128, |t, (n, _)| t.saturating_add(*n));
+        if total > MAX_JOBS as u128 {
+            let (i, (n, factors)) = counts
                 .iter()
-                .map(Vec::len)
-                .fold(replicas as usize, usize::saturating_mul)
-                .saturating_mul(b.variants.len());
-            total = total.saturating_add(n);
-            if total > MAX_JOBS {
-                return Err(self.err(
-                    &b.name,
-                    Some(&b.span),
-                    format!(
-                        "expected at most {MAX_JOBS} jobs in one sweep, this sweep expands to more ({} from `{}` alone)",
-                        n, b.name
-                    ),
-                ));
-            }
+                .enumerate()
+                .max_by_key(|(i, (n, _))| (*n, std::cmp::Reverse(*i)))
+                .expect("at least one block");
+            let b = &blocks[i];
+            let alone = if *n == total {
+                String::new()
+            } else {
+                format!(" ({n} from `{}` alone)", b.name)
+            };
+            return Err(self.err(
+                &b.name,
+                Some(&b.span),
+                format!(
+                    "expected at most {MAX_JOBS} jobs in one sweep, this sweep expands to {total}{alone}: `{}` multiplies {factors}",
+                    b.name
+                ),
+            ));
         }
+        let total = total as usize;
 
         let mut jobs = Vec::with_capacity(total);
         let mut seen: HashMap<String, String> = HashMap::with_capacity(total);
         for b in &blocks {
+            let variants = self.variants(b)?;
             for h in &b.axes[0] {
                 for w in &b.axes[1] {
                     for t in &b.axes[2] {
-                        for variant in &b.variants {
+                        for variant in &variants {
                             for r in 0..replicas {
                                 let mut p = base.clone();
                                 let mut auto = fixed_auto;
@@ -931,12 +976,12 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn block(
+    fn block<'n, 'i>(
         &self,
         name: String,
         span: Range<usize>,
-        t: &DeTable<'_>,
-    ) -> Result<Block, SweepError> {
+        t: &'n DeTable<'i>,
+    ) -> Result<Block<'n, 'i>, SweepError> {
         let mut axes: [Option<Vec<Point>>; 3] = [None, None, None];
         let mut overrides = Settings::default();
         let mut lists = Vec::new();
@@ -946,8 +991,9 @@ impl<'a> Parser<'a> {
             match AXES.iter().position(|a| *a == kname) {
                 Some(i) => {
                     let points = self.axis(&key, kname, v)?;
-                    for (j, pt) in points.iter().enumerate() {
-                        if points[..j].iter().any(|q| q.value == pt.value) {
+                    let mut seen = HashSet::with_capacity(points.len());
+                    for pt in &points {
+                        if !seen.insert(pt.value.to_bits()) {
                             return Err(self.err(
                                 &pt.origin.key,
                                 Some(&pt.origin.span),
@@ -962,42 +1008,41 @@ impl<'a> Parser<'a> {
                 }
                 None => match v.get_ref() {
                     DeValue::Array(items) if !ARRAY_VALUED.contains(&kname) => {
-                        lists.push((key, kname, k, v, items))
+                        lists.push(ListKey {
+                            key,
+                            span: v.span(),
+                            name: kname,
+                            k,
+                            items,
+                        })
                     }
                     _ => self.setting(&mut overrides, &key, kname, k, v, false)?,
                 },
             }
         }
-        // Each list-valued key is one more axis of the block: every
-        // combination of its values with the other lists' is a variant,
-        // the lists in file order (the last one fastest).
-        lists.sort_by_key(|l| l.3.span().start);
-        let mut variants = vec![overrides];
-        for (key, kname, k, v, items) in lists {
-            if items.is_empty() {
+        // Each list-valued key is one more axis of the block; its values
+        // are checked here one by one, and combined in `variants`.
+        lists.sort_by_key(|l| l.span.start);
+        for l in &lists {
+            if l.items.is_empty() {
                 return Err(self.err(
-                    &key,
-                    Some(&v.span()),
+                    &l.key,
+                    Some(&l.span),
                     "expected a non-empty list of values, got an empty one",
                 ));
             }
-            let mut next = Vec::with_capacity(variants.len() * items.len());
-            for base in &variants {
-                for (i, item) in items.iter().enumerate() {
-                    let ik = format!("{key}[{i}]");
-                    if items[..i].iter().any(|o| same_value(o, item)) {
-                        return Err(self.err(
-                            &ik,
-                            Some(&item.span()),
-                            "duplicate value: it appears earlier in the list; expected distinct values",
-                        ));
-                    }
-                    let mut s = base.clone();
-                    self.setting(&mut s, &ik, kname, k, item, false)?;
-                    next.push(s);
+            let mut seen = HashSet::with_capacity(l.items.len());
+            for (i, item) in l.items.iter().enumerate() {
+                let ik = format!("{}[{i}]", l.key);
+                if !seen.insert(value_key(item)) {
+                    return Err(self.err(
+                        &ik,
+                        Some(&item.span()),
+                        "duplicate value: it appears earlier in the list; expected distinct values",
+                    ));
                 }
+                self.setting(&mut Settings::default(), &ik, l.name, l.k, item, false)?;
             }
-            variants = next;
         }
         let mut out: [Vec<Point>; 3] = Default::default();
         for (i, a) in axes.into_iter().enumerate() {
@@ -1019,8 +1064,28 @@ impl<'a> Parser<'a> {
             name,
             span,
             axes: out,
-            variants,
+            overrides,
+            lists,
         })
+    }
+
+    /// Every combination of a block's list values over its overrides, the
+    /// lists in file order (the last one fastest); a single entry when it
+    /// has none. Called once the block's size is known to be bounded.
+    fn variants(&self, b: &Block<'_, '_>) -> Result<Vec<Settings>, SweepError> {
+        let mut variants = vec![b.overrides.clone()];
+        for l in &b.lists {
+            let mut next = Vec::with_capacity(variants.len() * l.items.len());
+            for base in &variants {
+                for (i, item) in l.items.iter().enumerate() {
+                    let mut s = base.clone();
+                    self.setting(&mut s, &format!("{}[{i}]", l.key), l.name, l.k, item, false)?;
+                    next.push(s);
+                }
+            }
+            variants = next;
+        }
+        Ok(variants)
     }
 
     /// Domain of an axis value: open interval and a description.

@@ -294,6 +294,51 @@ fn grid_too_large() {
 }
 
 #[test]
+fn many_lists_are_counted_before_they_are_built() {
+    // Seven lists of ten values: 10^7 combinations. Building them first
+    // took gigabytes (and aborted the process past six lists); the count
+    // alone refuses them, naming the keys that multiply.
+    let tens = |key: &str, base: f64, step: f64| {
+        let v: Vec<String> = (0..10)
+            .map(|i| (base + step * i as f64).to_string())
+            .collect();
+        format!("{key} = [{}]\n", v.join(", "))
+    };
+    let mut text = String::from(
+        "campaign = \"t\"\n[[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\ntension = [0.001, 0.002]\n",
+    );
+    text += &tens("nodes", 1000.0, 1.0);
+    text += &tens("alpha_max", 60.0, 1.0);
+    text += &tens("alpha_step", 1.0, 0.1);
+    text += &tens("youngs_modulus", 1e9, 1e9);
+    text += &tens("poisson", 0.1, 0.01);
+    text += &tens("length", 0.3, 0.01);
+    text += &tens("newton_max_iterations", 10.0, 1.0);
+    let start = std::time::Instant::now();
+    let e = refused(&text, "ribbon[0]", "at most 100000 jobs");
+    assert!(start.elapsed().as_secs_f64() < 2.0, "{:?}", start.elapsed());
+    assert!(e.message.contains("expands to 20000000"), "{e}");
+    assert!(
+        e.message.contains(
+            "tension 2 x nodes 10 x alpha_max 10 x alpha_step 10 x youngs_modulus 10 x poisson 10 x length 10 x newton_max_iterations 10"
+        ),
+        "{e}"
+    );
+    // Across blocks the total counts, and the largest block is named.
+    let block = "[[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\ntension = { linspace = [0.001, 0.01, 60000] }\n";
+    let two = format!(
+        "campaign = \"t\"\n{block}{}",
+        block.replace("0.01\nwidth", "0.02\nwidth")
+    );
+    let e = refused(
+        &two,
+        "ribbon[0]",
+        "expands to 120000 (60000 from `ribbon[0]` alone)",
+    );
+    assert!(e.message.contains("multiplies tension 60000"), "{e}");
+}
+
+#[test]
 fn duplicate_points() {
     refused(
         &GOOD.replace("[0.005, 0.01]", "[0.01, 0.01]"),
