@@ -47,6 +47,46 @@ fn bad_input_is_refused_with_the_flag_and_range() {
     }
 }
 
+/// What the protocol cannot run is refused before anything runs: a twist of
+/// more than 10 000 steps (`1e-300` aborted on memory), a step above
+/// `alpha_max`, a mesh too coarse to calibrate, for `simulate` and `validate`.
+#[test]
+fn unrunnable_protocols_and_meshes_are_refused() {
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["simulate", "--alpha-step", "1e-300"],
+            "at most 10000 twist steps",
+        ),
+        (
+            &[
+                "simulate",
+                "--alpha-max",
+                "1",
+                "--alpha-step",
+                "2",
+                "--stress-alphas",
+                "1",
+            ],
+            "must not exceed alpha_max",
+        ),
+        (&["simulate", "--nodes", "300"], "between 358 and 2000000"),
+        (&["simulate", "--nodes", "50"], "bending calibration"),
+        (
+            &["simulate", "--nodes", "500", "--mesh", "structured"],
+            "between 604",
+        ),
+        (&["validate", "bend", "--nodes", "300"], "between 604"),
+    ];
+    for (args, want) in cases {
+        let t0 = std::time::Instant::now();
+        let out = ribbon().args(*args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(t0.elapsed().as_secs() < 10, "{args:?} ran");
+    }
+}
+
 #[test]
 fn simulate_json_has_every_step_field() {
     let out = ribbon()
@@ -90,7 +130,7 @@ fn validate_rejects_unknown_checks_and_reports_json() {
     let out = ribbon().args(["validate", "nonsense"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     let out = ribbon()
-        .args(["validate", "derivatives", "--nodes", "300", "--json"])
+        .args(["validate", "derivatives", "--nodes", "400", "--json"])
         .output()
         .unwrap();
     assert!(out.status.success());

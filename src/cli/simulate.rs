@@ -28,7 +28,9 @@ impl std::str::FromStr for NodeCount {
         }
         s.parse()
             .map(NodeCount::Count)
-            .map_err(|_| format!("expected a node count or `auto`, got `{s}`"))
+            .map_err(|_| {
+                format!("expected a whole number of nodes (at least the mesh's floor, at most 2000000) or `auto`, got `{s}`")
+            })
     }
 }
 
@@ -54,8 +56,9 @@ pub struct SampleArgs {
     /// Poisson's ratio, in (-1, 0.5).
     #[arg(long, default_value_t = 1.0 / 3.0, value_name = "NU")]
     pub poisson: f64,
-    /// Target node count of the mesh (50 .. 2000000), or `auto`: the
-    /// structured CST mesh that resolves the predicted mode to --target-error.
+    /// Target node count of the mesh, from the mesh's floor (358 random, 604
+    /// structured for L/W = 18; more for longer ribbons) to 2000000, or `auto`:
+    /// the structured CST mesh that resolves the predicted mode to --target-error.
     #[arg(long, default_value = "11250", value_name = "N|auto")]
     pub nodes: NodeCount,
     /// With --nodes auto: relative error on alpha_c and lambda_lon to size the mesh for.

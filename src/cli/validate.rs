@@ -23,6 +23,32 @@ pub struct ValidateArgs {
     pub json: bool,
 }
 
+/// Refuse a `--nodes` below the coarsest mesh the checks can use: the
+/// reference ribbon's floor (`params::min_nodes`) on every mesh kind they
+/// build (random only for `derivatives`, both kinds for the others).
+fn check_nodes(names: &[&str], n: usize) -> anyhow::Result<()> {
+    use crate::experiment::params::{min_nodes, MAX_NODES};
+    use crate::mesh::MeshKind;
+    let aspect = crate::experiment::SampleParams::default().aspect();
+    let (floor, kind) = names
+        .iter()
+        .flat_map(|name| match *name {
+            "derivatives" => vec![MeshKind::Random],
+            _ => vec![MeshKind::Random, MeshKind::Structured],
+        })
+        .map(|kind| (min_nodes(kind, aspect), kind))
+        .max_by_key(|f| f.0)
+        .unwrap_or((50, MeshKind::Random));
+    if (floor..=MAX_NODES).contains(&n) {
+        return Ok(());
+    }
+    Err(super::UsageError(format!(
+        "invalid value for --nodes: must be between {floor} and {MAX_NODES} for {}, got {n} (a coarser {kind} mesh of the reference ribbon, L/W = {aspect:.2}, is too coarse for the bending calibration)",
+        names.join(", ")
+    ))
+    .into())
+}
+
 /// Run the named check(s); exit status 1 if any fails.
 pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
     let names: Vec<&str> = if args.name == "all" {
@@ -38,12 +64,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
         .into());
     };
     if let Some(n) = args.nodes {
-        if !(50..=2_000_000).contains(&n) {
-            return Err(super::UsageError(format!(
-                "invalid value for --nodes: must be between 50 and 2000000, got {n}"
-            ))
-            .into());
-        }
+        check_nodes(&names, n)?;
     }
     let mut all_pass = true;
     for name in names {

@@ -149,6 +149,58 @@ impl std::str::FromStr for Probe {
 /// displaced neighbours could fold a triangle over.
 pub const MAX_MESH_JITTER: f64 = 0.4;
 
+/// Most twist steps `alpha_max / alpha_step` a sample may take. Every step
+/// is an equilibrium that is stored, and the checkpoint carries all of
+/// them, so the count bounds time, memory and database size: 10 000 is 130
+/// times the reference protocol (75 steps) and about 100 s of equilibria on
+/// the coarsest mesh. Beyond it a step such as `1e-300` would allocate a
+/// schedule of 10^302 confinements and abort the process.
+pub const MAX_TWIST_STEPS: f64 = 10_000.0;
+
+/// Largest node count of a mesh.
+pub const MAX_NODES: usize = 2_000_000;
+
+/// The coarsest mesh a sample runs on, per mesh kind: `N >= 2 (L/W) A^2 /
+/// sqrt(3) + B` nodes, i.e. about `A` nodes across the width (`A` spacings
+/// of the equilateral lattice of `N` nodes) plus `B` nodes for the sides of
+/// short ribbons. Below it the bending calibration, which measures the
+/// hinges whose edges lie more than two spacings from every side, finds
+/// none (its constant is NaN) and the first equilibrium fails; at a few
+/// nodes across the triangulation fails too. Measured with
+/// `cargo run --release --example mesh_floor` (springs and CST, three seeds
+/// of the random mesh, `L/W` from 1.2 to 50 in steps of 0.1 node across):
+/// the first counts from which every count ran were, random, 64, 85, 122,
+/// 175, 349, 699, 971 nodes at `L/W` 3, 4, 6, 9, 18, 36, 50 (4.1 across on
+/// long ribbons, 4.3 on short ones), and structured, 55, 78, 117, 210,
+/// 303, 584, 1168, 1622 at `L/W` 1.2, 2, 3, 6, 9, 18, 36, 50 (5.3 across, 6.3
+/// at 1.2). `(A, B)` puts the floor at or just above each of them.
+const MESH_FLOOR: [(MeshKind, f64, f64); 2] = [
+    (MeshKind::Random, 4.1, 8.0),
+    (MeshKind::Structured, 5.3, 20.0),
+];
+
+/// Smallest node count for which a sample on a `kind` mesh of aspect
+/// `L/W = aspect` triangulates, calibrates and reaches its first
+/// equilibrium (see [`MESH_FLOOR`]); at least 50.
+pub fn min_nodes(kind: MeshKind, aspect: f64) -> usize {
+    let (_, across, sides) = MESH_FLOOR
+        .iter()
+        .copied()
+        .find(|f| f.0 == kind)
+        .expect("a floor per mesh kind");
+    let n = (2.0 * aspect * across * across / 3f64.sqrt() + sides).ceil();
+    if n.is_finite() {
+        (n as usize).clamp(50, MAX_NODES)
+    } else {
+        MAX_NODES
+    }
+}
+
+/// Nodes across the width of the floor's lattice, for messages.
+fn floor_across(kind: MeshKind) -> f64 {
+    MESH_FLOOR.iter().find(|f| f.0 == kind).map_or(0.0, |f| f.1)
+}
+
 fn default_true() -> bool {
     true
 }
@@ -410,14 +462,10 @@ impl SampleParams {
                 message: format!("must be in (-1, 0.5), got {}", self.poisson),
             });
         }
-        if self.nodes < 50 || self.nodes > 2_000_000 {
-            return Err(ParamError {
-                name: "nodes",
-                message: format!("must be between 50 and 2000000, got {}", self.nodes),
-            });
-        }
+        self.check_nodes()?;
         range("alpha_max", self.alpha_max, 0.0, 1e4, "in (0, 1e4)")?;
         range("alpha_step", self.alpha_step, 0.0, 1e4, "in (0, 1e4)")?;
+        self.check_twist_steps()?;
         range(
             "amplitude_threshold",
             self.amplitude_threshold,
@@ -522,6 +570,60 @@ impl SampleParams {
     }
 }
 
+impl SampleParams {
+    /// The node count against the mesh's floor ([`min_nodes`]) and [`MAX_NODES`].
+    fn check_nodes(&self) -> Result<(), ParamError> {
+        let floor = min_nodes(self.mesh, self.aspect());
+        if (floor..=MAX_NODES).contains(&self.nodes) {
+            return Ok(());
+        }
+        let why = if self.nodes < floor {
+            let across = floor_across(self.mesh);
+            format!(
+                ": a coarser {} mesh has fewer than about {across} nodes across the width, too few for the bending calibration (no hinge two spacings from the sides) and the first equilibrium",
+                self.mesh
+            )
+        } else {
+            String::new()
+        };
+        Err(ParamError {
+            name: "nodes",
+            message: format!(
+                "must be between {floor} and {MAX_NODES} for a {} mesh of L/W = {:.2}, got {}{why}",
+                self.mesh,
+                self.aspect(),
+                self.nodes
+            ),
+        })
+    }
+
+    /// `alpha_step` against `alpha_max`: at least one step, at most
+    /// [`MAX_TWIST_STEPS`].
+    fn check_twist_steps(&self) -> Result<(), ParamError> {
+        if self.alpha_step > self.alpha_max {
+            return Err(ParamError {
+                name: "alpha_step",
+                message: format!(
+                    "must not exceed alpha_max = {}, got {}: the twist would end after its first step",
+                    self.alpha_max, self.alpha_step
+                ),
+            });
+        }
+        let steps = self.alpha_max / self.alpha_step;
+        if steps > MAX_TWIST_STEPS {
+            return Err(ParamError {
+                name: "alpha_step",
+                message: format!(
+                    "must be at least alpha_max / {MAX_TWIST_STEPS} = {} (at most {MAX_TWIST_STEPS} twist steps, each a stored equilibrium), got {}: {steps:.3e} steps",
+                    self.alpha_max / MAX_TWIST_STEPS,
+                    self.alpha_step,
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
 /// A parameter outside its valid range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("`{name}` {message}")]
@@ -559,6 +661,104 @@ mod tests {
         p.poisson = 0.3;
         p.nodes = 3;
         assert_eq!(p.validate().unwrap_err().name, "nodes");
+    }
+
+    #[test]
+    fn the_twist_takes_one_to_ten_thousand_steps() {
+        let p = SampleParams {
+            alpha_max: 150.0,
+            alpha_step: 1e-300,
+            ..Default::default()
+        };
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.name, "alpha_step");
+        assert!(e.message.contains("at most 10000 twist steps"), "{e}");
+        assert!(e.message.contains("0.015"), "{e}");
+        let edge = SampleParams {
+            alpha_step: 0.015,
+            ..p.clone()
+        };
+        edge.validate().unwrap();
+        let above = SampleParams {
+            alpha_max: 1.0,
+            alpha_step: 2.0,
+            stress_alphas: vec![],
+            ..p.clone()
+        };
+        let e = above.validate().unwrap_err();
+        assert_eq!(e.name, "alpha_step");
+        assert!(e.message.contains("must not exceed alpha_max = 1"), "{e}");
+        SampleParams {
+            alpha_step: 1.0,
+            ..above
+        }
+        .validate()
+        .unwrap();
+    }
+
+    #[test]
+    fn meshes_below_the_floor_are_refused_with_the_reason() {
+        let aspect = SampleParams::default().aspect();
+        assert_eq!(min_nodes(MeshKind::Random, aspect), 358);
+        assert_eq!(min_nodes(MeshKind::Structured, aspect), 604);
+        assert_eq!(min_nodes(MeshKind::Random, 1.2), 50);
+        for (mesh, nodes) in [(MeshKind::Random, 357), (MeshKind::Structured, 603)] {
+            let p = SampleParams {
+                mesh,
+                nodes,
+                ..Default::default()
+            };
+            let e = p.validate().unwrap_err();
+            assert_eq!(e.name, "nodes");
+            assert!(e.message.contains(&format!("between {}", nodes + 1)), "{e}");
+            assert!(e.message.contains("bending calibration"), "{e}");
+            SampleParams {
+                nodes: nodes + 1,
+                ..p
+            }
+            .validate()
+            .unwrap();
+        }
+    }
+
+    /// The floor is where samples start to run: at it (on short and long
+    /// ribbons, both mesh kinds) the calibration and the first equilibria
+    /// work; a random mesh with 4 nodes across the width fails.
+    #[test]
+    fn samples_run_from_the_mesh_floor() {
+        let run = |mesh: MeshKind, aspect: f64, nodes: usize| {
+            let p = SampleParams {
+                length: aspect * 0.0254,
+                mesh,
+                nodes,
+                alpha_max: 2.0,
+                alpha_step: 2.0,
+                stress_alphas: vec![],
+                observe: Observe::Onset,
+                ..Default::default()
+            };
+            crate::experiment::sample::run_sample(&p, |_| {})
+        };
+        for mesh in [MeshKind::Random, MeshKind::Structured] {
+            for aspect in [1.5, 3.0, 18.0] {
+                let n = min_nodes(mesh, aspect);
+                let r = run(mesh, aspect, n);
+                assert!(r.is_ok(), "{mesh} L/W {aspect} at {n}: {:?}", r.err());
+            }
+        }
+        // Below the floor validation refuses the sample; on such a mesh (4
+        // nodes across at L/W = 18: 2 * 18 * 16 / sqrt(3) = 333 nodes) the
+        // calibration has no hinge to measure.
+        let p = SampleParams {
+            nodes: 333,
+            ..Default::default()
+        };
+        let e = run(MeshKind::Random, 18.0, 333).unwrap_err();
+        assert!(e.to_string().contains("between 358"), "{e}");
+        let mesh = crate::experiment::protocol::sample_mesh(&p).unwrap();
+        let (_, cal) = crate::experiment::protocol::calibrated_ribbon(&p, mesh).unwrap();
+        assert_eq!(cal.bend.hinges, 0);
+        assert!(cal.bend.c.is_nan());
     }
 
     #[test]

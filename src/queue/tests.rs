@@ -17,7 +17,7 @@ fn db() -> (tempfile::TempDir, PathBuf) {
 fn sweep_of(campaign: &str, tensions: &[f64]) -> Sweep {
     let list: Vec<String> = tensions.iter().map(|t| t.to_string()).collect();
     let text = format!(
-        "campaign = \"{campaign}\"\n[fixed]\nnodes = 200\nalpha_max = 60\n\
+        "campaign = \"{campaign}\"\n[fixed]\nnodes = 400\nalpha_max = 60\n\
          [grid]\nh_over_w = 0.01\nwidth = 0.0254\ntension = [{}]\n",
         list.join(", ")
     );
