@@ -88,6 +88,7 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
                 e.downcast_ref::<StoreError>(),
                 Some(
                     StoreError::Missing(_)
+                        | StoreError::NotRibbon { .. }
                         | StoreError::NewerSchema { .. }
                         | StoreError::OlderSchema { .. }
                 )

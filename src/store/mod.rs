@@ -5,7 +5,8 @@
 //! block the writer and the writer never blocks readers. The schema lives in
 //! `migrations/NNNN_*.sql`, embedded in the binary and applied in order by
 //! `rusqlite_migration` (which keeps the schema version in `user_version`). A
-//! database whose version is newer than this binary knows is refused.
+//! database whose version is newer than this binary knows is refused, and so
+//! is any file that is not ribbon's (see [`APPLICATION_ID`]), untouched.
 //!
 //! Writes from workers go through [`crate::queue`], which fences each one by
 //! the job's lease token; this module only defines the rows and reads them.
@@ -40,7 +41,29 @@ fn migrations() -> Migrations<'static> {
     Migrations::new(MIGRATIONS.iter().map(|sql| M::up(sql)).collect())
 }
 
-/// Why the store could not be opened or used.
+/// The application id ribbon writes into its databases (`PRAGMA
+/// application_id`, bytes 68..72 of the file header): "RIBN". A database is
+/// ribbon's only if it says so, so a foreign file passed as `--db` is
+/// refused before anything touches it.
+pub const APPLICATION_ID: i32 = 0x5249_424E;
+
+/// Tables migration 0001 creates: a database written before the
+/// application id existed (schema 1 to 3, application id 0) is recognised
+/// by having every one of them, and gets the id when a writer next opens it.
+const LEGACY_TABLES: &[&str] = &[
+    "campaigns",
+    "jobs",
+    "campaign_jobs",
+    "attempts",
+    "samples",
+    "results",
+    "stress_points",
+    "profiles",
+    "checkpoints",
+];
+
+/// Why the store could not be opened or used. Each variant is one line
+/// with no error source behind it, so `{:#}` prints the cause once.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
     /// The database was written by a newer `ribbon`.
@@ -55,9 +78,9 @@ pub enum StoreError {
         /// [`SCHEMA_VERSION`].
         supported: usize,
     },
-    /// A read-only open of a database that is not (yet) at this schema version.
+    /// A read-only open of a ribbon database not yet at this schema version.
     #[error(
-        "database {path} has schema version {found}, expected {supported}: it is not a ribbon database, or was made by an older ribbon (any writing command, e.g. `ribbon enqueue`, migrates it)"
+        "database {path} has schema version {found}, expected {supported}: it was made by an older ribbon (any writing command, e.g. `ribbon enqueue`, migrates it)"
     )]
     OlderSchema {
         /// The database file.
@@ -67,23 +90,56 @@ pub enum StoreError {
         /// [`SCHEMA_VERSION`].
         supported: usize,
     },
+    /// A file that is not a ribbon database (another program's SQLite
+    /// database, or not SQLite at all). Nothing was written to it.
+    #[error("{} is not a ribbon database: {reason}; it was left untouched (pass another --db)", path.display())]
+    NotRibbon {
+        /// The file.
+        path: PathBuf,
+        /// What it is instead.
+        reason: String,
+    },
     /// A read-only open of a file that does not exist.
-    #[error("no database at {0}")]
+    #[error("no database at {}", .0.display())]
     Missing(PathBuf),
+    /// The file could not be opened or read (permissions, I/O).
+    #[error("cannot open database {}: {cause}", path.display())]
+    Open {
+        /// The database file.
+        path: PathBuf,
+        /// What failed.
+        cause: String,
+    },
     /// The schema migration failed.
-    #[error("migrating database {path}: {source}")]
+    #[error("migrating database {}: {error}", path.display())]
     Migration {
         /// The database file.
         path: PathBuf,
         /// What failed.
-        source: rusqlite_migration::Error,
+        error: rusqlite_migration::Error,
     },
     /// Any other SQLite error.
-    #[error("database: {0}")]
-    Sqlite(#[from] rusqlite::Error),
+    #[error("database: {}", sqlite_message(.0))]
+    Sqlite(rusqlite::Error),
     /// A stored parameter or result that does not parse.
     #[error("database holds bad data: {0}")]
     Corrupt(String),
+}
+
+impl From<rusqlite::Error> for StoreError {
+    fn from(e: rusqlite::Error) -> Self {
+        StoreError::Sqlite(e)
+    }
+}
+
+/// SQLite's message for an error, once (rusqlite's `Display` and its
+/// source repeat it).
+pub fn sqlite_message(e: &rusqlite::Error) -> String {
+    match e {
+        rusqlite::Error::SqliteFailure(_, Some(msg)) => msg.clone(),
+        rusqlite::Error::SqliteFailure(code, None) => code.to_string(),
+        e => e.to_string(),
+    }
 }
 
 /// Set the per-connection pragmas every connection needs.
@@ -100,8 +156,187 @@ pub fn schema_version(conn: &Connection) -> Result<usize, StoreError> {
     usize::try_from(v).map_err(|_| StoreError::Corrupt(format!("negative user_version {v}")))
 }
 
+/// What is at a database path.
+enum Found {
+    /// No file: a writer creates it.
+    Missing,
+    /// An SQLite database with no tables and no ids (or an empty file): a
+    /// writer makes it ribbon's.
+    Empty,
+    /// A ribbon database at this schema version (it may lack the
+    /// application id, if written before it existed).
+    Ribbon { version: usize },
+}
+
+/// Look at `path` without changing a byte: the SQLite header, then (on a
+/// read-only connection, returned for reuse) the application id, the
+/// schema version and the tables. Foreign files are [`StoreError::NotRibbon`],
+/// schemas newer than this binary [`StoreError::NewerSchema`].
+fn inspect(path: &Path) -> Result<(Found, Option<Connection>), StoreError> {
+    let io = |e: std::io::Error| StoreError::Open {
+        path: path.to_path_buf(),
+        cause: e.to_string(),
+    };
+    let not_ribbon = |reason: String| StoreError::NotRibbon {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let meta = match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Found::Missing, None)),
+        other => other.map_err(io)?,
+    };
+    if meta.is_dir() {
+        return Err(not_ribbon("it is a directory".into()));
+    }
+    if meta.len() == 0 {
+        return Ok((Found::Empty, None));
+    }
+    let mut header = [0u8; 100];
+    let n = {
+        use std::io::Read;
+        let mut f = std::fs::File::open(path).map_err(io)?;
+        let mut n = 0;
+        while n < header.len() {
+            match f.read(&mut header[n..]).map_err(io)? {
+                0 => break,
+                k => n += k,
+            }
+        }
+        n
+    };
+    if n < header.len() || &header[..16] != b"SQLite format 3\0" {
+        return Err(not_ribbon("not an SQLite database file".into()));
+    }
+    let conn = connect_read_only(path, header[18] == 2)?;
+    let found = identify(&conn).map_err(|e| match e {
+        rusqlite::Error::SqliteFailure(f, _) if f.code == rusqlite::ErrorCode::NotADatabase => {
+            not_ribbon(format!("SQLite cannot read it ({})", sqlite_message(&e)))
+        }
+        e => open_error(path, e),
+    })?;
+    let (app, version, tables) = found;
+    let newer = |found: usize| StoreError::NewerSchema {
+        path: path.to_path_buf(),
+        found,
+        supported: SCHEMA_VERSION,
+    };
+    let found = if app == APPLICATION_ID {
+        if version > SCHEMA_VERSION {
+            return Err(newer(version));
+        }
+        Found::Ribbon { version }
+    } else if app != 0 {
+        return Err(not_ribbon(format!(
+            "its application id is {app:#010x}, not ribbon's {APPLICATION_ID:#010x}"
+        )));
+    } else if tables.is_empty() && version == 0 {
+        Found::Empty
+    } else if version > 0 && LEGACY_TABLES.iter().all(|t| tables.iter().any(|x| x == t)) {
+        if version > SCHEMA_VERSION {
+            return Err(newer(version));
+        }
+        Found::Ribbon { version }
+    } else {
+        let shown: Vec<&str> = tables.iter().take(5).map(String::as_str).collect();
+        let more = if tables.len() > 5 { ", ..." } else { "" };
+        return Err(not_ribbon(if tables.is_empty() {
+            format!("it has user_version {version} but no tables and no ribbon application id")
+        } else {
+            format!(
+                "it has no ribbon application id, and its tables ({}{more}) are not ribbon's",
+                shown.join(", ")
+            )
+        }));
+    };
+    Ok((found, Some(conn)))
+}
+
+/// Application id, schema version and table names of a database.
+fn identify(conn: &Connection) -> rusqlite::Result<(i32, usize, Vec<String>)> {
+    let app: i32 = conn.query_row("PRAGMA application_id", [], |r| r.get(0))?;
+    let version: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0))?;
+    let mut stmt = conn
+        .prepare("SELECT name FROM sqlite_master WHERE type IN ('table', 'view') ORDER BY name")?;
+    let tables = stmt
+        .query_map([], |r| r.get(0))?
+        .collect::<rusqlite::Result<Vec<String>>>()?;
+    Ok((app, usize::try_from(version).unwrap_or(usize::MAX), tables))
+}
+
+/// A failure to open or read `path`, as one line naming it. A WAL database
+/// whose `-shm` index cannot be created (a read-only directory) says so.
+fn open_error(path: &Path, e: rusqlite::Error) -> StoreError {
+    let mut cause = sqlite_message(&e);
+    let code = e.sqlite_error_code();
+    if matches!(
+        code,
+        Some(rusqlite::ErrorCode::ReadOnly | rusqlite::ErrorCode::CannotOpen)
+    ) && wal_pending(path)
+    {
+        cause = format!(
+            "{cause} (its write-ahead log {} needs an index file beside it, which cannot be created here: checkpoint it with `PRAGMA wal_checkpoint(TRUNCATE)` where the directory is writable, or copy the files elsewhere)",
+            sidecar(path, "-wal").display()
+        );
+    }
+    StoreError::Open {
+        path: path.to_path_buf(),
+        cause,
+    }
+}
+
+/// `path` with `suffix` appended (`-wal`, `-shm`).
+fn sidecar(path: &Path, suffix: &str) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(suffix);
+    PathBuf::from(s)
+}
+
+/// Whether `path` has a non-empty write-ahead log beside it.
+fn wal_pending(path: &Path) -> bool {
+    std::fs::metadata(sidecar(path, "-wal")).is_ok_and(|m| m.len() > 0)
+}
+
+/// A read-only connection that creates no file. A WAL database with no
+/// pending log (no writer has it open) is opened `immutable`: SQLite then
+/// needs no `-shm` index, so nothing is created beside it and a read-only
+/// directory works. Otherwise the log is read through the existing index.
+fn connect_read_only(path: &Path, wal: bool) -> Result<Connection, StoreError> {
+    let flags = OpenFlags::SQLITE_OPEN_READ_ONLY
+        | OpenFlags::SQLITE_OPEN_URI
+        | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+    let immutable = wal && !wal_pending(path);
+    let conn = if immutable {
+        let abs = std::path::absolute(path).map_err(|e| StoreError::Open {
+            path: path.to_path_buf(),
+            cause: e.to_string(),
+        })?;
+        Connection::open_with_flags(format!("{}?immutable=1", file_uri(&abs)), flags)
+    } else {
+        Connection::open_with_flags(path, flags & !OpenFlags::SQLITE_OPEN_URI)
+    }
+    .map_err(|e| open_error(path, e))?;
+    conn.busy_timeout(BUSY_TIMEOUT)?;
+    Ok(conn)
+}
+
+/// `file:` URI of an absolute path, every byte outside `A-Z a-z 0-9 - . _ ~ /`
+/// percent-encoded.
+fn file_uri(path: &Path) -> String {
+    let mut uri = String::from("file:");
+    for &b in path.as_os_str().as_encoded_bytes() {
+        if b.is_ascii_alphanumeric() || b"-._~/".contains(&b) {
+            uri.push(b as char);
+        } else {
+            uri.push_str(&format!("%{b:02X}"));
+        }
+    }
+    uri
+}
+
 /// Open (creating if needed) a database for reading and writing, in WAL
-/// mode, migrated to [`SCHEMA_VERSION`].
+/// mode, migrated to [`SCHEMA_VERSION`], with ribbon's application id.
+/// A file that is not a ribbon database (see [`APPLICATION_ID`]) is refused
+/// before it is opened for writing, so not a byte of it changes.
 ///
 /// Several processes may open a new database at once. SQLite answers some
 /// lock conflicts of that first moment (switching a fresh file to WAL, racing
@@ -130,8 +365,9 @@ fn is_busy(e: &StoreError) -> bool {
     };
     match e {
         StoreError::Sqlite(e) => busy(e),
+        StoreError::Open { cause, .. } => cause.contains("database is locked"),
         StoreError::Migration {
-            source: rusqlite_migration::Error::RusqliteError { err, .. },
+            error: rusqlite_migration::Error::RusqliteError { err, .. },
             ..
         } => busy(err),
         _ => false,
@@ -139,8 +375,12 @@ fn is_busy(e: &StoreError) -> bool {
 }
 
 fn open_once(path: &Path) -> Result<Connection, StoreError> {
-    let mut conn = Connection::open(path)?;
-    configure(&conn)?;
+    drop(inspect(path)?);
+    let mut conn = Connection::open(path).map_err(|e| open_error(path, e))?;
+    configure(&conn).map_err(|e| match e {
+        StoreError::Sqlite(e) => open_error(path, e),
+        e => e,
+    })?;
     let found = schema_version(&conn)?;
     if found > SCHEMA_VERSION {
         return Err(StoreError::NewerSchema {
@@ -149,12 +389,14 @@ fn open_once(path: &Path) -> Result<Connection, StoreError> {
             supported: SCHEMA_VERSION,
         });
     }
-    let mode: String = conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))?;
+    let mode: String = conn
+        .query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))
+        .map_err(|e| open_error(path, e))?;
     if !mode.eq_ignore_ascii_case("wal") && !mode.eq_ignore_ascii_case("memory") {
-        return Err(StoreError::Corrupt(format!(
-            "could not switch {} to WAL mode (journal_mode is {mode})",
-            path.display()
-        )));
+        return Err(StoreError::Open {
+            path: path.to_path_buf(),
+            cause: format!("could not switch it to WAL mode (journal_mode is {mode})"),
+        });
     }
     if found < SCHEMA_VERSION {
         // The write lock is taken up front, so two processes opening a new
@@ -163,48 +405,102 @@ fn open_once(path: &Path) -> Result<Connection, StoreError> {
         conn.set_transaction_behavior(TransactionBehavior::Immediate);
         let migrated = migrations().to_latest(&mut conn);
         conn.set_transaction_behavior(TransactionBehavior::Deferred);
-        if let Err(source) = migrated {
+        if let Err(error) = migrated {
             if schema_version(&conn)? != SCHEMA_VERSION {
                 return Err(StoreError::Migration {
                     path: path.to_path_buf(),
-                    source,
+                    error,
                 });
             }
         }
     }
+    let app: i32 = conn.query_row("PRAGMA application_id", [], |r| r.get(0))?;
+    if app != APPLICATION_ID {
+        conn.pragma_update(None, "application_id", APPLICATION_ID)?;
+    }
     Ok(conn)
 }
 
-/// Open an existing database read-only (`SQLITE_OPEN_READ_ONLY` and
-/// `PRAGMA query_only`): nothing done through this connection can change it.
+/// Open an existing ribbon database read-only: nothing done through this
+/// connection can create or change a file (see [`open_read_only_with`]).
 pub fn open_read_only(path: &Path) -> Result<Connection, StoreError> {
-    if !path.is_file() {
-        return Err(StoreError::Missing(path.to_path_buf()));
-    }
-    let conn = Connection::open_with_flags(
-        path,
-        OpenFlags::SQLITE_OPEN_READ_ONLY
-            | OpenFlags::SQLITE_OPEN_URI
-            | OpenFlags::SQLITE_OPEN_NO_MUTEX,
-    )?;
-    conn.busy_timeout(BUSY_TIMEOUT)?;
+    open_read_only_with(path, |_| Ok(()))
+}
+
+/// [`open_read_only`], running `setup` (e.g. defining temporary views)
+/// before the connection is locked down: `SQLITE_OPEN_READ_ONLY` (and
+/// `immutable` when no writer has the database open), `PRAGMA query_only`,
+/// temporary storage in memory and no attached databases (`ATTACH` and
+/// `VACUUM INTO` could otherwise create files).
+pub fn open_read_only_with(
+    path: &Path,
+    setup: impl FnOnce(&Connection) -> rusqlite::Result<()>,
+) -> Result<Connection, StoreError> {
+    let (found, conn) = inspect(path)?;
+    let conn = match (found, conn) {
+        (Found::Missing, _) => return Err(StoreError::Missing(path.to_path_buf())),
+        (Found::Ribbon { version }, Some(conn)) if version == SCHEMA_VERSION => conn,
+        (Found::Ribbon { version }, _) => {
+            return Err(StoreError::OlderSchema {
+                path: path.to_path_buf(),
+                found: version,
+                supported: SCHEMA_VERSION,
+            })
+        }
+        (Found::Empty, _) => {
+            return Err(StoreError::NotRibbon {
+                path: path.to_path_buf(),
+                reason:
+                    "it is empty (no tables yet: `ribbon enqueue SWEEP --db PATH` creates them)"
+                        .into(),
+            })
+        }
+    };
+    conn.pragma_update(None, "temp_store", "MEMORY")?;
+    conn.set_limit(rusqlite::limits::Limit::SQLITE_LIMIT_ATTACHED, 0)?;
+    setup(&conn)?;
     conn.pragma_update(None, "query_only", "ON")?;
-    let found = schema_version(&conn)?;
-    if found > SCHEMA_VERSION {
-        return Err(StoreError::NewerSchema {
-            path: path.to_path_buf(),
-            found,
-            supported: SCHEMA_VERSION,
-        });
-    }
-    if found < SCHEMA_VERSION {
-        return Err(StoreError::OlderSchema {
-            path: path.to_path_buf(),
-            found,
-            supported: SCHEMA_VERSION,
-        });
-    }
+    let mut conn = conn;
+    conn.authorizer(Some(read_only_authorizer))?;
     Ok(conn)
+}
+
+/// Pragmas a read-only connection may run with an argument: they only
+/// read (`PRAGMA table_info(jobs)`). Any other pragma given a value would
+/// change the connection (`query_only`, `temp_store`, ...), so it is denied.
+const READING_PRAGMAS: &[&str] = &[
+    "table_info",
+    "table_xinfo",
+    "table_list",
+    "index_info",
+    "index_xinfo",
+    "index_list",
+    "foreign_key_list",
+    "foreign_key_check",
+    "integrity_check",
+    "quick_check",
+    "pragma_list",
+    "function_list",
+    "collation_list",
+    "module_list",
+];
+
+/// The authorizer of read-only connections: no attaching or detaching
+/// (files), no pragma settings (`query_only = OFF`, `temp_store = FILE`,
+/// ...). Writes to the database itself are refused by the read-only
+/// connection and `query_only`, with SQLite's own message.
+fn read_only_authorizer(ctx: rusqlite::hooks::AuthContext<'_>) -> rusqlite::hooks::Authorization {
+    use rusqlite::hooks::{AuthAction as A, Authorization};
+    match ctx.action {
+        A::Attach { .. } | A::Detach { .. } => Authorization::Deny,
+        A::Pragma {
+            pragma_name,
+            pragma_value: Some(_),
+        } if !READING_PRAGMAS.contains(&pragma_name.to_ascii_lowercase().as_str()) => {
+            Authorization::Deny
+        }
+        _ => Authorization::Allow,
+    }
 }
 
 /// Current time in unix seconds.

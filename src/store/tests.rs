@@ -132,8 +132,182 @@ fn read_only_refuses_missing_and_foreign_files() {
         .unwrap();
     assert!(matches!(
         open_read_only(&other).unwrap_err(),
-        StoreError::OlderSchema { found: 0, .. }
+        StoreError::NotRibbon { .. }
     ));
+}
+
+/// Every file in `dir` with its bytes (the `-wal` and `-shm` included).
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn foreign_databases_are_refused_without_a_byte_changed() {
+    let d = tempfile::tempdir().unwrap();
+    let make = |name: &str, sql: &str| {
+        let p = d.path().join(name);
+        Connection::open(&p).unwrap().execute_batch(sql).unwrap();
+        p
+    };
+    let foreign = [
+        make(
+            "mine.db",
+            "CREATE TABLE my_data (x); INSERT INTO my_data VALUES (1)",
+        ),
+        make("version3.db", "PRAGMA user_version = 3"),
+        make(
+            "wal.db",
+            "PRAGMA journal_mode = WAL; CREATE TABLE t (x); INSERT INTO t VALUES (2)",
+        ),
+        make(
+            "other_app.db",
+            "PRAGMA application_id = 1196444487; CREATE TABLE jobs (id)",
+        ),
+        // Ribbon's table names, but neither the id nor a schema version.
+        make(
+            "lookalike.db",
+            "CREATE TABLE jobs (id); CREATE TABLE campaigns (id)",
+        ),
+    ];
+    let text = d.path().join("notes.txt");
+    std::fs::write(
+        &text,
+        "not a database at all, but longer than a header ".repeat(4),
+    )
+    .unwrap();
+    let garbage = d.path().join("garbage.db");
+    let mut bytes = b"SQLite format 3\0".to_vec();
+    bytes.extend(std::iter::repeat_n(0xA5u8, 4096));
+    std::fs::write(&garbage, bytes).unwrap();
+    let before = snapshot(d.path());
+    for path in foreign.iter().chain([&text, &garbage]) {
+        for e in [open(path).unwrap_err(), open_read_only(path).unwrap_err()] {
+            assert!(
+                matches!(e, StoreError::NotRibbon { .. }),
+                "{}: {e:?}",
+                path.display()
+            );
+            let msg = e.to_string();
+            assert!(msg.starts_with(&path.display().to_string()), "{msg}");
+            assert!(msg.contains("is not a ribbon database"), "{msg}");
+            assert!(!msg.contains('\n'), "{msg}");
+            assert_eq!(crate::cli::exit_code(&anyhow::Error::new(e)), 2);
+        }
+    }
+    assert_eq!(
+        snapshot(d.path()),
+        before,
+        "a foreign file was changed or added to"
+    );
+}
+
+#[test]
+fn new_and_legacy_databases_get_the_application_id() {
+    let app_id = |p: &Path| -> i32 {
+        Connection::open(p)
+            .unwrap()
+            .query_row("PRAGMA application_id", [], |r| r.get(0))
+            .unwrap()
+    };
+    let (d, path) = tmp();
+    drop(open(&path).unwrap());
+    assert_eq!(app_id(&path), APPLICATION_ID);
+    // A database from before the id (schema 3, id 0) is still ribbon's:
+    // readers accept it as it is, the next writer stamps it.
+    Connection::open(&path)
+        .unwrap()
+        .pragma_update(None, "application_id", 0)
+        .unwrap();
+    drop(open_read_only(&path).unwrap());
+    assert_eq!(app_id(&path), 0);
+    drop(open(&path).unwrap());
+    assert_eq!(app_id(&path), APPLICATION_ID);
+    // An empty file (e.g. made by `touch` or a temp-file helper) is new.
+    let empty = d.path().join("empty.sqlite");
+    std::fs::write(&empty, b"").unwrap();
+    assert!(matches!(
+        open_read_only(&empty).unwrap_err(),
+        StoreError::NotRibbon { .. }
+    ));
+    let conn = open(&empty).unwrap();
+    assert_eq!(schema_version(&conn).unwrap(), SCHEMA_VERSION);
+    assert_eq!(app_id(&empty), APPLICATION_ID);
+}
+
+#[test]
+fn read_only_opens_create_no_file() {
+    // A closed WAL database has no -wal or -shm beside it; reading it must
+    // not create them (they could not be, in a read-only directory), and no
+    // statement may write anywhere: not `VACUUM INTO`, not `ATTACH`.
+    let (d, path) = tmp();
+    let conn = open(&path).unwrap();
+    conn.execute_batch("INSERT INTO campaigns (name, created_at, updated_at) VALUES ('c', 0, 0)")
+        .unwrap();
+    drop(conn);
+    let before = snapshot(d.path());
+    assert_eq!(
+        before.len(),
+        1,
+        "{:?}",
+        before.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    let ro = open_read_only(&path).unwrap();
+    let n: i64 = ro
+        .query_row("SELECT count(*) FROM campaigns", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(n, 1);
+    let copy = d.path().join("copy.db");
+    for sql in [
+        format!("VACUUM INTO '{}'", copy.display()),
+        format!("ATTACH '{}' AS x", copy.display()),
+        "PRAGMA query_only = OFF".to_string(),
+        "PRAGMA temp_store = FILE".to_string(),
+        "CREATE TEMP TABLE t (x)".to_string(),
+        "DELETE FROM campaigns".to_string(),
+    ] {
+        assert!(ro.execute_batch(&sql).is_err(), "{sql} was allowed");
+    }
+    let ok: Vec<String> = ro
+        .prepare("PRAGMA table_info(jobs)")
+        .unwrap()
+        .query_map([], |r| r.get(1))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert!(ok.iter().any(|c| c == "params_json"));
+    drop(ro);
+    assert_eq!(snapshot(d.path()), before);
+}
+
+#[test]
+fn open_errors_name_the_path_once() {
+    let d = tempfile::tempdir().unwrap();
+    let dir_as_db = d.path().join("sub");
+    std::fs::create_dir(&dir_as_db).unwrap();
+    let e = open(&dir_as_db).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains(&dir_as_db.display().to_string()), "{msg}");
+    // No part of a cause is repeated (rusqlite's errors print their
+    // message and then their source, the same text).
+    let garbage = d.path().join("g.db");
+    let mut bytes = b"SQLite format 3\0".to_vec();
+    bytes.extend(std::iter::repeat_n(0xA5u8, 4096));
+    std::fs::write(&garbage, bytes).unwrap();
+    let e = anyhow::Error::new(open(&garbage).unwrap_err());
+    let shown = format!("{e:#}");
+    assert_eq!(shown.matches("not a database").count(), 1, "{shown}");
+    assert!(!shown.contains("Error code"), "{shown}");
 }
 
 #[test]
