@@ -106,6 +106,35 @@ fn malformed() -> Vec<(&'static str, String, &'static str)> {
             GOOD.replace("[fixed]", "[fixed]\nmesh = \"hexagonal\""),
             "fixed.mesh",
         ),
+        (
+            // 2 x 3 x 10^5 combinations, refused by their count before any is built.
+            "many_lists",
+            GOOD.replace(
+                "width = 0.0254",
+                "width = 0.0254
+youngs_modulus = [1e9, 2e9, 3e9, 4e9, 5e9, 6e9, 7e9, 8e9, 9e9, 10e9]
+poisson = [0.1, 0.11, 0.12, 0.13, 0.14, 0.15, 0.16, 0.17, 0.18, 0.19]
+length = [0.31, 0.32, 0.33, 0.34, 0.35, 0.36, 0.37, 0.38, 0.39, 0.40]
+alpha_step = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+newton_max_iterations = [11, 12, 13, 14, 15, 16, 17, 18, 19, 20]",
+            ),
+            "grid",
+        ),
+        (
+            "tiny_alpha_step",
+            GOOD.replace("alpha_max = 64", "alpha_max = 64\nalpha_step = 1e-300"),
+            "fixed.alpha_step",
+        ),
+        (
+            "alpha_step_above_alpha_max",
+            GOOD.replace("alpha_max = 64", "alpha_max = 64\nalpha_step = 65"),
+            "fixed.alpha_step",
+        ),
+        (
+            "mesh_too_coarse",
+            GOOD.replace("nodes = 2000", "nodes = 300"),
+            "fixed.nodes",
+        ),
     ]
 }
 
@@ -115,7 +144,7 @@ fn malformed_sweeps_exit_2_and_touch_no_database() {
     for (name, text, key) in malformed() {
         let file = format!("{name}.toml");
         write_sweep(dir.path(), &file, &text);
-        for cmd in ["plan", "enqueue"] {
+        for cmd in ["plan", "enqueue", "run"] {
             let out = if cmd == "plan" {
                 run(&[cmd, &file], dir.path())
             } else {
@@ -408,4 +437,186 @@ fn readers_run_while_a_writer_holds_the_write_lock() {
         dir.path(),
     );
     assert!(sql.stdout.starts_with("n\n1\n"), "{}", sql.stdout);
+}
+
+/// Every file under `dir` (names and bytes), sorted.
+fn snapshot(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            let bytes = if e.path().is_file() {
+                std::fs::read(e.path()).unwrap()
+            } else {
+                Vec::new()
+            };
+            (e.file_name().to_string_lossy().into_owned(), bytes)
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn foreign_databases_are_refused_with_exit_2_and_left_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(dir.path(), "good.toml", GOOD);
+    let sweep = sweep.to_str().unwrap();
+    let make = |name: &str, sql: &str| {
+        rusqlite::Connection::open(dir.path().join(name))
+            .unwrap()
+            .execute_batch(sql)
+            .unwrap();
+    };
+    make(
+        "f.db",
+        "CREATE TABLE my_data (x); INSERT INTO my_data VALUES (42)",
+    );
+    make("v3.db", "PRAGMA user_version = 3");
+    make(
+        "wal.db",
+        "PRAGMA journal_mode = WAL; CREATE TABLE my_data (x)",
+    );
+    std::fs::write(dir.path().join("notes.txt"), "x".repeat(200)).unwrap();
+    let before = snapshot(dir.path());
+    for db in ["f.db", "v3.db", "wal.db", "notes.txt"] {
+        for args in [
+            vec!["enqueue", sweep, "--db", db],
+            vec!["run", sweep, "--db", db],
+            vec!["status", "--db", db],
+            vec!["sql", "--db", db, "SELECT 1"],
+            vec!["plan", sweep, "--db", db],
+            vec!["report", "--db", db, "--out", "out"],
+        ] {
+            let out = run(&args, dir.path());
+            assert_eq!(out.code, 2, "{args:?}: {}", out.stderr);
+            let line = format!("error: {db} is not a ribbon database: ");
+            assert!(out.stderr.starts_with(&line), "{args:?}: {}", out.stderr);
+            assert_eq!(out.stderr.lines().count(), 1, "{args:?}: {}", out.stderr);
+        }
+    }
+    assert_eq!(snapshot(dir.path()), before, "a foreign file was changed");
+}
+
+#[test]
+fn sql_cannot_create_or_change_any_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = sweeps().join("demo.toml");
+    assert_eq!(
+        run(&["enqueue", demo.to_str().unwrap()], dir.path()).code,
+        0
+    );
+    let before = snapshot(dir.path());
+    // The closed database has no -wal or -shm; reading must not add them.
+    assert_eq!(before.len(), 1);
+    for q in [
+        "VACUUM INTO 'x.db'",
+        "ATTACH 'y.db' AS y",
+        "ATTACH 'ribbon.sqlite' AS again",
+        "PRAGMA temp_store = FILE",
+        "PRAGMA query_only = OFF",
+        "PRAGMA journal_mode = DELETE",
+        "CREATE TEMP TABLE t AS SELECT * FROM jobs",
+        "VACUUM",
+        "REINDEX",
+        "ANALYZE",
+        "INSERT INTO campaigns (name, created_at, updated_at) VALUES ('z', 0, 0)",
+    ] {
+        let out = run(&["sql", q], dir.path());
+        assert_eq!(out.code, 2, "{q}: {}", out.stderr);
+        assert_eq!(snapshot(dir.path()), before, "{q} changed the directory");
+    }
+    let out = run(&["sql", "SELECT count(*) AS n FROM jobs"], dir.path());
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    assert_eq!(snapshot(dir.path()), before);
+}
+
+#[test]
+fn sql_precision_short_ids_and_one_campaign() {
+    let dir = tempfile::tempdir().unwrap();
+    write_sweep(dir.path(), "a.toml", GOOD);
+    write_sweep(
+        dir.path(),
+        "b.toml",
+        &GOOD
+            .replace("campaign = \"t\"", "campaign = \"other\"")
+            .replace("{ values = [0.005, 0.01] }", "0.02"),
+    );
+    for f in ["a.toml", "b.toml"] {
+        assert_eq!(run(&["enqueue", f], dir.path()).code, 0);
+    }
+    let count = |args: &[&str]| {
+        let out = run(args, dir.path());
+        assert_eq!(out.code, 0, "{args:?}: {}", out.stderr);
+        out.stdout.lines().nth(1).unwrap().trim().to_string()
+    };
+    let q = "SELECT count(*) FROM jobs";
+    assert_eq!(count(&["sql", q]), "9");
+    assert_eq!(count(&["sql", "--campaign", "t", q]), "6");
+    assert_eq!(count(&["sql", "--campaign", "other", q]), "3");
+    // Every unqualified table and view narrows; main.* still sees all.
+    let q = "SELECT (SELECT count(*) FROM results_view) + (SELECT count(*) FROM campaigns) \
+             + (SELECT count(*) FROM campaign_jobs) + (SELECT count(*) FROM main.jobs)";
+    assert_eq!(count(&["sql", "--campaign", "other", q]), "13");
+    let out = run(&["sql", "--campaign", "nope", "SELECT 1"], dir.path());
+    assert_eq!(out.code, 2);
+    assert!(
+        out.stderr.contains("no campaign named `nope`") && out.stderr.contains("other, t"),
+        "{}",
+        out.stderr
+    );
+
+    // Table output: ids cut to 12 characters (said below the table);
+    // CSV and JSON print them whole.
+    let q = "SELECT id, inv_eps / 7.0 AS x FROM jobs ORDER BY seq LIMIT 1";
+    let table = run(&["sql", "--campaign", "t", q], dir.path()).stdout;
+    let csv = run(
+        &["sql", "--campaign", "t", q, "--format", "csv"],
+        dir.path(),
+    )
+    .stdout;
+    let id = csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .to_string();
+    assert_eq!(id.len(), 32, "{csv}");
+    let row = table.lines().nth(1).unwrap();
+    assert!(row.starts_with(&format!("{}  ", &id[..12])), "{table}");
+    assert!(
+        !table.contains(&id) && table.contains("ids shortened"),
+        "{table}"
+    );
+    let json = run(&["sql", q, "--format", "json"], dir.path()).stdout;
+    assert!(json.contains(&id), "{json}");
+    // --precision: significant digits in table and CSV; JSON stays exact.
+    // The first job has 1/eps = T (W/h)^2 = 0.001 / 0.005^2 = 40.
+    let full = csv.lines().nth(1).unwrap().split(',').nth(1).unwrap();
+    assert_eq!(full, (40.0f64 / 7.0).to_string(), "{csv}");
+    let p3 = run(
+        &["sql", q, "--precision", "3", "--format", "csv"],
+        dir.path(),
+    )
+    .stdout;
+    assert_eq!(
+        p3.lines().nth(1).unwrap().split(',').nth(1),
+        Some("5.71"),
+        "{p3}"
+    );
+    let t3 = run(&["sql", q, "--precision", "3"], dir.path()).stdout;
+    assert!(t3.lines().nth(1).unwrap().ends_with(" 5.71"), "{t3}");
+    let pj = run(
+        &["sql", q, "--precision", "3", "--format", "json"],
+        dir.path(),
+    )
+    .stdout;
+    assert!(pj.contains(full), "{pj}");
+    for bad in ["0", "18", "-1"] {
+        let out = run(&["sql", "SELECT 1", "--precision", bad], dir.path());
+        assert_eq!(out.code, 2, "{bad}");
+        assert!(out.stderr.contains("--precision"), "{bad}: {}", out.stderr);
+    }
 }

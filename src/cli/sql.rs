@@ -1,6 +1,8 @@
 //! `ribbon sql "QUERY"`: run one SQL statement on a read-only connection
-//! (`SQLITE_OPEN_READ_ONLY` and `PRAGMA query_only`) and print the rows as
-//! an aligned table, CSV or JSON.
+//! ([`store::open_read_only_with`]: no statement can create or change a
+//! file, `VACUUM INTO` and `ATTACH` included) and print the rows as an
+//! aligned table, CSV or JSON. `--campaign NAME` shadows the tables with
+//! temporary views of that campaign's rows.
 
 use std::fmt::Write as _;
 
@@ -31,6 +33,28 @@ pub struct SqlArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// Significant digits of floating-point values in table and CSV output,
+    /// 1 to 17 [default: shortest exact form]; JSON keeps every digit.
+    #[arg(long, value_name = "N")]
+    pub precision: Option<usize>,
+    /// Only this campaign's rows: the unqualified tables and views (jobs,
+    /// results, results_view, samples, attempts, ...) become temporary views
+    /// of its jobs (`main.jobs` still reads every row).
+    #[arg(long, value_name = "NAME")]
+    pub campaign: Option<String>,
+}
+
+/// Largest `--precision`: 17 significant digits print any `f64` exactly.
+pub const MAX_PRECISION: usize = 17;
+
+/// Hex digits of a job id (and of a lease token) as stored.
+const ID_LEN: usize = 32;
+
+/// How a table cell shows a stored id: its first 12 characters, as
+/// `ribbon status` and the runner print them.
+fn short_id(t: &str) -> Option<&str> {
+    (t.len() == ID_LEN && t.bytes().all(|b| b.is_ascii_hexdigit()))
+        .then(|| crate::runner::short_id(t))
 }
 
 /// One cell of a result.
@@ -60,7 +84,15 @@ pub struct QueryResult {
 /// Run one statement. SQL errors (syntax, unknown table, an attempt to write)
 /// are [`InputError`]s.
 pub fn query(conn: &Connection, sql: &str) -> anyhow::Result<QueryResult> {
-    let bad = |e: rusqlite::Error| anyhow::Error::new(InputError(format!("SQL error: {e}")));
+    let bad = |e: rusqlite::Error| {
+        let msg = match e.sqlite_error_code() {
+            Some(rusqlite::ErrorCode::AuthorizationForStatementDenied) => {
+                "not allowed: `ribbon sql` attaches no database and changes no setting".to_string()
+            }
+            _ => store::sqlite_message(&e),
+        };
+        anyhow::Error::new(InputError(format!("SQL error: {msg}")))
+    };
     let mut stmt = conn.prepare(sql).map_err(bad)?;
     let columns: Vec<String> = stmt.column_names().map(|s| s.to_string()).collect();
     let n = columns.len();
@@ -114,10 +146,16 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-/// Format a result.
-pub fn render(r: &QueryResult, format: Format) -> String {
+/// Format a result: reals with `precision` significant digits in table
+/// and CSV output (`None`: shortest exact form), ids shortened in tables.
+pub fn render(r: &QueryResult, format: Format, precision: Option<usize>) -> String {
+    let text = |c: &Cell| match (c, precision) {
+        (Cell::Real(v), Some(n)) => super::sig(*v, n),
+        (c, _) => plain(c),
+    };
     match format {
         Format::Table => {
+            let mut shortened = false;
             let rows: Vec<Vec<String>> = r
                 .rows
                 .iter()
@@ -126,7 +164,14 @@ pub fn render(r: &QueryResult, format: Format) -> String {
                         .map(|c| match c {
                             Cell::Null => "NULL".to_string(),
                             Cell::Blob(b) => format!("<{} bytes>", b.len()),
-                            c => plain(c),
+                            Cell::Text(t) => match short_id(t) {
+                                Some(id) => {
+                                    shortened = true;
+                                    id.to_string()
+                                }
+                                None => t.clone(),
+                            },
+                            c => text(c),
                         })
                         .collect()
                 })
@@ -142,9 +187,14 @@ pub fn render(r: &QueryResult, format: Format) -> String {
             let mut out = table(&headers, &rows, &right);
             let _ = writeln!(
                 out,
-                "({} row{})",
+                "({} row{}{})",
                 r.rows.len(),
-                if r.rows.len() == 1 { "" } else { "s" }
+                if r.rows.len() == 1 { "" } else { "s" },
+                if shortened {
+                    "; ids shortened to 12 characters, --format csv or json prints them whole"
+                } else {
+                    ""
+                }
             );
             out
         }
@@ -153,7 +203,7 @@ pub fn render(r: &QueryResult, format: Format) -> String {
             let line = |cells: Vec<String>| cells.join(",") + "\r\n";
             out.push_str(&line(r.columns.iter().map(|c| csv_field(c)).collect()));
             for row in &r.rows {
-                out.push_str(&line(row.iter().map(|c| csv_field(&plain(c))).collect()));
+                out.push_str(&line(row.iter().map(|c| csv_field(&text(c))).collect()));
             }
             out
         }
@@ -183,19 +233,120 @@ pub fn render(r: &QueryResult, format: Format) -> String {
     }
 }
 
+/// Tables and views that `--campaign` narrows to the campaign's rows, with
+/// the condition on each (`{cid}` is the campaign's id, `{jobs}` its jobs).
+const CAMPAIGN_VIEWS: &[(&str, &str)] = &[
+    ("campaigns", "id = {cid}"),
+    ("campaign_jobs", "campaign_id = {cid}"),
+    (
+        "jobs",
+        "seq IN (SELECT job_seq FROM main.campaign_jobs WHERE campaign_id = {cid})",
+    ),
+    ("attempts", "job_id IN {jobs}"),
+    ("samples", "job_id IN {jobs}"),
+    ("results", "job_id IN {jobs}"),
+    ("stress_points", "job_id IN {jobs}"),
+    ("profiles", "job_id IN {jobs}"),
+    ("checkpoints", "job_id IN {jobs}"),
+    ("results_view", "job_id IN {jobs}"),
+    ("slurm_submissions", "campaign_id = {cid}"),
+    (
+        "slurm_tasks",
+        "submission_id IN (SELECT id FROM main.slurm_submissions WHERE campaign_id = {cid})",
+    ),
+    ("slurm_task_jobs", "job_id IN {jobs}"),
+    (
+        "shards",
+        "campaign = (SELECT name FROM main.campaigns WHERE id = {cid})",
+    ),
+    ("shard_jobs", "job_id IN {jobs}"),
+];
+
+/// Define the temporary views of `--campaign`: each table of
+/// [`CAMPAIGN_VIEWS`] the database has gets a view of the same name in
+/// `temp`, which unqualified names resolve to first. `Ok(false)` when the
+/// campaign does not exist.
+fn campaign_views(conn: &Connection, name: &str) -> rusqlite::Result<bool> {
+    use rusqlite::OptionalExtension;
+    let Some(cid) = conn
+        .query_row(
+            "SELECT id FROM main.campaigns WHERE name = ?1",
+            [name],
+            |r| r.get::<_, i64>(0),
+        )
+        .optional()?
+    else {
+        return Ok(false);
+    };
+    let jobs = format!(
+        "(SELECT id FROM main.jobs WHERE seq IN (SELECT job_seq FROM main.campaign_jobs WHERE campaign_id = {cid}))"
+    );
+    for (table, condition) in CAMPAIGN_VIEWS {
+        let exists: bool = conn.query_row(
+            "SELECT count(*) > 0 FROM main.sqlite_master WHERE name = ?1",
+            [table],
+            |r| r.get(0),
+        )?;
+        if exists {
+            let condition = condition
+                .replace("{cid}", &cid.to_string())
+                .replace("{jobs}", &jobs);
+            conn.execute_batch(&format!(
+                "CREATE TEMP VIEW {table} AS SELECT * FROM main.{table} WHERE {condition}"
+            ))?;
+        }
+    }
+    Ok(true)
+}
+
 /// Run `ribbon sql`.
 pub fn run(args: &SqlArgs) -> anyhow::Result<()> {
+    if let Some(n) = args.precision {
+        if !(1..=MAX_PRECISION).contains(&n) {
+            return Err(InputError(format!(
+                "invalid value for --precision: expected significant digits in 1..={MAX_PRECISION}, got {n}"
+            ))
+            .into());
+        }
+    }
     let path = &args.db.db;
-    let conn = store::open_read_only(path).map_err(|e| match e {
+    let mut found = true;
+    let conn = store::open_read_only_with(path, |c| match &args.campaign {
+        Some(name) => campaign_views(c, name).map(|f| found = f),
+        None => Ok(()),
+    })
+    .map_err(|e| match e {
         StoreError::Missing(_) => anyhow::Error::new(InputError(format!(
             "no database at {} (pass --db PATH)",
             path.display()
         ))),
         e => e.into(),
     })?;
+    if !found {
+        let name = args.campaign.as_deref().unwrap_or_default();
+        return Err(InputError(format!(
+            "--campaign: no campaign named `{name}` in {} ({})",
+            path.display(),
+            known_campaigns(&conn)
+        ))
+        .into());
+    }
     let r = query(&conn, &args.query)?;
-    print!("{}", render(&r, args.format));
+    print!("{}", render(&r, args.format, args.precision));
     Ok(())
+}
+
+/// The campaigns a database holds, for an error message.
+fn known_campaigns(conn: &Connection) -> String {
+    let names: Vec<String> = conn
+        .prepare("SELECT name FROM main.campaigns ORDER BY name")
+        .and_then(|mut s| s.query_map([], |r| r.get(0))?.collect())
+        .unwrap_or_default();
+    if names.is_empty() {
+        "it has none".to_string()
+    } else {
+        format!("it has {}", names.join(", "))
+    }
 }
 
 #[cfg(test)]
@@ -216,12 +367,12 @@ mod tests {
     fn formats() {
         let r = sample();
         assert_eq!(r.columns, vec!["n", "x", "s", "z", "b"]);
-        let csv = render(&r, Format::Csv);
+        let csv = render(&r, Format::Csv, None);
         assert_eq!(
             csv,
             "n,x,s,z,b\r\n1,0.1,\"a,\"\"b\"\"\",,0aff\r\n22,2.5,plain,,\r\n"
         );
-        let json = render(&r, Format::Json);
+        let json = render(&r, Format::Json, None);
         let v: serde_json::Value = serde_json::from_str(&json).unwrap();
         assert_eq!(v[0]["x"], 0.1);
         assert_eq!(v[0]["s"], "a,\"b\"");
@@ -229,7 +380,7 @@ mod tests {
         assert_eq!(v[0]["b"], "0aff");
         // Keys keep the column order.
         assert!(json.find("\"n\"").unwrap() < json.find("\"x\"").unwrap());
-        let t = render(&r, Format::Table);
+        let t = render(&r, Format::Table, None);
         assert!(t.contains("NULL") && t.contains("<2 bytes>") && t.ends_with("(2 rows)\n"));
     }
 
