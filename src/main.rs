@@ -4,11 +4,10 @@
 
 use std::process::ExitCode;
 
-use clap::Parser;
-use ribbon::cli::{self, Cli, Command};
+use ribbon::cli::{self, Command};
 
 fn main() -> ExitCode {
-    let args = Cli::parse();
+    let args = cli::parse();
     let ok = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
     let result = match &args.command {
         Command::Simulate(a) => ok(cli::simulate::run(a)),

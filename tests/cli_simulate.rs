@@ -47,6 +47,58 @@ fn bad_input_is_refused_with_the_flag_and_range() {
     }
 }
 
+/// Negative numbers in the `--flag -0.001` form reach the flag's own check
+/// (clap took them for flags: "unexpected argument '-0' found"), and
+/// every refusal names the flag and its range.
+#[test]
+fn negative_values_are_checked_against_the_flag_range() {
+    let cases: &[(&[&str], &str, &str)] = &[
+        (&["--tension", "-0.001"], "--tension", "(0, 1)"),
+        (&["--length", "-1"], "--length", "positive"),
+        (&["--h-over-w", "-0.01"], "--h-over-w", "(0, 1)"),
+        (&["--poisson", "-1.5"], "--poisson", "(-1, 0.5)"),
+        (&["--alpha-max", "-5"], "--alpha-max", "(0, 1e4)"),
+        (&["--stress-alphas", "-30"], "--stress-alphas", "(0, 1e4)"),
+        (&["--nodes", "-5"], "--nodes", "at most 2000000"),
+        (&["--seed", "-1"], "--seed", "0..=18446744073709551615"),
+        (
+            &["--newton-max-iterations", "-3"],
+            "--newton-max-iterations",
+            "0..=",
+        ),
+    ];
+    for (args, flag, range) in cases {
+        let out = ribbon().arg("simulate").args(*args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(flag) && err.contains(range), "{args:?}: {err}");
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+    }
+    // A negative value that is in range is taken in either form.
+    for args in [
+        ["--poisson", "-0.2"].as_slice(),
+        ["--poisson=-0.2"].as_slice(),
+    ] {
+        let out = ribbon()
+            .args([
+                "onset",
+                "--h-over-w",
+                "0.01",
+                "--tension",
+                "0.005",
+                "--json",
+            ])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
 /// What the protocol cannot run is refused before anything runs: a twist of
 /// more than 10 000 steps (`1e-300` aborted on memory), a step above
 /// `alpha_max`, a mesh too coarse to calibrate, for `simulate` and `validate`.

@@ -54,6 +54,79 @@ pub enum Command {
     Slurm(slurm::SlurmArgs),
 }
 
+/// Parse the command line (exit status 2 on a usage error). Every option
+/// that takes a value accepts a negative number in the `--flag -0.001` form
+/// as well as `--flag=-0.001`, so the value meets the option's own check
+/// and its error names the flag and the range; unsigned options refuse a
+/// negative number with their range.
+pub fn parse() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let mut matches = negative_numbers(Cli::command()).get_matches();
+    Cli::from_arg_matches_mut(&mut matches).unwrap_or_else(|e| e.exit())
+}
+
+/// [`parse`]'s command: negative numbers allowed as values, unsigned
+/// parsers that say their range, in every subcommand.
+pub fn negative_numbers(cmd: clap::Command) -> clap::Command {
+    cmd.mut_args(|a| {
+        if !a.get_action().takes_values() {
+            return a;
+        }
+        let parser = a.get_value_parser().type_id();
+        let a = a.allow_negative_numbers(true);
+        if parser == std::any::TypeId::of::<u64>() {
+            a.value_parser(Unsigned::<u64>::new(u64::MAX))
+        } else if parser == std::any::TypeId::of::<usize>() {
+            a.value_parser(Unsigned::<usize>::new(usize::MAX))
+        } else if parser == std::any::TypeId::of::<u32>() {
+            a.value_parser(Unsigned::<u32>::new(u32::MAX))
+        } else {
+            a
+        }
+    })
+    .mut_subcommands(negative_numbers)
+}
+
+/// An unsigned integer option: a value that does not parse (a negative
+/// number, a fraction) is refused with the option's name and range.
+#[derive(Debug, Clone)]
+struct Unsigned<T> {
+    max: T,
+}
+
+impl<T> Unsigned<T> {
+    fn new(max: T) -> Self {
+        Unsigned { max }
+    }
+}
+
+impl<T> clap::builder::TypedValueParser for Unsigned<T>
+where
+    T: std::str::FromStr + std::fmt::Display + Clone + Send + Sync + 'static,
+{
+    type Value = T;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<T, clap::Error> {
+        let text = value.to_string_lossy();
+        text.parse::<T>().map_err(|_| {
+            let flag = arg.map_or_else(|| "...".to_string(), ToString::to_string);
+            clap::Error::raw(
+                clap::error::ErrorKind::ValueValidation,
+                format!(
+                    "invalid value '{text}' for '{flag}': expected a whole number in 0..={}\n",
+                    self.max
+                ),
+            )
+            .with_cmd(cmd)
+        })
+    }
+}
+
 /// A command-line input that is refused: exit status 2, nothing touched.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
