@@ -12,10 +12,11 @@
 //! still honoured until another claimer reclaims the job: the token, not the
 //! clock, is the fence.
 //!
-//! Reclaiming an expired lease spends an attempt: [`claim`] first ends every
-//! expired lease (attempt outcome `lease_expired`), requeueing the job or,
-//! when its attempts are spent, marking it `failed` with "lease expired N
-//! times". That is the only retry: [`fail`] (a simulation error or panic,
+//! Reclaiming an expired lease spends an attempt unless the attempt stored
+//! a checkpoint (it made progress): [`claim`] first ends every expired
+//! lease (attempt outcome `lease_expired`), requeueing the job or, when its
+//! attempts are spent, marking it `failed` with "lease expired N times
+//! without progress". That is the only retry: [`fail`] (a simulation error or panic,
 //! deterministic) marks the job `failed` at once, and [`release`] (a lease
 //! given back on a stop) requeues it without spending an attempt.
 //!
@@ -340,46 +341,78 @@ fn end_open_attempt(
     Ok(())
 }
 
-/// End every expired lease: requeue the job, or mark it failed with
-/// "lease expired N times" when its attempts are spent. Returns how many
-/// leases were ended. [`claim`] does this first; call it directly to clean up
-/// without claiming.
+/// End every expired lease: requeue the job, or mark it failed when its
+/// attempts are spent. Returns how many leases were ended. [`claim`] does
+/// this first; call it directly to clean up without claiming.
+///
+/// An expired attempt that stored a checkpoint (one written under its
+/// lease) made progress: it is not counted against `max_attempts`, so a job
+/// killed again and again still finishes as long as each run moves it
+/// forward. One that stored none is counted, so a job that crashes its
+/// worker before reaching a checkpoint fails after `max_attempts` tries.
 pub fn reap_expired(conn: &Connection) -> Result<usize, QueueError> {
     write_tx(conn, |c| reap_in(c, store::now()))
 }
 
 fn reap_in(c: &Connection, now: f64) -> Result<usize, QueueError> {
-    let expired: Vec<(String, u32, u32)> = {
+    let expired: Vec<(String, Option<String>, u32, u32)> = {
         let mut stmt = c.prepare_cached(
-            "SELECT id, attempts, max_attempts FROM jobs
+            "SELECT id, lease_token, attempts, max_attempts FROM jobs
               WHERE state = 'running' AND lease_expires_at < ?1",
         )?;
-        let rows = stmt.query_map([now], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))?;
+        let rows = stmt.query_map([now], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)))?;
         rows.collect::<Result<_, _>>()?
     };
-    for (id, attempts, max_attempts) in &expired {
-        end_open_attempt(c, id, "lease_expired", Some("lease expired"), now)?;
-        if attempts >= max_attempts {
-            let n: i64 = c.query_row(
-                "SELECT count(*) FROM attempts WHERE job_id = ?1 AND outcome = 'lease_expired'",
-                [id],
+    for (id, token, attempts, max_attempts) in &expired {
+        let checkpointed: Option<u32> = c
+            .query_row(
+                "SELECT step FROM checkpoints WHERE job_id = ?1 AND lease_token = ?2",
+                params![id, token],
                 |r| r.get(0),
+            )
+            .optional()?;
+        if let Some(step) = checkpointed {
+            let why = format!(
+                "lease expired after a checkpoint at step {step} (progress: not counted against max_attempts)"
+            );
+            end_open_attempt(c, id, "lease_expired", Some(&why), now)?;
+            c.execute(
+                "UPDATE jobs SET state = 'queued', attempts = max(attempts - 1, 0),
+                     lease_token = NULL, lease_expires_at = NULL, last_error = ?2, updated_at = ?3
+                  WHERE id = ?1",
+                params![id, why, now],
             )?;
-            let times = if n == 1 { "time" } else { "times" };
+            continue;
+        }
+        let why = "lease expired before a new checkpoint (counted)";
+        end_open_attempt(c, id, "lease_expired", Some(why), now)?;
+        if attempts >= max_attempts {
             c.execute(
                 "UPDATE jobs SET state = 'failed', lease_token = NULL, lease_expires_at = NULL,
                      last_error = ?2, updated_at = ?3 WHERE id = ?1",
-                params![id, format!("lease expired {n} {times}"), now],
+                params![id, crash_loop_reason(*attempts), now],
             )?;
         } else {
             c.execute(
                 "UPDATE jobs SET state = 'queued', lease_token = NULL, lease_expires_at = NULL,
                      last_error = ?2, updated_at = ?3 WHERE id = ?1",
-                params![id, format!("lease expired (attempt {attempts})"), now],
+                params![
+                    id,
+                    format!("{why}: attempt {attempts} of {max_attempts}"),
+                    now
+                ],
             )?;
         }
     }
     Ok(expired.len())
+}
+
+/// Why a job whose worker kept dying is marked failed.
+fn crash_loop_reason(attempts: u32) -> String {
+    let times = if attempts == 1 { "time" } else { "times" };
+    format!(
+        "lease expired {attempts} {times} without progress: each run of it died (killed, out of memory, or crashed) before storing a new checkpoint; `ribbon run --retry-failed` requeues it"
+    )
 }
 
 fn new_token() -> String {

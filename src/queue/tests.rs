@@ -306,7 +306,11 @@ fn expired_leases_past_max_attempts_fail() {
     assert!(claim(&conn, None, &prov(), LONG).unwrap().is_none());
     let job = store::read_job(&conn, &s.jobs[0].id).unwrap().unwrap();
     assert_eq!(job.state, JobState::Failed);
-    assert_eq!(job.last_error.as_deref(), Some("lease expired 2 times"));
+    let why = job.last_error.unwrap();
+    assert!(
+        why.starts_with("lease expired 2 times without progress"),
+        "{why}"
+    );
     // retry_failed gives it a fresh budget.
     assert_eq!(retry_failed(&conn, Some("a")).unwrap(), 1);
     let l = claim(&conn, None, &prov(), LONG).unwrap().unwrap();
@@ -315,6 +319,65 @@ fn expired_leases_past_max_attempts_fail() {
         store::read_job(&conn, &l.job_id).unwrap().unwrap().attempts,
         1
     );
+}
+
+/// A worker that dies after storing a checkpoint made progress: that
+/// attempt is not counted, so a job killed over and over still finishes;
+/// one that dies before a checkpoint is counted, so a crash loop stops.
+#[test]
+fn expired_attempts_that_checkpointed_are_not_counted() {
+    let (_d, path) = db();
+    let conn = store::open(&path).unwrap();
+    let s = sweep_of("a", &[0.001]);
+    enqueue(&conn, &s, &EnqueueOptions { max_attempts: 2 }).unwrap();
+    let id = &s.jobs[0].id;
+    // Five killed runs, each a checkpoint further: none is counted.
+    for k in 1..=5u32 {
+        let l = claim(&conn, None, &prov(), Duration::ZERO)
+            .unwrap()
+            .unwrap();
+        prepare_resume(&conn, id, &l.token).unwrap();
+        let cp = Checkpoint {
+            step: 5 * k,
+            alpha: 10.0 * f64::from(k),
+            state: vec![1; 4],
+        };
+        write_checkpoint(&conn, id, &l.token, &cp).unwrap();
+        thread::sleep(Duration::from_millis(20));
+        reap_expired(&conn).unwrap();
+        let job = store::read_job(&conn, id).unwrap().unwrap();
+        assert_eq!((job.state, job.attempts), (JobState::Queued, 0), "run {k}");
+        let last = store::read_attempts(&conn, id).unwrap().pop().unwrap();
+        assert_eq!(last.outcome.as_deref(), Some("lease_expired"));
+        assert!(
+            last.error
+                .unwrap()
+                .contains(&format!("checkpoint at step {}", 5 * k)),
+            "run {k}"
+        );
+    }
+    // Then two deaths without a new checkpoint: the second one fails it,
+    // with the reason.
+    for k in 1..=2u32 {
+        claim(&conn, None, &prov(), Duration::ZERO)
+            .unwrap()
+            .unwrap();
+        thread::sleep(Duration::from_millis(20));
+        reap_expired(&conn).unwrap();
+        let job = store::read_job(&conn, id).unwrap().unwrap();
+        assert_eq!(job.attempts, k);
+        let want = if k == 2 {
+            JobState::Failed
+        } else {
+            JobState::Queued
+        };
+        assert_eq!(job.state, want, "crash {k}: {:?}", job.last_error);
+    }
+    let job = store::read_job(&conn, id).unwrap().unwrap();
+    let why = job.last_error.unwrap();
+    assert!(why.contains("2 times without progress"), "{why}");
+    assert!(why.contains("--retry-failed"), "{why}");
+    assert_eq!(store::read_attempts(&conn, id).unwrap().len(), 7);
 }
 
 #[test]
