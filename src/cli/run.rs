@@ -91,7 +91,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         progress: ProgressMode::auto(),
         simulate: runner::simulate_sample,
     };
-    let summary = runner::run(conn, &sweep.campaign, &opts, stop)?;
+    let summary = runner::run(conn, &sweep.campaign, &opts, stop).map_err(|e| {
+        anyhow::Error::new(e).context(format!(
+            "campaign `{}` in {}",
+            sweep.campaign,
+            args.db.db.display()
+        ))
+    })?;
 
     let conn = store::open(&args.db.db)?;
     let after = queue::status(&conn, Some(&sweep.campaign))?.counts;

@@ -180,6 +180,15 @@ pub enum RunError {
     /// The database failed (not a lost lease: those are per job).
     #[error(transparent)]
     Queue(#[from] QueueError),
+    /// A write failed while jobs were running (a full disk, an I/O error):
+    /// what failed, and what became of the running jobs.
+    #[error("writing the database failed: {cause}; {aftermath}")]
+    Write {
+        /// The failed write's error.
+        cause: String,
+        /// The running jobs: given back, or still held and why.
+        aftermath: String,
+    },
     /// A thread could not be started.
     #[error("starting a thread: {0}")]
     Spawn(std::io::Error),
@@ -320,6 +329,87 @@ fn give_back(conn: &Connection, job_id: &str, token: &str) -> Result<bool, Queue
     }
 }
 
+/// How long a run whose write failed keeps trying to give its running
+/// jobs back (a full disk may free up, a lock may clear).
+const GIVE_BACK_PATIENCE: Duration = Duration::from_secs(5);
+
+/// Give every job in `active` back, each in its own transaction, retrying
+/// the ones whose give-back fails for up to `patience`. Returns how many
+/// were given back and, for those that could not be, the error.
+fn give_back_all(
+    conn: &Connection,
+    active: &mut HashMap<String, ActiveJob>,
+    patience: Duration,
+) -> (usize, Option<(usize, String)>) {
+    let deadline = Instant::now() + patience;
+    if !conn.is_autocommit() {
+        let _ = conn.execute_batch("ROLLBACK");
+    }
+    for a in active.values() {
+        a.cancel.store(true, Ordering::SeqCst);
+    }
+    let mut given = 0;
+    let mut wait = Duration::from_millis(50);
+    loop {
+        let mut last = None;
+        active.retain(|job_id, a| match give_back(conn, job_id, &a.token) {
+            Ok(true) => {
+                given += 1;
+                false
+            }
+            Ok(false) => false,
+            Err(e) => {
+                last = Some(e.to_string());
+                true
+            }
+        });
+        match last {
+            None => return (given, None),
+            Some(e) if Instant::now() + wait > deadline => return (given, Some((active.len(), e))),
+            Some(_) => {
+                thread::sleep(wait);
+                wait = (wait * 2).min(Duration::from_secs(1));
+            }
+        }
+    }
+}
+
+/// The message of a failed write, without the `database:` prefix.
+fn cause_of(e: &RunError) -> String {
+    match e {
+        RunError::Queue(QueueError::Store(crate::store::StoreError::Sqlite(e))) => {
+            crate::store::sqlite_message(e)
+        }
+        e => e.to_string(),
+    }
+}
+
+/// What became of the running jobs after a failed write, for the error.
+fn aftermath(given: usize, held: Option<(usize, String)>, lease: Duration) -> String {
+    let jobs = |n: usize| if n == 1 { "job" } else { "jobs" };
+    let mut out = String::new();
+    if given > 0 {
+        out = format!(
+            "{given} running {} given back to the queue (the next run resumes them from their checkpoints)",
+            jobs(given)
+        );
+    }
+    if let Some((n, e)) = held {
+        if !out.is_empty() {
+            out.push_str("; ");
+        }
+        out.push_str(&format!(
+            "{n} running {} could not be given back ({e}): held until their leases expire (within {:.0} s), then the next run reclaims them and resumes them from their checkpoints",
+            jobs(n),
+            lease.as_secs_f64()
+        ));
+    }
+    if out.is_empty() {
+        out = "no job was running".into();
+    }
+    out
+}
+
 /// Jobs of a campaign that this run may still do (queued or running).
 fn open_jobs(conn: &Connection, campaign: &str) -> Result<u64, QueueError> {
     let s = queue::status(conn, Some(campaign))?;
@@ -362,16 +452,19 @@ pub fn run(
         summary: RunSummary::default(),
         progress,
     };
-    let result = writer.serve(rx, workers, &stop);
-    if result.is_err() {
+    let mut result = writer.serve(rx, workers, &stop);
+    if let Err(e) = &result {
         // Hand the running jobs back rather than leave them to expire.
         stop.store(true, Ordering::SeqCst);
-        if writer.conn.is_autocommit() && writer.conn.execute_batch("BEGIN IMMEDIATE").is_ok() {
-            for (job_id, a) in writer.active.drain() {
-                a.cancel.store(true, Ordering::SeqCst);
-                let _ = give_back(&writer.conn, &job_id, &a.token);
-            }
-            let _ = writer.conn.execute_batch("COMMIT");
+        let running = writer.active.len();
+        let patience = opts.lease.min(GIVE_BACK_PATIENCE);
+        let (given, held) = give_back_all(&writer.conn, &mut writer.active, patience);
+        writer.summary.given_back += given;
+        if running > 0 {
+            result = Err(RunError::Write {
+                cause: cause_of(e),
+                aftermath: aftermath(given, held, opts.lease),
+            });
         }
     }
     writer.progress.finish();

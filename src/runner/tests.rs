@@ -123,3 +123,84 @@ fn a_stop_before_the_start_claims_nothing() {
     let st = queue::status(&conn, Some("unit")).unwrap();
     assert_eq!((st.counts.queued, st.counts.running), (3, 0));
 }
+
+/// A write that fails mid-run (here the database may not grow: SQLITE_FULL,
+/// as on a full disk) ends the run with an error that says what failed and
+/// what became of the running jobs: given back, queued again at once, the
+/// attempt not counted.
+#[test]
+fn a_failed_write_gives_the_running_jobs_back_and_says_so() {
+    let (_dir, db, conn) = campaign(3);
+    let pages: i64 = conn
+        .query_row("PRAGMA page_count", [], |r| r.get(0))
+        .unwrap();
+    conn.pragma_update(None, "max_page_count", pages).unwrap();
+    let e = run(
+        conn,
+        "unit",
+        &options(simulate_sample),
+        Arc::new(AtomicBool::new(false)),
+    )
+    .unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("writing the database failed: database or disk is full; "),
+        "{msg}"
+    );
+    assert!(msg.contains("given back to the queue"), "{msg}");
+    assert!(!msg.contains("could not"), "{msg}");
+    let conn = store::open(&db).unwrap();
+    let st = queue::status(&conn, Some("unit")).unwrap();
+    assert_eq!(
+        (st.counts.queued, st.counts.running, st.counts.done),
+        (3, 0, 0)
+    );
+    let (outcomes, counted): (Vec<String>, i64) = (
+        conn.prepare("SELECT outcome FROM attempts")
+            .unwrap()
+            .query_map([], |r| r.get(0))
+            .unwrap()
+            .map(Result::unwrap)
+            .collect(),
+        conn.query_row("SELECT sum(attempts) FROM jobs", [], |r| r.get(0))
+            .unwrap(),
+    );
+    assert!(!outcomes.is_empty());
+    assert!(outcomes.iter().all(|o| o == "interrupted"), "{outcomes:?}");
+    assert_eq!(counted, 0);
+}
+
+/// When the give-back cannot be written either, the jobs stay held and the
+/// message says for how long and what happens next.
+#[test]
+fn jobs_that_cannot_be_given_back_are_reported_held() {
+    let (_dir, db, conn) = campaign(3);
+    let lease = queue::claim(&conn, Some("unit"), &Provenance::current(), DEFAULT_LEASE)
+        .unwrap()
+        .unwrap();
+    let mut active = HashMap::new();
+    let job = || ActiveJob {
+        token: lease.token.clone(),
+        worker: 0,
+        cancel: Arc::new(AtomicBool::new(false)),
+    };
+    active.insert(lease.job_id.clone(), job());
+    let read_only = store::open_read_only(&db).unwrap();
+    let (given, held) = give_back_all(&read_only, &mut active, Duration::from_millis(200));
+    assert_eq!(given, 0);
+    let (n, why) = held.clone().unwrap();
+    assert_eq!(n, 1);
+    assert!(why.contains("readonly"), "{why}");
+    let text = aftermath(given, held, DEFAULT_LEASE);
+    assert!(
+        text.contains("1 running job could not be given back")
+            && text.contains("held until their leases expire (within 60 s)"),
+        "{text}"
+    );
+    // Through a writable connection the same give-back goes through.
+    let (given, held) = give_back_all(&conn, &mut active, Duration::from_millis(200));
+    assert_eq!((given, held), (1, None));
+    assert!(active.is_empty());
+    let st = queue::status(&conn, Some("unit")).unwrap();
+    assert_eq!((st.counts.queued, st.counts.running), (3, 0));
+}
