@@ -13,10 +13,10 @@
 //! clock, is the fence.
 //!
 //! Reclaiming an expired lease spends an attempt unless the attempt stored
-//! a checkpoint (it made progress): [`claim`] first ends every expired
-//! lease (attempt outcome `lease_expired`), requeueing the job or, when its
-//! attempts are spent, marking it `failed` with "lease expired N times
-//! without progress". That is the only retry: [`fail`] (a simulation error or panic,
+//! a checkpoint (it made progress, and the count starts again): [`claim`]
+//! first ends every expired lease (attempt outcome `lease_expired`),
+//! requeueing the job or, when its attempts are spent, marking it `failed`
+//! with "lease expired N times in a row without progress". That is the only retry: [`fail`] (a simulation error or panic,
 //! deterministic) marks the job `failed` at once, and [`release`] (a lease
 //! given back on a stop) requeues it without spending an attempt.
 //!
@@ -346,10 +346,11 @@ fn end_open_attempt(
 /// this first; call it directly to clean up without claiming.
 ///
 /// An expired attempt that stored a checkpoint (one written under its
-/// lease) made progress: it is not counted against `max_attempts`, so a job
-/// killed again and again still finishes as long as each run moves it
-/// forward. One that stored none is counted, so a job that crashes its
-/// worker before reaching a checkpoint fails after `max_attempts` tries.
+/// lease) made progress: it is not counted against `max_attempts`, and the
+/// count starts again from zero, so a job killed again and again still
+/// finishes as long as its runs move it forward. One that stored none is
+/// counted, so a job whose worker dies `max_attempts` times in a row before
+/// reaching a checkpoint (a crash loop) is marked failed.
 pub fn reap_expired(conn: &Connection) -> Result<usize, QueueError> {
     write_tx(conn, |c| reap_in(c, store::now()))
 }
@@ -377,7 +378,7 @@ fn reap_in(c: &Connection, now: f64) -> Result<usize, QueueError> {
             );
             end_open_attempt(c, id, "lease_expired", Some(&why), now)?;
             c.execute(
-                "UPDATE jobs SET state = 'queued', attempts = max(attempts - 1, 0),
+                "UPDATE jobs SET state = 'queued', attempts = 0,
                      lease_token = NULL, lease_expires_at = NULL, last_error = ?2, updated_at = ?3
                   WHERE id = ?1",
                 params![id, why, now],
@@ -411,7 +412,7 @@ fn reap_in(c: &Connection, now: f64) -> Result<usize, QueueError> {
 fn crash_loop_reason(attempts: u32) -> String {
     let times = if attempts == 1 { "time" } else { "times" };
     format!(
-        "lease expired {attempts} {times} without progress: each run of it died (killed, out of memory, or crashed) before storing a new checkpoint; `ribbon run --retry-failed` requeues it"
+        "lease expired {attempts} {times} in a row without progress: each run of it died (killed, out of memory, or crashed) before storing a new checkpoint; `ribbon run --retry-failed` requeues it"
     )
 }
 

@@ -308,7 +308,7 @@ fn expired_leases_past_max_attempts_fail() {
     assert_eq!(job.state, JobState::Failed);
     let why = job.last_error.unwrap();
     assert!(
-        why.starts_with("lease expired 2 times without progress"),
+        why.starts_with("lease expired 2 times in a row without progress"),
         "{why}"
     );
     // retry_failed gives it a fresh budget.
@@ -322,8 +322,9 @@ fn expired_leases_past_max_attempts_fail() {
 }
 
 /// A worker that dies after storing a checkpoint made progress: that
-/// attempt is not counted, so a job killed over and over still finishes;
-/// one that dies before a checkpoint is counted, so a crash loop stops.
+/// attempt is not counted and the count starts again, so a job killed over
+/// and over still finishes; one that dies before a checkpoint is counted,
+/// so a crash loop stops after `max_attempts` deaths in a row.
 #[test]
 fn expired_attempts_that_checkpointed_are_not_counted() {
     let (_d, path) = db();
@@ -331,53 +332,48 @@ fn expired_attempts_that_checkpointed_are_not_counted() {
     let s = sweep_of("a", &[0.001]);
     enqueue(&conn, &s, &EnqueueOptions { max_attempts: 2 }).unwrap();
     let id = &s.jobs[0].id;
-    // Five killed runs, each a checkpoint further: none is counted.
-    for k in 1..=5u32 {
+    // One killed run of the job: with a checkpoint written under its lease
+    // (`step`) or without; then the job's attempt count and state.
+    let killed = |step: Option<u32>| {
         let l = claim(&conn, None, &prov(), Duration::ZERO)
             .unwrap()
             .unwrap();
         prepare_resume(&conn, id, &l.token).unwrap();
-        let cp = Checkpoint {
-            step: 5 * k,
-            alpha: 10.0 * f64::from(k),
-            state: vec![1; 4],
-        };
-        write_checkpoint(&conn, id, &l.token, &cp).unwrap();
+        if let Some(step) = step {
+            let cp = Checkpoint {
+                step,
+                alpha: 2.0 * f64::from(step),
+                state: vec![1; 4],
+            };
+            write_checkpoint(&conn, id, &l.token, &cp).unwrap();
+        }
         thread::sleep(Duration::from_millis(20));
         reap_expired(&conn).unwrap();
         let job = store::read_job(&conn, id).unwrap().unwrap();
-        assert_eq!((job.state, job.attempts), (JobState::Queued, 0), "run {k}");
+        (job.attempts, job.state)
+    };
+    // Five killed runs, each a checkpoint further: none is counted.
+    for k in 1..=5u32 {
+        assert_eq!(killed(Some(5 * k)), (0, JobState::Queued), "run {k}");
         let last = store::read_attempts(&conn, id).unwrap().pop().unwrap();
         assert_eq!(last.outcome.as_deref(), Some("lease_expired"));
+        let why = last.error.unwrap();
         assert!(
-            last.error
-                .unwrap()
-                .contains(&format!("checkpoint at step {}", 5 * k)),
-            "run {k}"
+            why.contains(&format!("checkpoint at step {}", 5 * k)),
+            "{why}"
         );
     }
-    // Then two deaths without a new checkpoint: the second one fails it,
-    // with the reason.
-    for k in 1..=2u32 {
-        claim(&conn, None, &prov(), Duration::ZERO)
-            .unwrap()
-            .unwrap();
-        thread::sleep(Duration::from_millis(20));
-        reap_expired(&conn).unwrap();
-        let job = store::read_job(&conn, id).unwrap().unwrap();
-        assert_eq!(job.attempts, k);
-        let want = if k == 2 {
-            JobState::Failed
-        } else {
-            JobState::Queued
-        };
-        assert_eq!(job.state, want, "crash {k}: {:?}", job.last_error);
-    }
+    // A death without progress counts; progress after it starts again.
+    assert_eq!(killed(None), (1, JobState::Queued));
+    assert_eq!(killed(Some(30)), (0, JobState::Queued));
+    // Two deaths in a row without a new checkpoint fail it, with the reason.
+    assert_eq!(killed(None), (1, JobState::Queued));
+    assert_eq!(killed(None), (2, JobState::Failed));
     let job = store::read_job(&conn, id).unwrap().unwrap();
     let why = job.last_error.unwrap();
-    assert!(why.contains("2 times without progress"), "{why}");
+    assert!(why.contains("2 times in a row without progress"), "{why}");
     assert!(why.contains("--retry-failed"), "{why}");
-    assert_eq!(store::read_attempts(&conn, id).unwrap().len(), 7);
+    assert_eq!(store::read_attempts(&conn, id).unwrap().len(), 9);
 }
 
 #[test]
