@@ -44,6 +44,35 @@ width = 0.0254
 tension = { values = [0.002, 0.003, 0.004, 0.005] }
 "#;
 
+/// The SIGKILL campaign: `jobs` jobs of many light steps (400 nodes,
+/// `alpha_step` 0.25: a checkpoint every 5 steps comes within a fraction of
+/// a second of a start), half of them at `h/W = 0.02` and `1/eps` 5 to 25
+/// (stable below `alpha = 40` on this mesh), half at 0.01 and `1/eps` 80
+/// to 240 (they wrinkle, and follow the wrinkled branch).
+fn kill_sweep(jobs: usize) -> String {
+    let list = |n: usize, first: f64, step: f64| {
+        let t: Vec<String> = (0..n)
+            .map(|k| format!("{}", first + step * k as f64))
+            .collect();
+        t.join(", ")
+    };
+    format!(
+        "campaign = \"kills\"\n[fixed]\nnodes = 400\nalpha_max = 40\nalpha_step = 0.25\nstress_alphas = [30]\n\
+         [[ribbon]]\nh_over_w = 0.02\nwidth = 0.0254\ntension = [{}]\n\
+         [[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\ntension = [{}]\n",
+        list(jobs.div_ceil(2), 0.002, 0.002),
+        list(jobs / 2, 0.008, 0.004)
+    )
+}
+
+/// A count from the environment (`RIBBON_KILLS`, `RIBBON_KILL_JOBS`), else `default`.
+fn env_count(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 fn db(path: &Path) -> Connection {
     ribbon::store::open_read_only(path).unwrap()
 }
@@ -332,8 +361,8 @@ fn a_failing_job_is_recorded_failed_while_the_others_finish() {
     );
 }
 
-/// Run `ribbon run` to the end, rerunning while a killed run's leases are
-/// still held; returns how many runs it took.
+/// Run `ribbon run` (default `--max-attempts`) to the end, rerunning while
+/// a killed run's leases are still held; returns how many runs it took.
 fn run_to_end(sweep: &str, db: &str, dir: &Path) -> usize {
     for i in 1..=60 {
         let out = run(
@@ -344,8 +373,6 @@ fn run_to_end(sweep: &str, db: &str, dir: &Path) -> usize {
                 db,
                 "--workers",
                 "2",
-                "--max-attempts",
-                "50",
                 "--lease-seconds",
                 "1",
             ],
@@ -361,25 +388,39 @@ fn run_to_end(sweep: &str, db: &str, dir: &Path) -> usize {
     panic!("the campaign did not finish");
 }
 
+/// SIGKILL at random moments, under the default `--max-attempts`, then
+/// resume: every job done once, none failed, results and steps equal to an
+/// uninterrupted run's, nothing before a checkpoint computed again. An
+/// attempt killed after storing a checkpoint is not counted, so a job killed
+/// often still finishes. `RIBBON_KILLS` (default 4) and `RIBBON_KILL_JOBS`
+/// (default 4) size it; `scripts/kill_campaign.sh` runs 20 kills of 10 jobs
+/// and keeps the databases (`RIBBON_KILL_DIR`).
 #[test]
 fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
-    let dir = tempfile::tempdir().unwrap();
-    let sweep = write_sweep(dir.path(), "crash.toml", CRASH);
+    let target = env_count("RIBBON_KILLS", 4);
+    let jobs = env_count("RIBBON_KILL_JOBS", 4);
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = std::env::var_os("RIBBON_KILL_DIR").map_or(tmp.path().to_path_buf(), Into::into);
+    std::fs::create_dir_all(&dir).unwrap();
+    let dir = dir.as_path();
+    let sweep = write_sweep(dir, "kills.toml", &kill_sweep(jobs));
     let sweep = sweep.to_str().unwrap();
 
     let t = Instant::now();
-    run_to_end(sweep, "ref.sqlite", dir.path());
+    run_to_end(sweep, "ref.sqlite", dir);
     let reference_s = t.elapsed().as_secs_f64();
-    let reference = db(&dir.path().join("ref.sqlite"));
+    let reference = db(&dir.join("ref.sqlite"));
     let expected = (results(&reference), samples(&reference));
-    assert_eq!(expected.0.len(), 4);
+    assert_eq!(expected.0.len(), jobs);
 
+    // Kill at a random moment of a window sized so that `target` kills
+    // take about twice the uninterrupted run: most land mid-job.
+    let window = (2.0 * reference_s / target as f64).max(0.3);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20261214);
-    let mut kills = 0;
+    let (mut kills, mut trials) = (0, 0);
     let mut pinned = BTreeMap::new();
-    for trial in 0..4 {
-        // Kill at a random moment of the first third of the run (a whole
-        // run takes `reference_s`), so that most kills land mid-job.
+    while kills < target && trials < 5 * target {
+        trials += 1;
         let mut child = ribbon()
             .args([
                 "run",
@@ -388,30 +429,33 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
                 "crash.sqlite",
                 "--workers",
                 "2",
-                "--max-attempts",
-                "50",
                 "--lease-seconds",
                 "1",
             ])
-            .current_dir(dir.path())
+            .current_dir(dir)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
-        let at = rng.random_range(0.05..(0.35 * reference_s).max(0.1));
+        let at = rng.random_range(0.1..window);
         std::thread::sleep(Duration::from_secs_f64(at));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL
             kills += 1;
         }
         child.wait().unwrap();
-        // A killed run leaves no `done` job without its result or with gaps.
-        let conn = db(&dir.path().join("crash.sqlite"));
+        // A killed run leaves no `done` job without its result or with gaps,
+        // and fails none.
+        let conn = db(&dir.join("crash.sqlite"));
         let done = count(&conn, "SELECT count(*) FROM jobs WHERE state = 'done'");
         assert_eq!(
             count(&conn, "SELECT count(*) FROM results"),
             done,
-            "trial {trial}"
+            "trial {trials}"
+        );
+        assert_eq!(
+            count(&conn, "SELECT count(*) FROM jobs WHERE state = 'failed'"),
+            0
         );
         if done > 0 {
             check_steps(&conn);
@@ -420,7 +464,7 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
         for (k, v) in checkpointed_steps(&conn) {
             pinned.entry(k).or_insert(v);
         }
-        if done == 4 {
+        if done == jobs as i64 {
             break;
         }
         // Sometimes resume right away (the killed leases are still held), sometimes later.
@@ -428,25 +472,37 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
             std::thread::sleep(Duration::from_millis(1200));
         }
     }
-    eprintln!(
-        "{kills} of 4 kills landed mid-run (a whole run takes {reference_s:.1} s); {} steps were checkpointed when killed",
-        pinned.len()
-    );
-    assert!(kills >= 2, "only {kills} kills landed mid-run");
-    run_to_end(sweep, "crash.sqlite", dir.path());
+    let runs = run_to_end(sweep, "crash.sqlite", dir);
 
-    let conn = db(&dir.path().join("crash.sqlite"));
+    let conn = db(&dir.join("crash.sqlite"));
+    let expired = count(
+        &conn,
+        "SELECT count(*) FROM attempts WHERE outcome = 'lease_expired'",
+    );
+    let uncounted = count(
+        &conn,
+        "SELECT count(*) FROM attempts WHERE outcome = 'lease_expired' AND error LIKE '%not counted%'",
+    );
+    eprintln!(
+        "{kills} SIGKILLs in {trials} runs (kill window 0.1-{window:.1} s, an uninterrupted run takes {reference_s:.1} s), then {runs} runs to the end; \
+         {expired} attempts ended by an expired lease, {uncounted} of them after a checkpoint (not counted); {} steps were checkpointed when killed; \
+         {} of {jobs} jobs done, {} failed",
+        pinned.len(),
+        count(&conn, "SELECT count(*) FROM jobs WHERE state = 'done'"),
+        count(&conn, "SELECT count(*) FROM jobs WHERE state = 'failed'"),
+    );
+    assert!(kills >= target.min(2), "only {kills} kills landed mid-run");
     assert_eq!(
         count(&conn, "SELECT count(*) FROM jobs WHERE state = 'done'"),
-        4
+        jobs as i64
     );
-    assert_eq!(count(&conn, "SELECT count(*) FROM results"), 4);
+    assert_eq!(count(&conn, "SELECT count(*) FROM results"), jobs as i64);
     assert_eq!(
         count(
             &conn,
             "SELECT count(*) FROM attempts WHERE outcome = 'done'"
         ),
-        4,
+        jobs as i64,
         "every job done exactly once"
     );
     assert_eq!(
@@ -466,7 +522,7 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
     check_steps(&conn);
     assert_eq!((results(&conn), samples(&conn)), expected);
     assert!(
-        count(&conn, "SELECT count(*) FROM attempts") > 4,
+        count(&conn, "SELECT count(*) FROM attempts") > jobs as i64,
         "no attempt was interrupted"
     );
     assert_not_recomputed(&conn, &pinned);
