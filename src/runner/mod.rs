@@ -359,7 +359,7 @@ fn give_back_all(
             }
             Ok(false) => false,
             Err(e) => {
-                last = Some(e.to_string());
+                last = Some(cause_of(&e));
                 true
             }
         });
@@ -375,11 +375,9 @@ fn give_back_all(
 }
 
 /// The message of a failed write, without the `database:` prefix.
-fn cause_of(e: &RunError) -> String {
+fn cause_of(e: &QueueError) -> String {
     match e {
-        RunError::Queue(QueueError::Store(crate::store::StoreError::Sqlite(e))) => {
-            crate::store::sqlite_message(e)
-        }
+        QueueError::Store(crate::store::StoreError::Sqlite(e)) => crate::store::sqlite_message(e),
         e => e.to_string(),
     }
 }
@@ -389,8 +387,13 @@ fn aftermath(given: usize, held: Option<(usize, String)>, lease: Duration) -> St
     let jobs = |n: usize| if n == 1 { "job" } else { "jobs" };
     let mut out = String::new();
     if given > 0 {
+        let (them, their) = if given == 1 {
+            ("it", "its checkpoint")
+        } else {
+            ("them", "their checkpoints")
+        };
         out = format!(
-            "{given} running {} given back to the queue (the next run resumes them from their checkpoints)",
+            "{given} running {} given back to the queue (the next run resumes {them} from {their})",
             jobs(given)
         );
     }
@@ -462,7 +465,10 @@ pub fn run(
         writer.summary.given_back += given;
         if running > 0 {
             result = Err(RunError::Write {
-                cause: cause_of(e),
+                cause: match e {
+                    RunError::Queue(e) => cause_of(e),
+                    e => e.to_string(),
+                },
                 aftermath: aftermath(given, held, opts.lease),
             });
         }

@@ -190,7 +190,10 @@ fn jobs_that_cannot_be_given_back_are_reported_held() {
     assert_eq!(given, 0);
     let (n, why) = held.clone().unwrap();
     assert_eq!(n, 1);
-    assert!(why.contains("readonly"), "{why}");
+    assert!(
+        why.contains("readonly") && !why.starts_with("database"),
+        "{why}"
+    );
     let text = aftermath(given, held, DEFAULT_LEASE);
     assert!(
         text.contains("1 running job could not be given back")
