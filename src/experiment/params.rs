@@ -614,7 +614,7 @@ impl SampleParams {
             return Err(ParamError {
                 name: "alpha_step",
                 message: format!(
-                    "must be at least alpha_max / {MAX_TWIST_STEPS} = {} (at most {MAX_TWIST_STEPS} twist steps, each a stored equilibrium), got {}: {steps:.3e} steps",
+                    "must be at least alpha_max / {MAX_TWIST_STEPS} = {:?} (at most {MAX_TWIST_STEPS} twist steps, each a stored equilibrium), got {:?}: {steps:.3e} steps",
                     self.alpha_max / MAX_TWIST_STEPS,
                     self.alpha_step,
                 ),
