@@ -17,7 +17,7 @@ fn db() -> (tempfile::TempDir, PathBuf) {
 fn sweep_of(campaign: &str, tensions: &[f64]) -> Sweep {
     let list: Vec<String> = tensions.iter().map(|t| t.to_string()).collect();
     let text = format!(
-        "campaign = \"{campaign}\"\n[fixed]\nnodes = 200\nalpha_max = 60\n\
+        "campaign = \"{campaign}\"\n[fixed]\nnodes = 400\nalpha_max = 60\n\
          [grid]\nh_over_w = 0.01\nwidth = 0.0254\ntension = [{}]\n",
         list.join(", ")
     );
@@ -306,7 +306,11 @@ fn expired_leases_past_max_attempts_fail() {
     assert!(claim(&conn, None, &prov(), LONG).unwrap().is_none());
     let job = store::read_job(&conn, &s.jobs[0].id).unwrap().unwrap();
     assert_eq!(job.state, JobState::Failed);
-    assert_eq!(job.last_error.as_deref(), Some("lease expired 2 times"));
+    let why = job.last_error.unwrap();
+    assert!(
+        why.starts_with("lease expired 2 times in a row without progress"),
+        "{why}"
+    );
     // retry_failed gives it a fresh budget.
     assert_eq!(retry_failed(&conn, Some("a")).unwrap(), 1);
     let l = claim(&conn, None, &prov(), LONG).unwrap().unwrap();
@@ -315,6 +319,61 @@ fn expired_leases_past_max_attempts_fail() {
         store::read_job(&conn, &l.job_id).unwrap().unwrap().attempts,
         1
     );
+}
+
+/// A worker that dies after storing a checkpoint made progress: that
+/// attempt is not counted and the count starts again, so a job killed over
+/// and over still finishes; one that dies before a checkpoint is counted,
+/// so a crash loop stops after `max_attempts` deaths in a row.
+#[test]
+fn expired_attempts_that_checkpointed_are_not_counted() {
+    let (_d, path) = db();
+    let conn = store::open(&path).unwrap();
+    let s = sweep_of("a", &[0.001]);
+    enqueue(&conn, &s, &EnqueueOptions { max_attempts: 2 }).unwrap();
+    let id = &s.jobs[0].id;
+    // One killed run of the job: with a checkpoint written under its lease
+    // (`step`) or without; then the job's attempt count and state.
+    let killed = |step: Option<u32>| {
+        let l = claim(&conn, None, &prov(), Duration::ZERO)
+            .unwrap()
+            .unwrap();
+        prepare_resume(&conn, id, &l.token).unwrap();
+        if let Some(step) = step {
+            let cp = Checkpoint {
+                step,
+                alpha: 2.0 * f64::from(step),
+                state: vec![1; 4],
+            };
+            write_checkpoint(&conn, id, &l.token, &cp).unwrap();
+        }
+        thread::sleep(Duration::from_millis(20));
+        reap_expired(&conn).unwrap();
+        let job = store::read_job(&conn, id).unwrap().unwrap();
+        (job.attempts, job.state)
+    };
+    // Five killed runs, each a checkpoint further: none is counted.
+    for k in 1..=5u32 {
+        assert_eq!(killed(Some(5 * k)), (0, JobState::Queued), "run {k}");
+        let last = store::read_attempts(&conn, id).unwrap().pop().unwrap();
+        assert_eq!(last.outcome.as_deref(), Some("lease_expired"));
+        let why = last.error.unwrap();
+        assert!(
+            why.contains(&format!("checkpoint at step {}", 5 * k)),
+            "{why}"
+        );
+    }
+    // A death without progress counts; progress after it starts again.
+    assert_eq!(killed(None), (1, JobState::Queued));
+    assert_eq!(killed(Some(30)), (0, JobState::Queued));
+    // Two deaths in a row without a new checkpoint fail it, with the reason.
+    assert_eq!(killed(None), (1, JobState::Queued));
+    assert_eq!(killed(None), (2, JobState::Failed));
+    let job = store::read_job(&conn, id).unwrap().unwrap();
+    let why = job.last_error.unwrap();
+    assert!(why.contains("2 times in a row without progress"), "{why}");
+    assert!(why.contains("--retry-failed"), "{why}");
+    assert_eq!(store::read_attempts(&conn, id).unwrap().len(), 9);
 }
 
 #[test]
