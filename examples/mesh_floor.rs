@@ -13,8 +13,8 @@
 //! a finer set of aspects, and prints any that fail.
 
 use ribbon::experiment::params::min_nodes;
-use ribbon::experiment::protocol::{calibrated_ribbon, sample_mesh};
-use ribbon::experiment::sample::run_sample;
+use ribbon::experiment::setup::{calibrated_ribbon, sample_mesh};
+use ribbon::experiment::run_sample;
 use ribbon::experiment::{Observe, SampleParams};
 use ribbon::mechanics::StretchModel;
 use ribbon::mesh::MeshKind;

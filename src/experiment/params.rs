@@ -737,7 +737,7 @@ mod tests {
                 observe: Observe::Onset,
                 ..Default::default()
             };
-            crate::experiment::sample::run_sample(&p, |_| {})
+            crate::experiment::run_sample(&p, |_| {})
         };
         for mesh in [MeshKind::Random, MeshKind::Structured] {
             for aspect in [1.5, 3.0, 18.0] {
@@ -755,8 +755,8 @@ mod tests {
         };
         let e = run(MeshKind::Random, 18.0, 333).unwrap_err();
         assert!(e.to_string().contains("between 358"), "{e}");
-        let mesh = crate::experiment::protocol::sample_mesh(&p).unwrap();
-        let (_, cal) = crate::experiment::protocol::calibrated_ribbon(&p, mesh).unwrap();
+        let mesh = crate::experiment::setup::sample_mesh(&p).unwrap();
+        let (_, cal) = crate::experiment::setup::calibrated_ribbon(&p, mesh).unwrap();
         assert_eq!(cal.bend.hinges, 0);
         assert!(cal.bend.c.is_nan());
     }

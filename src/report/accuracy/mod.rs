@@ -20,7 +20,7 @@
 //!
 //! * `alpha_c`. Quasi-static jobs: `results.alpha_c`, the stability
 //!   criterion (lowest eigenvalue of the Hessian crossing zero, refined to
-//!   `onset_tolerance`; `experiment::sample`). Dynamic jobs (`implicit`,
+//!   `onset_tolerance`; `experiment::onset`). Dynamic jobs (`implicit`,
 //!   `explicit`) compute no eigenvalues (`experiment::dynamic` leaves
 //!   `alpha_c` NULL): their onset is `results.alpha_c_amplitude`, the first
 //!   crossing of the amplitude threshold, interpolated in log amplitude.
