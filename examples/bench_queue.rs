@@ -23,7 +23,7 @@ fn step(i: u32) -> StepRow {
         energy_bend: 0.1,
         energy_total: 1.1,
         min_eigenvalue: Some(0.5),
-        amplitude: Some(0.0),
+        amplitude_over_w: Some(0.0),
         contraction: Some(1e-4),
         sigma0_over_t: Some(1.0),
         newton_iterations: 4,

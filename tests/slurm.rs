@@ -47,7 +47,7 @@ fn snapshot(db: &Path) -> BTreeMap<String, Vec<String>> {
         (
             "samples",
             "SELECT job_id, step, eta, alpha, energy_stretch, energy_bend, energy_total,
-                    min_eigenvalue, amplitude, contraction, sigma0_over_t, newton_iterations,
+                    min_eigenvalue, amplitude_over_w, contraction, sigma0_over_t, newton_iterations,
                     branch, stable, gradient_norm, regularized_iterations, extension FROM samples",
         ),
         ("profiles", "SELECT * FROM profiles"),

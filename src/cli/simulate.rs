@@ -235,7 +235,7 @@ pub fn step_json(s: &StepRecord) -> serde_json::Value {
         "extension": s.extension, "newton_iterations": s.newton_iterations,
         "regularized_iterations": s.regularized_iterations, "gradient_norm": s.gradient_norm,
         "sigma0_over_t": s.sigma0_over_t, "min_eigenvalue": s.min_eigenvalue, "stable": s.stable,
-        "amplitude": s.amplitude, "wall_s": s.wall_s,
+        "amplitude_over_h": s.amplitude, "wall_s": s.wall_s,
         "profile": { "x_over_w": s.profile.x, "sigma_yy_over_t": s.profile.sigma_yy },
     })
 }

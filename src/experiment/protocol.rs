@@ -68,6 +68,7 @@ pub struct StepRecord {
     pub stable: Option<bool>,
     /// Largest symmetry-breaking out-of-helicoid deflection over the middle
     /// half (see `Ribbon::wrinkle_deflection`), in units of `h`.
+    #[serde(rename = "amplitude_over_h")]
     pub amplitude: f64,
     /// Which branch: `helicoid`, `onset` (refinement of the onset) or `wrinkled`.
     #[serde(deserialize_with = "branch_name")]

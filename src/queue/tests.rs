@@ -37,7 +37,7 @@ fn step(i: u32) -> StepRow {
         energy_bend: 0.5,
         energy_total: 1.5,
         min_eigenvalue: Some(0.1),
-        amplitude: None,
+        amplitude_over_w: None,
         contraction: Some(1e-3),
         sigma0_over_t: Some(1.0),
         newton_iterations: 4,

@@ -234,7 +234,7 @@ struct Claimed {
 /// Panic payload a worker uses to abort a sample from its step callback.
 struct Cancelled;
 
-/// Map a step of the simulation onto its rows. `amplitude` is stored in
+/// Map a step of the simulation onto its rows. `amplitude_over_w` is in
 /// units of `W` (the record has it in `h`); `extension` is the record's
 /// end-to-end extension `u / L` and `contraction` its negative (kept from
 /// schema 1, which had only that column). Profile bins without a value
@@ -252,7 +252,7 @@ pub fn step_rows(p: &SampleParams, rec: &StepRecord) -> (StepRow, Vec<ProfileRow
         energy_bend: rec.energy_bend,
         energy_total: rec.energy_total,
         min_eigenvalue: rec.min_eigenvalue,
-        amplitude: Some(rec.amplitude * p.h_over_w),
+        amplitude_over_w: Some(rec.amplitude * p.h_over_w),
         contraction: Some(-rec.extension),
         sigma0_over_t: Some(rec.sigma0_over_t),
         newton_iterations: rec.newton_iterations as u32,

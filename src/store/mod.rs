@@ -25,6 +25,7 @@ pub const MIGRATIONS: &[&str] = &[
     include_str!("../../migrations/0001_initial.sql"),
     include_str!("../../migrations/0002_interrupted_and_step_columns.sql"),
     include_str!("../../migrations/0003_slurm_shards.sql"),
+    include_str!("../../migrations/0005_amplitude_units.sql"),
 ];
 
 /// Schema version this binary writes and reads.

@@ -73,8 +73,9 @@ pub struct StepRow {
     pub energy_total: f64,
     /// Smallest eigenvalue of the constrained Hessian, if computed at this step.
     pub min_eigenvalue: Option<f64>,
-    /// Wrinkle amplitude against the helicoid (in units of `W`), if measured.
-    pub amplitude: Option<f64>,
+    /// Wrinkle amplitude against the helicoid, in units of the width `W`
+    /// (`simulate --json` gives it over `h`), if measured.
+    pub amplitude_over_w: Option<f64>,
     /// End-to-end contraction (in units of `L`), if measured.
     pub contraction: Option<f64>,
     /// Centreline stress `sigma_yy(0) / T`, if measured.
@@ -295,7 +296,7 @@ pub fn read_jobs(conn: &Connection, campaign: Option<&str>) -> Result<Vec<JobRow
 pub fn read_steps(conn: &Connection, job_id: &str) -> Result<Vec<StepRow>, StoreError> {
     let mut stmt = conn.prepare(
         "SELECT step, eta, alpha, energy_stretch, energy_bend, energy_total, min_eigenvalue,
-                amplitude, contraction, sigma0_over_t, newton_iterations, wall_s, branch, stable,
+                amplitude_over_w, contraction, sigma0_over_t, newton_iterations, wall_s, branch, stable,
                 gradient_norm, regularized_iterations, extension
            FROM samples WHERE job_id = ?1 ORDER BY step",
     )?;
@@ -308,7 +309,7 @@ pub fn read_steps(conn: &Connection, job_id: &str) -> Result<Vec<StepRow>, Store
             energy_bend: r.get(4)?,
             energy_total: r.get(5)?,
             min_eigenvalue: r.get(6)?,
-            amplitude: r.get(7)?,
+            amplitude_over_w: r.get(7)?,
             contraction: r.get(8)?,
             sigma0_over_t: r.get(9)?,
             newton_iterations: r.get(10)?,
@@ -473,7 +474,7 @@ pub(crate) fn insert_steps(
 ) -> Result<(), StoreError> {
     let mut stmt = conn.prepare_cached(
         "INSERT OR REPLACE INTO samples (job_id, step, eta, alpha, energy_stretch, energy_bend,
-             energy_total, min_eigenvalue, amplitude, contraction, sigma0_over_t,
+             energy_total, min_eigenvalue, amplitude_over_w, contraction, sigma0_over_t,
              newton_iterations, wall_s, branch, stable, gradient_norm, regularized_iterations,
              extension)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17,
@@ -489,7 +490,7 @@ pub(crate) fn insert_steps(
             s.energy_bend,
             s.energy_total,
             s.min_eigenvalue,
-            s.amplitude,
+            s.amplitude_over_w,
             s.contraction,
             s.sigma0_over_t,
             s.newton_iterations,

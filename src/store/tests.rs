@@ -184,7 +184,7 @@ fn v1_database(path: &Path) {
          INSERT INTO samples (job_id, step, eta, alpha, energy_stretch, energy_bend,
              energy_total, min_eigenvalue, amplitude, contraction, sigma0_over_t,
              newton_iterations, wall_s)
-         VALUES ('j1', 0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.5, 0.0, 0.002, 1.0, 3, 0.25);
+         VALUES ('j1', 0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.5, 0.0003, 0.002, 1.0, 3, 0.25);
          INSERT INTO results (job_id, inv_eps, phase, nodes, solves, wall_s, result_json,
              created_at)
          VALUES ('j1', 50, 'stable', 400, 1, 0.25, '{}', 20);",
@@ -264,6 +264,9 @@ fn a_v1_database_migrates_to_v2_with_its_data_intact() {
         (1.0, Some(0.002), 3, 0.25)
     );
     assert_eq!(s.extension, Some(-0.002));
+    // `amplitude` (always in units of W) is `amplitude_over_w` since 0005.
+    assert_eq!(s.amplitude_over_w, Some(0.0003));
+    assert!(conn.prepare("SELECT amplitude FROM samples").is_err());
     assert_eq!(
         (
             s.branch.as_deref(),
