@@ -15,6 +15,7 @@ pub mod mesh;
 pub mod queue;
 pub mod report;
 pub mod runner;
+pub mod serve;
 pub mod slurm;
 pub mod solver;
 pub mod store;

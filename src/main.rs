@@ -22,6 +22,9 @@ fn main() -> ExitCode {
         Command::Sql(a) => ok(cli::sql::run(a)),
         Command::Report(a) => ok(cli::report::run(a)),
         Command::Slurm(a) => cli::slurm::run(a),
+        Command::Campaign(a) => ok(cli::campaigns::run(a)),
+        Command::Serve(a) => ok(cli::serve::run(a)),
+        Command::Completions(a) => ok(cli::completions::run(a)),
     };
     match result {
         Ok(code) => code,

@@ -3,11 +3,14 @@
 
 pub mod bench;
 pub mod campaign;
+pub mod campaigns;
+pub mod completions;
 pub mod enqueue;
 pub mod onset;
 pub mod plan;
 pub mod report;
 pub mod run;
+pub mod serve;
 pub mod simulate;
 pub mod slurm;
 pub mod sql;
@@ -20,7 +23,7 @@ use clap::{Parser, Subcommand};
 
 /// Twisted-ribbon wrinkling: simulate one sample, validate the physics, plan, run and query campaigns.
 #[derive(Debug, Parser)]
-#[command(name = "ribbon", version, about, long_about = None, propagate_version = true)]
+#[command(name = "ribbon", version = env!("RIBBON_VERSION"), about, long_about = None, propagate_version = true)]
 pub struct Cli {
     /// The subcommand.
     #[command(subcommand)]
@@ -34,7 +37,7 @@ pub enum Command {
     Simulate(simulate::SimulateArgs),
     /// The continuum onset of the infinite strip (linear stability, no mesh): alpha_c, wavelength, phase.
     Onset(onset::OnsetArgs),
-    /// Run named physics checks (derivatives, stretch, bend, helicoid, all).
+    /// Run named physics checks (derivatives, stretch, bend, helicoid, thin-limit, convergence, all).
     Validate(validate::ValidateArgs),
     /// Time the parts of the solver.
     Bench(bench::BenchArgs),
@@ -48,10 +51,16 @@ pub enum Command {
     Status(status::StatusArgs),
     /// Run one read-only SQL query on the database.
     Sql(sql::SqlArgs),
+    /// List, delete or archive the campaigns of a database.
+    Campaign(campaigns::CampaignArgs),
+    /// Serve a live dashboard of the database (read-only) over HTTP, with a JSON API.
+    Serve(serve::ServeArgs),
     /// Fit the scaling laws of the finished samples; write fits.json, figures and report.html.
     Report(report::ReportArgs),
     /// Run a campaign as SLURM job arrays: submit, task, merge, status (one SQLite shard per task).
     Slurm(slurm::SlurmArgs),
+    /// Print a shell completion script (bash, zsh, fish, ...).
+    Completions(completions::CompletionsArgs),
 }
 
 /// A command-line input that is refused: exit status 2, nothing touched.

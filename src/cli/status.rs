@@ -1,6 +1,8 @@
 //! `ribbon status`: counts per state, running and failed jobs, throughput and
 //! ETA. Opens the database read-only, so it never blocks the workers.
 
+use std::io::{IsTerminal, Write};
+
 use super::{human_duration, sig, table, DbArg, InputError};
 use crate::queue::{self, StatusReport};
 use crate::store::{self, StoreError};
@@ -13,10 +15,16 @@ pub struct StatusArgs {
     /// Only this campaign's jobs.
     #[arg(long, value_name = "NAME")]
     pub campaign: Option<String>,
-    /// Print machine-readable JSON instead of text.
+    /// Print machine-readable JSON instead of text (with --watch: one compact object per line).
     #[arg(long)]
     pub json: bool,
+    /// Repeat every SECONDS (default 2, in 0.1..=3600) until interrupted (Ctrl-C).
+    #[arg(long, value_name = "SECONDS", num_args = 0..=1, default_missing_value = "2")]
+    pub watch: Option<f64>,
 }
+
+/// The range `--watch` accepts, in seconds.
+pub const WATCH_RANGE: std::ops::RangeInclusive<f64> = 0.1..=3600.0;
 
 /// The report as text.
 pub fn render(r: &StatusReport, db: &str) -> String {
@@ -136,6 +144,15 @@ pub fn render(r: &StatusReport, db: &str) -> String {
 
 /// Run `ribbon status`.
 pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
+    let every = match args.watch {
+        Some(s) if !WATCH_RANGE.contains(&s) => {
+            return Err(InputError(format!(
+                "invalid value for --watch: expected seconds in 0.1..=3600, got {s}"
+            ))
+            .into())
+        }
+        other => other.map(std::time::Duration::from_secs_f64),
+    };
     let path = &args.db.db;
     let conn = store::open_read_only(path).map_err(|e| match e {
         StoreError::Missing(_) => anyhow::Error::new(InputError(format!(
@@ -144,14 +161,44 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
         ))),
         e => e.into(),
     })?;
-    let report = queue::status(&conn, args.campaign.as_deref()).map_err(|e| match e {
+    let Some(every) = every else {
+        return show(&conn, args, false);
+    };
+    let clear = !args.json && std::io::stdout().is_terminal();
+    loop {
+        show(&conn, args, clear)?;
+        std::thread::sleep(every);
+    }
+}
+
+/// Print one report (`clear`: redraw the terminal first, with a header).
+fn show(conn: &rusqlite::Connection, args: &StatusArgs, clear: bool) -> anyhow::Result<()> {
+    let report = queue::status(conn, args.campaign.as_deref()).map_err(|e| match e {
         queue::QueueError::UnknownCampaign(_) => anyhow::Error::new(InputError(e.to_string())),
         e => e.into(),
     })?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+    let mut out = std::io::stdout().lock();
+    if args.json && args.watch.is_some() {
+        writeln!(out, "{}", serde_json::to_string(&report)?)?;
+    } else if args.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?;
     } else {
-        print!("{}", render(&report, &path.display().to_string()));
+        if clear {
+            write!(out, "\x1b[2J\x1b[H")?;
+        }
+        if let Some(s) = args.watch {
+            writeln!(
+                out,
+                "{}  (every {s} s; Ctrl-C to stop)",
+                store::iso8601(report.now)
+            )?;
+        }
+        write!(
+            out,
+            "{}",
+            render(&report, &args.db.db.display().to_string())
+        )?;
     }
+    out.flush()?;
     Ok(())
 }

@@ -117,8 +117,22 @@ pub struct StatusReport {
     pub eta_s: Option<f64>,
 }
 
-/// Build the status report of the store, or of one campaign.
+/// Build the status report of the store, or of one campaign, from one
+/// consistent snapshot (a savepoint around the reads, which also works on a
+/// read-only connection and inside a caller's transaction), so that the
+/// counts, the running jobs and the throughput agree with each other while
+/// a run is writing.
 pub fn status(conn: &Connection, campaign: Option<&str>) -> Result<StatusReport, QueueError> {
+    conn.execute_batch("SAVEPOINT ribbon_status")?;
+    let report = status_in_snapshot(conn, campaign);
+    conn.execute_batch("RELEASE ribbon_status")?;
+    report
+}
+
+fn status_in_snapshot(
+    conn: &Connection,
+    campaign: Option<&str>,
+) -> Result<StatusReport, QueueError> {
     let now = store::now();
     let cid: Option<i64> = match campaign {
         None => None,

@@ -83,7 +83,7 @@ use std::time::{Duration, Instant};
 use rusqlite::Connection;
 
 use progress::Progress;
-pub use progress::ProgressMode;
+pub use progress::{expected_equilibria, ProgressMode};
 
 use crate::experiment::protocol::{SampleError, StepRecord};
 use crate::experiment::sample::{run_sample_from, SampleProgress, SampleResult};
@@ -747,9 +747,9 @@ fn run_job(
     let lease = &claimed.lease;
     let p = &lease.params;
     let short = short_id(&lease.job_id);
-    bar.start(short);
     let started = Instant::now();
     let restored = claimed.resume.as_ref().map_or(0, |pr| pr.steps().len());
+    bar.start(short, p, restored);
     let mut sent = 0usize;
     let mut on_step = |rec: &StepRecord| {
         if claimed.cancel.load(Ordering::SeqCst) || stop.load(Ordering::SeqCst) {
