@@ -295,11 +295,11 @@ fn copy_to(conn: &Connection, cid: i64, name: &str, dest: &Path) -> anyhow::Resu
         for (table, filter) in ARCHIVE_COPY {
             let sql = format!("INSERT INTO arch.{table} SELECT * FROM main.{table} WHERE {filter}");
             let mut stmt = conn.prepare(&sql)?;
-            if stmt.parameter_count() == 2 {
-                stmt.execute(params![cid, name])?;
-            } else {
-                stmt.execute([cid])?;
-            }
+            match stmt.parameter_count() {
+                0 => stmt.execute([])?,
+                1 => stmt.execute([cid])?,
+                _ => stmt.execute(params![cid, name])?,
+            };
         }
         conn.execute(
             "UPDATE arch.attempts SET ended_at = ?1, outcome = 'interrupted',
