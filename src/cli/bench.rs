@@ -29,19 +29,19 @@ pub enum BenchWhat {
 /// `ribbon bench newton` arguments.
 #[derive(Debug, Clone, Args)]
 pub struct NewtonBenchArgs {
-    /// Target node count.
-    #[arg(long, default_value_t = 11250)]
+    /// Target node count of the mesh (nodes).
+    #[arg(long, value_name = "N", default_value_t = 11250)]
     pub nodes: usize,
-    /// Stretching model.
-    #[arg(long, default_value = "springs")]
+    /// Stretching model (springs or cst).
+    #[arg(long, value_name = "MODEL", default_value = "springs")]
     pub stretch: crate::mechanics::StretchModel,
-    /// Threads for assembly and factorisation (1 = one core).
-    #[arg(long, default_value_t = 1)]
+    /// Threads for assembly and factorisation (threads; 1 = one core).
+    #[arg(long, value_name = "T", default_value_t = 1)]
     pub threads: usize,
-    /// Repetitions (the median is reported).
-    #[arg(long, default_value_t = 7)]
+    /// Repetitions (runs; the median of each part is reported, in seconds).
+    #[arg(long, value_name = "N", default_value_t = 7)]
     pub repeat: usize,
-    /// One JSON object on stdout.
+    /// One JSON object on stdout (times in seconds, keys ending in `_s`).
     #[arg(long)]
     pub json: bool,
 }
