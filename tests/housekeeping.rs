@@ -225,6 +225,8 @@ fn delete_and_archive_keep_every_row_of_the_other_campaign() {
     assert_eq!(campaign_rows(&arch, "a"), a_rows);
     drop(arch);
     assert!(!d.join("a.sqlite.partial").exists());
+    let wal = std::fs::metadata(d.join("a.sqlite-wal")).map_or(0, |m| m.len());
+    assert_eq!(wal, 0, "the archive is complete without its WAL");
     assert_sound(&two);
     assert_sound(&d.join("a.sqlite"));
 

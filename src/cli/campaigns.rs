@@ -322,6 +322,21 @@ fn copy_to(conn: &Connection, cid: i64, name: &str, dest: &Path) -> anyhow::Resu
     copied
 }
 
+/// Fold the WAL of the closed database at `path` into the file itself, so
+/// the file alone holds everything (it is about to be renamed without its
+/// `-wal`). An error if a non-empty WAL is left.
+fn fold_wal(path: &Path) -> anyhow::Result<()> {
+    let conn = Connection::open(path)?;
+    conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()))?;
+    conn.close().map_err(|(_, e)| e)?;
+    let mut wal = path.as_os_str().to_owned();
+    wal.push("-wal");
+    match std::fs::metadata(PathBuf::from(wal)) {
+        Ok(m) if m.len() > 0 => anyhow::bail!("{}: its WAL could not be folded in", path.display()),
+        _ => Ok(()),
+    }
+}
+
 /// Open the writable source, mapping a missing file to bad input.
 fn open_source(path: &Path) -> anyhow::Result<Connection> {
     if !path.is_file() {
@@ -404,7 +419,11 @@ fn run_archive(name: &str, db: &Path, to: &Path) -> anyhow::Result<()> {
             return Err(e.context(format!("archiving `{name}` into {}", to.display())));
         }
     };
-    // The copy is complete and closed (its WAL folded back) before it gets its name.
+    // The copy is complete and its WAL folded back before it gets its name.
+    if let Err(e) = fold_wal(&partial) {
+        remove_partial();
+        return Err(e.context(format!("archiving `{name}` into {}", to.display())));
+    }
     std::fs::rename(&partial, to)
         .map_err(|e| anyhow::anyhow!("renaming {} to {}: {e}", partial.display(), to.display()))?;
     delete_in_tx(&mut conn, cid, name, &snapshot).map_err(|e| {
