@@ -63,7 +63,9 @@ pub struct StepRecord {
     /// Whether the equilibrium is stable (Hessian positive definite), when checked.
     pub stable: Option<bool>,
     /// Largest symmetry-breaking out-of-helicoid deflection over the middle
-    /// half (see `Ribbon::wrinkle_deflection`), in units of `h`.
+    /// half (see `Ribbon::wrinkle_deflection`), in units of `h` (hence its
+    /// JSON key; the database stores it over `W`, `samples.amplitude_over_w`).
+    #[serde(rename = "amplitude_over_h")]
     pub amplitude: f64,
     /// Which branch: `helicoid`, `onset` (refinement of the onset) or `wrinkled`.
     #[serde(deserialize_with = "branch_name")]

@@ -128,6 +128,28 @@ fn a_stop_before_the_start_claims_nothing() {
 /// as on a full disk) ends the run with an error that says what failed and
 /// what became of the running jobs: given back, queued again at once, the
 /// attempt not counted.
+/// The real sample, each step reported a hundred times more (under step
+/// numbers of its own): enough rows that the first job's writes cannot fit
+/// in the free space of the database's existing pages, whatever the
+/// protocol's step count.
+fn wordy(
+    p: &SampleParams,
+    resume: Option<SampleProgress>,
+    on_step: &mut dyn FnMut(&StepRecord),
+    on_checkpoint: &mut dyn FnMut(&SampleProgress),
+) -> Result<SampleResult, SampleError> {
+    let mut repeat = |r: &StepRecord| {
+        on_step(r);
+        for k in 1..=100 {
+            on_step(&StepRecord {
+                step: r.step + 1_000_000 * k,
+                ..r.clone()
+            });
+        }
+    };
+    simulate_sample(p, resume, &mut repeat, on_checkpoint)
+}
+
 #[test]
 fn a_failed_write_gives_the_running_jobs_back_and_says_so() {
     let (_dir, db, conn) = campaign(3);
@@ -138,7 +160,7 @@ fn a_failed_write_gives_the_running_jobs_back_and_says_so() {
     let e = run(
         conn,
         "unit",
-        &options(simulate_sample),
+        &options(wordy),
         Arc::new(AtomicBool::new(false)),
     )
     .unwrap_err();
