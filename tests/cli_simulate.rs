@@ -150,6 +150,8 @@ fn simulate_json_has_every_step_field() {
             "8",
             "--alpha-step",
             "4",
+            "--stress-alphas",
+            "2,6",
             "--json",
         ])
         .output()
@@ -161,7 +163,10 @@ fn simulate_json_has_every_step_field() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let steps = v["steps"].as_array().unwrap();
-    assert_eq!(steps.len(), 3);
+    // Below any onset the helicoid is visited at the stress confinements
+    // and at the probe, here cut to alpha_max: 2, 6, 8.
+    let alphas: Vec<f64> = steps.iter().map(|s| s["alpha"].as_f64().unwrap()).collect();
+    assert_eq!(alphas, [2.0, 6.0, 8.0]);
     for key in [
         "eta",
         "alpha",

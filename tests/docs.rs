@@ -111,6 +111,7 @@ fn section<'a>(md: &'a str, heading: &str) -> &'a str {
 /// Sections beyond the table that document a command's flags.
 const FLAG_SECTIONS: &[(&str, &str)] = &[
     ("simulate", "### `simulate` flags"),
+    ("bench", "### `simulate` flags"),
     ("slurm", "## Running on a cluster"),
 ];
 

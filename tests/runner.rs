@@ -12,8 +12,9 @@ use rusqlite::Connection;
 mod common;
 use common::{ribbon, run, write_sweep, SMALL};
 
-/// Like SMALL, plus a job whose first twist step is too large for Newton
-/// (deterministically: it fails the same way every time).
+/// Like SMALL, plus a job whose Newton solves may take one iteration only
+/// (none converges in one: it fails at its first equilibrium, the same way
+/// every time).
 const WITH_FAILURE: &str = r#"campaign = "fails"
 [fixed]
 nodes = 400
@@ -28,27 +29,29 @@ tension = { values = [0.004, 0.016] }
 h_over_w = 0.01
 width = 0.0254
 tension = 0.05
-alpha_step = 40
+newton_max_iterations = 1
 "#;
 
-/// Slower jobs (about 5 s in all on 2 workers) so that kills land mid-job.
+/// Slower jobs so that kills land mid-job: a stress confinement every 2
+/// puts 19 equilibria on the helicoid (a checkpoint every 5).
 const CRASH: &str = r#"campaign = "crash"
 [fixed]
 nodes = 800
 alpha_max = 40
 alpha_step = 2
-stress_alphas = [30]
+stress_alphas = [2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36, 38]
 [grid]
 h_over_w = 0.02
 width = 0.0254
 tension = { values = [0.002, 0.003, 0.004, 0.005] }
 "#;
 
-/// The SIGKILL campaign: `jobs` jobs of many light steps (400 nodes,
-/// `alpha_step` 0.25: a checkpoint every 5 steps comes within a fraction of
-/// a second of a start), half of them at `h/W = 0.02` and `1/eps` 5 to 25
-/// (stable below `alpha = 40` on this mesh), half at 0.01 and `1/eps` 80
-/// to 240 (they wrinkle, and follow the wrinkled branch).
+/// The SIGKILL campaign: `jobs` jobs of many light steps (400 nodes, a
+/// stress confinement at every integer `alpha` below 40: a checkpoint every
+/// 5 steps comes within a fraction of a second of a start), half of them at
+/// `h/W = 0.02` and `1/eps` 5 to 25 (stable below `alpha = 40` on this
+/// mesh), half at 0.01 and `1/eps` 80 to 240 (they wrinkle, and follow the
+/// wrinkled branch in steps of `alpha_step` 0.25).
 fn kill_sweep(jobs: usize) -> String {
     let list = |n: usize, first: f64, step: f64| {
         let t: Vec<String> = (0..n)
@@ -57,9 +60,10 @@ fn kill_sweep(jobs: usize) -> String {
         t.join(", ")
     };
     format!(
-        "campaign = \"kills\"\n[fixed]\nnodes = 400\nalpha_max = 40\nalpha_step = 0.25\nstress_alphas = [30]\n\
+        "campaign = \"kills\"\n[fixed]\nnodes = 400\nalpha_max = 40\nalpha_step = 0.25\nstress_alphas = [{}]\n\
          [[ribbon]]\nh_over_w = 0.02\nwidth = 0.0254\ntension = [{}]\n\
          [[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\ntension = [{}]\n",
+        list(39, 1.0, 1.0),
         list(jobs.div_ceil(2), 0.002, 0.002),
         list(jobs / 2, 0.008, 0.004)
     )
@@ -322,7 +326,7 @@ fn a_failing_job_is_recorded_failed_while_the_others_finish() {
     assert_eq!(tension, 0.05);
     assert_eq!(attempts, 1, "failed at once, with attempts to spare");
     assert!(
-        reason.contains("equilibrium failed at step 1") && reason.contains("alpha = "),
+        reason.contains("equilibrium failed at step 0") && reason.contains("alpha = "),
         "{reason}"
     );
     assert_eq!(
@@ -337,7 +341,7 @@ fn a_failing_job_is_recorded_failed_while_the_others_finish() {
     let st = run(&["status", "--db", "f.sqlite"], dir.path());
     assert_eq!(st.code, 0, "{}", st.stderr);
     assert!(
-        st.stdout.contains("equilibrium failed at step 1"),
+        st.stdout.contains("equilibrium failed at step 0"),
         "{}",
         st.stdout
     );

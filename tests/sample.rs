@@ -25,8 +25,15 @@ fn coarse_reference_ribbon_onset_is_bracketed_above_24() {
     let first_unstable = res.steps.iter().find(|s| s.stable == Some(false)).unwrap();
     assert!(alpha_c < first_unstable.alpha);
     assert!(first_unstable.alpha - alpha_c < 4.0 + 1e-9);
-    // Stability is known at every step; the reported wrinkled states are stable and off the helicoid.
-    assert!(res.steps.iter().all(|s| s.min_eigenvalue.is_some()));
+    // Stability is known at every step (the lowest eigenvalue only where the
+    // protocol computed it, and negative there exactly when unstable); the
+    // reported wrinkled states are stable and off the helicoid.
+    assert!(res.steps.iter().all(|s| s.stable.is_some()));
+    for s in &res.steps {
+        if let Some(l) = s.min_eigenvalue {
+            assert_eq!(l > 0.0, s.stable == Some(true), "step {}: {l}", s.step);
+        }
+    }
     let wrinkled: Vec<_> = res
         .steps
         .iter()

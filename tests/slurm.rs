@@ -551,7 +551,8 @@ fn slurm_end_to_end() {
     log("merged database equals the local run");
 }
 
-/// Two good jobs and one whose first twist step is too large for Newton
+/// Two good jobs and one capped at one Newton iteration, which fails at its
+/// first equilibrium
 /// (as tests/runner.rs WITH_FAILURE).
 const WITH_FAILURE: &str = r#"campaign = "fails"
 [fixed]
@@ -567,7 +568,7 @@ tension = { values = [0.004, 0.016] }
 h_over_w = 0.01
 width = 0.0254
 tension = 0.05
-alpha_step = 40
+newton_max_iterations = 1
 "#;
 
 #[test]

@@ -1,6 +1,6 @@
 //! `ribbon report --study stability` end to end: a tiny stability-like
 //! campaign run by the real runner (800-node meshes: one probe, a line-search pair, implicit
-//! steps, a jittered mesh, and two jobs that must fail), then the study.
+//! steps, a jittered mesh, and three jobs that must fail), then the study.
 
 use std::path::Path;
 
@@ -86,7 +86,7 @@ fn stability_study_records_failures_and_writes_its_files() {
     let out = run(&["run", sweep, "--db", "s.sqlite", "--workers", "1"], dir);
     assert_eq!(out.code, 1, "{}\n{}", out.stdout, out.stderr);
     assert!(
-        out.stderr.contains("6 done, 2 failed") || out.stdout.contains("6 done, 2 failed"),
+        out.stderr.contains("5 done, 3 failed") || out.stdout.contains("5 done, 3 failed"),
         "{}",
         out.stderr
     );
@@ -105,12 +105,15 @@ fn stability_study_records_failures_and_writes_its_files() {
         ],
     );
     let study = &v["study"];
-    assert_eq!(study["jobs_by_state"]["done"], 6, "{study}");
-    assert_eq!(study["jobs_by_state"]["failed"], 2, "{study}");
-    // The implicit job capped at one Newton iteration stalls; the explicit
-    // step 15 times its limit blows up (diverged or nan).
+    assert_eq!(study["jobs_by_state"]["done"], 5, "{study}");
+    assert_eq!(study["jobs_by_state"]["failed"], 3, "{study}");
+    // The implicit job capped at one Newton iteration stalls, and so does
+    // full Newton without a line search from the analytic helicoid at the
+    // first probe (the quasi-static protocol starts there, not from a small
+    // twist step); the explicit step 15 times its limit blows up (diverged
+    // or nan).
     let classes = &study["failures_by_class"];
-    assert_eq!(classes["stalled"], 1, "{classes}");
+    assert_eq!(classes["stalled"], 2, "{classes}");
     let blowups = classes["diverged"].as_u64().unwrap_or(0) + classes["nan"].as_u64().unwrap_or(0);
     assert_eq!(blowups, 1, "{classes}");
 
@@ -177,10 +180,10 @@ fn stability_study_records_failures_and_writes_its_files() {
     let html = std::fs::read_to_string(dir.join("study/report.html")).unwrap();
     assert!(html.contains("Stability study") && html.contains("stalled"));
 
-    // The scaling-law report leaves the probe out: 5 finished samples.
+    // The scaling-law report leaves the probe out: 4 finished samples.
     let r = json(
         dir,
         &["report", "--db", "s.sqlite", "--out", "fits", "--json"],
     );
-    assert_eq!(r["summary"]["n_samples"], 5, "{}", r["summary"]);
+    assert_eq!(r["summary"]["n_samples"], 4, "{}", r["summary"]);
 }
