@@ -154,7 +154,13 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
         other => other.map(std::time::Duration::from_secs_f64),
     };
     let path = &args.db.db;
-    let conn = store::open_read_only(path).map_err(|e| match e {
+    // A watching connection outlives the moment: it must see later commits.
+    let open = if every.is_some() {
+        store::open_read_only_live
+    } else {
+        store::open_read_only
+    };
+    let conn = open(path).map_err(|e| match e {
         StoreError::Missing(_) => anyhow::Error::new(InputError(format!(
             "no database at {} (create one with `ribbon enqueue SWEEP` or `ribbon run SWEEP`, or pass --db PATH)",
             path.display()

@@ -57,7 +57,7 @@ impl Db {
         let pooled = self.idle.lock().ok().and_then(|mut v| v.pop());
         match pooled {
             Some(c) => Ok(c),
-            None => store::open_read_only(&self.path)
+            None => store::open_read_only_live(&self.path)
                 .map_err(|e| ApiError::internal(format!("opening the database: {e}"))),
         }
     }

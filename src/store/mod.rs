@@ -173,7 +173,7 @@ enum Found {
 /// read-only connection, returned for reuse) the application id, the
 /// schema version and the tables. Foreign files are [`StoreError::NotRibbon`],
 /// schemas newer than this binary [`StoreError::NewerSchema`].
-fn inspect(path: &Path) -> Result<(Found, Option<Connection>), StoreError> {
+fn inspect(path: &Path, snapshot: Snapshot) -> Result<(Found, Option<Connection>), StoreError> {
     let io = |e: std::io::Error| StoreError::Open {
         path: path.to_path_buf(),
         cause: e.to_string(),
@@ -208,7 +208,7 @@ fn inspect(path: &Path) -> Result<(Found, Option<Connection>), StoreError> {
     if n < header.len() || &header[..16] != b"SQLite format 3\0" {
         return Err(not_ribbon("not an SQLite database file".into()));
     }
-    let conn = connect_read_only(path, header[18] == 2)?;
+    let conn = connect_read_only(path, header[18] == 2 && snapshot == Snapshot::Allowed)?;
     let found = identify(&conn).map_err(|e| match e {
         rusqlite::Error::SqliteFailure(f, _) if f.code == rusqlite::ErrorCode::NotADatabase => {
             not_ribbon(format!("SQLite cannot read it ({})", sqlite_message(&e)))
@@ -297,10 +297,22 @@ fn wal_pending(path: &Path) -> bool {
     std::fs::metadata(sidecar(path, "-wal")).is_ok_and(|m| m.len() > 0)
 }
 
+/// Whether a read-only connection may be an `immutable` snapshot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Snapshot {
+    /// Yes, when no writer has the database open: right for one-shot
+    /// readers (`status`, `sql`), which then create no file.
+    Allowed,
+    /// No: the connection outlives the moment (a pooled dashboard
+    /// connection) and must see what a writer started later commits.
+    Never,
+}
+
 /// A read-only connection that creates no file. A WAL database with no
-/// pending log (no writer has it open) is opened `immutable`: SQLite then
-/// needs no `-shm` index, so nothing is created beside it and a read-only
-/// directory works. Otherwise the log is read through the existing index.
+/// pending log (no writer has it open) is opened `immutable` when `wal` is
+/// set: SQLite then needs no `-shm` index, so nothing is created beside it
+/// and a read-only directory works. Otherwise the log is read through the
+/// index. An immutable connection never sees later writes.
 fn connect_read_only(path: &Path, wal: bool) -> Result<Connection, StoreError> {
     let flags = OpenFlags::SQLITE_OPEN_READ_ONLY
         | OpenFlags::SQLITE_OPEN_URI
@@ -376,7 +388,7 @@ fn is_busy(e: &StoreError) -> bool {
 }
 
 fn open_once(path: &Path) -> Result<Connection, StoreError> {
-    drop(inspect(path)?);
+    drop(inspect(path, Snapshot::Allowed)?);
     let mut conn = Connection::open(path).map_err(|e| open_error(path, e))?;
     configure(&conn).map_err(|e| match e {
         StoreError::Sqlite(e) => open_error(path, e),
@@ -428,6 +440,16 @@ pub fn open_read_only(path: &Path) -> Result<Connection, StoreError> {
     open_read_only_with(path, |_| Ok(()))
 }
 
+/// [`open_read_only`] for a connection kept open while campaigns may run
+/// (the dashboard's pool): never an `immutable` snapshot, so it sees every
+/// later commit. In a directory where SQLite cannot create the WAL index
+/// (read-only, and no writer has the database open), the snapshot is all
+/// there is, and that is what it returns.
+pub fn open_read_only_live(path: &Path) -> Result<Connection, StoreError> {
+    open_read_only_inner(path, Snapshot::Never, |_| Ok(()))
+        .or_else(|_| open_read_only_with(path, |_| Ok(())))
+}
+
 /// [`open_read_only`], running `setup` (e.g. defining temporary views)
 /// before the connection is locked down: `SQLITE_OPEN_READ_ONLY` (and
 /// `immutable` when no writer has the database open), `PRAGMA query_only`,
@@ -437,7 +459,15 @@ pub fn open_read_only_with(
     path: &Path,
     setup: impl FnOnce(&Connection) -> rusqlite::Result<()>,
 ) -> Result<Connection, StoreError> {
-    let (found, conn) = inspect(path)?;
+    open_read_only_inner(path, Snapshot::Allowed, setup)
+}
+
+fn open_read_only_inner(
+    path: &Path,
+    snapshot: Snapshot,
+    setup: impl FnOnce(&Connection) -> rusqlite::Result<()>,
+) -> Result<Connection, StoreError> {
+    let (found, conn) = inspect(path, snapshot)?;
     let conn = match (found, conn) {
         (Found::Missing, _) => return Err(StoreError::Missing(path.to_path_buf())),
         (Found::Ribbon { version }, Some(conn)) if version == SCHEMA_VERSION => conn,

@@ -468,3 +468,23 @@ fn a_v1_database_migrates_to_v2_with_its_data_intact() {
         SCHEMA_VERSION
     );
 }
+
+#[test]
+fn a_live_reader_opened_before_the_writer_sees_its_commits() {
+    // Opened on a closed database (no writer, so a one-shot reader would be
+    // an immutable snapshot), a live connection must see what a writer
+    // started afterwards commits, as the dashboard's pool does.
+    let (_d, path) = tmp();
+    drop(open(&path).unwrap());
+    let live = open_read_only_live(&path).unwrap();
+    let count = |c: &Connection| -> i64 {
+        c.query_row("SELECT count(*) FROM campaigns", [], |r| r.get(0))
+            .unwrap()
+    };
+    assert_eq!(count(&live), 0);
+    let writer = open(&path).unwrap();
+    writer
+        .execute_batch("INSERT INTO campaigns (name, created_at, updated_at) VALUES ('c', 0, 0)")
+        .unwrap();
+    assert_eq!(count(&live), 1);
+}
