@@ -58,6 +58,11 @@ const ON_HELICOID: f64 = 1e-3;
 pub(crate) const APPRECIABLE: f64 = 5.0;
 /// Newton iterations above which a wrinkled-branch step is retried with half the increment.
 const MAX_BRANCH_ITERATIONS: usize = 20;
+/// Iteration budget of a snap, relative to a solve's: where the branch
+/// folds (no step however short converges in [`MAX_BRANCH_ITERATIONS`]),
+/// the state past the fold lies on another branch, and the line-searched
+/// descent from the last state takes longer to reach it.
+const SNAP_BUDGET: usize = 10;
 /// The first probe, relative to the continuum onset: above the onset of
 /// every discretisation measured (the published random springs sit 7-8 %
 /// below the continuum, structured CST within 5 % of it), so that the
@@ -400,6 +405,20 @@ fn wrinkled(
         } else {
             (alpha + leg.step).min(next_stop)
         };
+        // A failed attempt is retried closer (half the step, or a stop
+        // halfway) down to a floor; at the floor, the branch folds there:
+        // snap, with a larger budget.
+        let floor = 1e-3 * alpha_c;
+        let can_retry = if fast {
+            target - alpha > floor
+        } else {
+            leg.step > floor
+        };
+        let cap = if can_retry {
+            r.settings.max_iterations.min(MAX_BRANCH_ITERATIONS + 1)
+        } else {
+            SNAP_BUDGET * r.settings.max_iterations
+        };
         let t0 = Instant::now();
         let attempt = if fast {
             // The tangent predictor or the turned state, whichever is
@@ -416,7 +435,7 @@ fn wrinkled(
                 }
                 None => turned,
             };
-            r.solve_at_twist(target, start)
+            r.solve_capped(target, start, cap)
         } else {
             // Secant predictor: extrapolate the last two accepted states
             // linearly in alpha (the wrinkle pattern moves smoothly along
@@ -432,28 +451,24 @@ fn wrinkled(
                 }
                 _ => leg.q_w.clone(),
             };
-            // The predictor already carries the new twist: set it first so `solve` turns nothing.
-            let theta = r.theta(target);
-            let rotated_back = r.ribbon.rotate_by(&predicted, r.ribbon.theta - theta);
-            r.solve(target, &rotated_back)
+            // The predictor already carries the new twist.
+            r.solve_capped(target, predicted, cap)
         };
         let (qn, report) = match attempt {
-            Ok(x) if x.1.iterations <= MAX_BRANCH_ITERATIONS => x,
-            Ok(_) | Err(_) if !fast && leg.step > 1e-3 * alpha_c => {
-                leg.step *= 0.5;
+            Ok(x) if x.1.iterations <= MAX_BRANCH_ITERATIONS || !can_retry => x,
+            Err(e) if !can_retry => return Err(e),
+            _ => {
+                if fast {
+                    // Too far for one step: put an intermediate stop halfway.
+                    let mid = 0.5 * (alpha + target);
+                    let at = leg.stops.partition_point(|&s| s < mid);
+                    leg.stops.insert(at, mid);
+                } else {
+                    leg.step *= 0.5;
+                }
                 r.ribbon.set_twist(r.theta(alpha));
                 continue;
             }
-            Ok(_) | Err(_) if fast && target - alpha > 1e-3 * alpha_c => {
-                // Too far for one step: put an intermediate stop halfway.
-                let mid = 0.5 * (alpha + target);
-                let at = leg.stops.partition_point(|&s| s < mid);
-                leg.stops.insert(at, mid);
-                r.ribbon.set_twist(r.theta(alpha));
-                continue;
-            }
-            Ok(x) => x,
-            Err(e) => return Err(e),
         };
         let stable = r.stable()?;
         leg.all_stable &= stable;

@@ -208,12 +208,26 @@ impl<'a> Stepper<'a> {
     pub(crate) fn solve_at_twist(
         &mut self,
         alpha: f64,
+        q: Vec<f64>,
+    ) -> Result<(Vec<f64>, NewtonReport), SampleError> {
+        let cap = self.settings.max_iterations;
+        self.solve_capped(alpha, q, cap)
+    }
+
+    /// [`Stepper::solve_at_twist`] with at most `cap` Newton iterations:
+    /// fewer for an attempt that is given up early and retried closer,
+    /// more for a snap past a fold of the branch.
+    pub(crate) fn solve_capped(
+        &mut self,
+        alpha: f64,
         mut q: Vec<f64>,
+        cap: usize,
     ) -> Result<(Vec<f64>, NewtonReport), SampleError> {
         let t = Instant::now();
         let theta = self.theta(alpha);
         self.ribbon.set_twist(theta);
-        let report = minimize(&self.ribbon.model, &mut q, &self.settings, &mut self.ws);
+        let settings = self.settings.max_iterations(cap);
+        let report = minimize(&self.ribbon.model, &mut q, &settings, &mut self.ws);
         // Newton's factor stands for the equilibrium's only after a step
         // from a converged-enough iterate (not the start itself).
         self.factor = match report.inertia {
