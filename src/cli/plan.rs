@@ -28,26 +28,37 @@ pub struct PlanArgs {
     pub db: Option<PathBuf>,
 }
 
-/// The cost model of the estimate: equilibria per job times seconds per
-/// equilibrium `= c_seconds * nodes^exponent` (Newton solve plus its
-/// stability check).
+/// The cost model of the estimate.
 ///
-/// Measured on this project's 2-core machine with `ribbon simulate`
-/// (h/W = 0.005, T = 0.002, springs, random mesh; 947eb52): 3000 nodes,
-/// 55 equilibria in 30.5 s (0.55 s each); 11250 nodes, 54 in 126 s (2.3 s
-/// each, with a second job on the other core). A full sample took 54-55
-/// equilibria (helicoid steps, ~12 onset refinements, ~25 wrinkled steps),
-/// a transverse one 91; an onset-only sample about 30.
+/// A full quasi-static sample takes `sample_c * nodes^sample_exponent`
+/// seconds, fitted to the mean per-sample wall time of two campaigns run
+/// on this project's 2-core machine with 2 workers (ebd15ec's protocol):
+/// `sweeps/demo.toml` (10 samples of 3027 nodes, mean 4.6 s) and
+/// `sweeps/paper.toml` (64 of 11250 nodes, mean 10.0 s; 32 of 22500, mean
+/// 31.6 s). The exponent is below one because a sample's fixed work (mesh,
+/// calibration, eigen solves) and the folds of thin ribbons' wrinkled
+/// branches (approached and snapped through, 10-20 s at any size) weigh
+/// more on small meshes; single samples spread widely (5 to 255 s at
+/// 22500 nodes), so the estimate is for campaigns. An onset-only sample
+/// costs `onset_share` of a full one (measured: 1.9 of 15.0 s at 3000
+/// nodes, 5.6 of 13.4 s at 11250, h/W 0.005, T 0.002).
+///
+/// A dynamic time step is priced against the reference equilibrium of the
+/// earlier protocol, `c_seconds * nodes^exponent` (a Newton solve of about
+/// three iterations plus its stability check; measured with `ribbon
+/// simulate`, 947eb52: 0.55 s at 3000 nodes, 2.3 s at 11250).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CostModel {
-    /// Seconds per equilibrium of a one-node mesh.
+    /// Seconds of a full quasi-static sample on a one-node mesh.
+    pub sample_c: f64,
+    /// Exponent of the node count in a sample's seconds.
+    pub sample_exponent: f64,
+    /// Cost of an onset-only sample relative to a full one.
+    pub onset_share: f64,
+    /// Seconds per reference equilibrium of a one-node mesh.
     pub c_seconds: f64,
-    /// Exponent of the node count.
+    /// Exponent of the node count in an equilibrium's seconds.
     pub exponent: f64,
-    /// Equilibria of a full sample.
-    pub solves_full: u64,
-    /// Equilibria of an onset-only sample.
-    pub solves_onset: u64,
     /// Cost of one explicit (velocity Verlet) time step, in equilibria: one
     /// assembly of the model, against an equilibrium's Newton iterations,
     /// factorisations and stability check.
@@ -59,10 +70,11 @@ pub struct CostModel {
 
 /// The cost model `ribbon plan` uses.
 pub const COST_MODEL: CostModel = CostModel {
+    sample_c: 6.5e-3,
+    sample_exponent: 0.82,
+    onset_share: 0.45,
     c_seconds: 8.9e-5,
     exponent: 1.09,
-    solves_full: 55,
-    solves_onset: 30,
     explicit_step_share: EXPLICIT_STEP_SHARE,
     implicit_step_share: IMPLICIT_STEP_SHARE,
 };
@@ -99,7 +111,8 @@ fn dynamic_time_step(p: &SampleParams) -> f64 {
 }
 
 impl CostModel {
-    /// Equilibria of a quasi-static job; time steps of a dynamic one (the
+    /// Stored steps of a quasi-static job (`runner::expected_equilibria`,
+    /// what its progress bar counts); time steps of a dynamic one (the
     /// twist `theta(alpha_end)` over the twist rate, in steps of the job's
     /// time step; see [`dynamic_alpha_end`] and [`dynamic_time_step`]).
     pub fn steps(&self, p: &SampleParams) -> u64 {
@@ -109,27 +122,28 @@ impl CostModel {
             let t = theta / p.twist_rate_or_default();
             return (t / dynamic_time_step(p)).ceil().max(1.0) as u64;
         }
-        match p.observe {
-            crate::experiment::Observe::Full => self.solves_full,
-            crate::experiment::Observe::Onset => self.solves_onset,
-        }
+        crate::runner::expected_equilibria(p)
     }
 
     /// Estimated seconds of one job on one core.
     pub fn seconds(&self, p: &SampleParams) -> f64 {
-        let share = match p.method {
-            crate::experiment::Method::Quasistatic => 1.0,
-            crate::experiment::Method::Implicit => self.implicit_step_share,
-            crate::experiment::Method::Explicit => self.explicit_step_share,
-        };
-        self.c_seconds * (p.nodes as f64).powf(self.exponent) * self.steps(p) as f64 * share
+        use crate::experiment::{Method, Observe};
+        let n = p.nodes as f64;
+        let sample = self.sample_c * n.powf(self.sample_exponent);
+        let equilibrium = self.c_seconds * n.powf(self.exponent);
+        match (p.method, p.observe) {
+            (Method::Quasistatic, Observe::Full) => sample,
+            (Method::Quasistatic, Observe::Onset) => sample * self.onset_share,
+            (Method::Implicit, _) => equilibrium * self.steps(p) as f64 * self.implicit_step_share,
+            (Method::Explicit, _) => equilibrium * self.steps(p) as f64 * self.explicit_step_share,
+        }
     }
 
     /// One-line statement of the model.
     pub fn describe(&self) -> String {
         format!(
-            "{} equilibria per sample ({} onset-only), each ~ {:e} * nodes^{} s, measured on 2 cores; a dynamic time step ~ {} (explicit) or {} (implicit) equilibria",
-            self.solves_full, self.solves_onset, self.c_seconds, self.exponent, self.explicit_step_share, self.implicit_step_share
+            "a sample ~ {:e} * nodes^{} s ({} of it onset-only), fitted to the demo and paper campaigns on 2 cores; a dynamic time step ~ {} (explicit) or {} (implicit) equilibria of ~ {:e} * nodes^{} s",
+            self.sample_c, self.sample_exponent, self.onset_share, self.explicit_step_share, self.implicit_step_share, self.c_seconds, self.exponent
         )
     }
 }
@@ -374,10 +388,11 @@ mod tests {
         let p = plan(&s, 2, None);
         assert_eq!(p.count, 4);
         let m = COST_MODEL;
-        let small = m.c_seconds * 1000f64.powf(m.exponent) * m.solves_full as f64;
-        let big = m.c_seconds * 8000f64.powf(m.exponent) * m.solves_full as f64;
+        let small = m.sample_c * 1000f64.powf(m.sample_exponent);
+        let big = m.sample_c * 8000f64.powf(m.sample_exponent);
         assert!((p.jobs[0].est_seconds - small).abs() < 1e-9);
-        assert_eq!(p.jobs[0].steps, COST_MODEL.solves_full);
+        // The default stress confinements 30, 40, 50, 60, all within alpha_max = 60.
+        assert_eq!(p.jobs[0].steps, 4 + crate::runner::EQUILIBRIA_FULL);
         assert!((p.estimate.cpu_seconds - (3.0 * small + big)).abs() < 1e-9);
         // Jobs go to the first free worker: w0 = small + small, w1 = small + big.
         assert!((p.estimate.wall_seconds - (small + big)).abs() < 1e-9);

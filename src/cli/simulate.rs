@@ -80,7 +80,8 @@ pub struct SampleArgs {
     /// stops at max(1.25 alpha_c, largest stress confinement) when that is smaller.
     #[arg(long, default_value_t = 150.0, value_name = "ALPHA")]
     pub alpha_max: f64,
-    /// Confinement increment per twist step on the helicoid (wrinkled steps adapt from it).
+    /// Largest confinement increment on the wrinkled branch before the wavelength is read (the
+    /// helicoid is solved only at the stress confinements and around the predicted onset).
     #[arg(long, default_value_t = 2.0, value_name = "ALPHA")]
     pub alpha_step: f64,
     /// Confinements at which the centreline stress is recorded.

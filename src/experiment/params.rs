@@ -38,8 +38,10 @@ pub struct SampleParams {
     /// Largest confinement `alpha` the twist protocol may reach (a sample
     /// stops at `max(1.25 alpha_c, max(stress_alphas))` if that is smaller).
     pub alpha_max: f64,
-    /// Confinement increment of the twist protocol on the helicoid branch
-    /// (the wrinkled branch adapts its steps from it).
+    /// Largest confinement increment of the wrinkled branch's adaptive
+    /// steps before the wavelength is read; the helicoid is solved only at
+    /// the stress confinements and around the predicted onset (dynamic
+    /// runs sample their states on a grid of this spacing).
     pub alpha_step: f64,
     /// Confinements at which the centreline stress is recorded.
     pub stress_alphas: Vec<f64>,

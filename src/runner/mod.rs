@@ -83,7 +83,7 @@ use std::time::{Duration, Instant};
 use rusqlite::Connection;
 
 use progress::Progress;
-pub use progress::{expected_equilibria, ProgressMode};
+pub use progress::{expected_equilibria, ProgressMode, EQUILIBRIA_FULL, EQUILIBRIA_ONSET};
 
 use crate::experiment::SampleParams;
 use crate::experiment::{run_sample_from, SampleProgress, SampleResult};

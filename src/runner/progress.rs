@@ -19,17 +19,23 @@ use indicatif::{
 use crate::experiment::params::Observe;
 use crate::experiment::SampleParams;
 
-/// Equilibria of a full quasi-static sample under the current protocol
-/// (helicoid steps, ~12 onset refinements, ~25 wrinkled steps), measured as
-/// in `ribbon plan`'s cost model (54-55 with the default `alpha_step`).
-pub const EQUILIBRIA_FULL: u64 = 55;
-/// Equilibria of an `observe = "onset"` sample (no wrinkled branch).
-pub const EQUILIBRIA_ONSET: u64 = 30;
+/// Stored steps of a full quasi-static sample besides one per stress
+/// confinement: the probe, about five onset iterates (the last on the
+/// stable side), the branch switch and the wavelength's reading (measured:
+/// 12.8 stored steps on average over `sweeps/paper.toml`'s 96 samples,
+/// with 4 stress confinements; a fold of the wrinkled branch adds some).
+pub const EQUILIBRIA_FULL: u64 = 8;
+/// The same for an `observe = "onset"` sample (no wrinkled branch; the
+/// stress confinements above the onset are not visited, so this is an
+/// upper bound; measured: 8 steps at h/W 0.005, T 0.002 with 4 stress
+/// confinements, one of them below the onset).
+pub const EQUILIBRIA_ONSET: u64 = 6;
 
 /// How many steps a sample is expected to store: the length of its
 /// progress bar. The one place to change when the protocol changes.
 ///
-/// Quasi-static samples: [`EQUILIBRIA_FULL`] or [`EQUILIBRIA_ONSET`]. Dynamic
+/// Quasi-static samples: one per stress confinement within `alpha_max`,
+/// plus [`EQUILIBRIA_FULL`] or [`EQUILIBRIA_ONSET`]. Dynamic
 /// samples store their states on the quasi-static confinement grid up to
 /// the end of the twist (`1.25 alpha_c`, taken as 37.5, or the largest
 /// stress confinement, capped by `alpha_max`). A job that stores more steps
@@ -40,10 +46,16 @@ pub fn expected_equilibria(p: &SampleParams) -> u64 {
         let end = p.alpha_max.min(37.5f64.max(stress));
         return ((end / p.alpha_step).ceil() as u64 + 1).max(1);
     }
-    match p.observe {
-        Observe::Full => EQUILIBRIA_FULL,
-        Observe::Onset => EQUILIBRIA_ONSET,
-    }
+    let stress = p
+        .stress_alphas
+        .iter()
+        .filter(|&&a| a <= p.alpha_max)
+        .count() as u64;
+    stress
+        + match p.observe {
+            Observe::Full => EQUILIBRIA_FULL,
+            Observe::Onset => EQUILIBRIA_ONSET,
+        }
 }
 
 /// Overall-bar units per job (a job's progress in thousandths).
@@ -316,9 +328,13 @@ mod tests {
     #[test]
     fn expected_equilibria_follow_the_protocol() {
         let mut p = SampleParams::default();
-        assert_eq!(expected_equilibria(&p), EQUILIBRIA_FULL);
+        // The default stress confinements: 30, 40, 50, 60.
+        assert_eq!(expected_equilibria(&p), 4 + EQUILIBRIA_FULL);
+        p.alpha_max = 45.0;
+        assert_eq!(expected_equilibria(&p), 2 + EQUILIBRIA_FULL);
+        p.alpha_max = 150.0;
         p.observe = Observe::Onset;
-        assert_eq!(expected_equilibria(&p), EQUILIBRIA_ONSET);
+        assert_eq!(expected_equilibria(&p), 4 + EQUILIBRIA_ONSET);
         p.method = crate::experiment::Method::Implicit;
         p.alpha_step = 2.5;
         p.stress_alphas = vec![30.0];
