@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The SIGKILL campaign: a campaign of quick jobs (10 by default) killed with
+# The SIGKILL campaign: a campaign of quick jobs (30 by default: fewer finish
+# before 20 kills can land, now that a sample takes a second) killed with
 # SIGKILL at random moments (20 kills by default) under the default
 # --max-attempts, then run to the end. Every job must end done, none failed,
 # and the results table must equal that of an uninterrupted run of the same
@@ -9,7 +10,7 @@
 #   nice -n 19 scripts/kill_campaign.sh [KILLS] [JOBS]
 set -euo pipefail
 kills="${1:-20}"
-jobs="${2:-10}"
+jobs="${2:-30}"
 root="$(cd "$(dirname "$0")/.." && pwd)"
 dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT

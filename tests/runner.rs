@@ -397,7 +397,7 @@ fn run_to_end(sweep: &str, db: &str, dir: &Path) -> usize {
 /// uninterrupted run's, nothing before a checkpoint computed again. An
 /// attempt killed after storing a checkpoint is not counted, so a job killed
 /// often still finishes. `RIBBON_KILLS` (default 4) and `RIBBON_KILL_JOBS`
-/// (default 4) size it; `scripts/kill_campaign.sh` runs 20 kills of 10 jobs
+/// (default 4) size it; `scripts/kill_campaign.sh` runs 20 kills of 30 jobs
 /// and keeps the databases (`RIBBON_KILL_DIR`).
 #[test]
 fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
