@@ -63,11 +63,6 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Relative change of the top Ritz value between two Lanczos steps below
-/// which it counts as converged (the eigenvalue, to about this, whatever
-/// its vector's residual).
-const VALUE_SETTLED: f64 = 1e-10;
-
 /// Factorise `hess + s M`, growing `s` until it succeeds; returns `s`.
 /// With `try_unshifted`, `s = 0` is tried first (the stability test);
 /// without, the caller knows `hess` is indefinite and starts at `first_shift`.
@@ -163,13 +158,13 @@ pub fn lanczos(
         }
         let beta = dot(&w, &w).sqrt();
         let ritz = Ritz::of(&alphas, &betas, beta);
-        // Converged: a small residual, or (the lowest eigenvalue in a
-        // cluster of nearly equal ones, whose vectors converge slowly while
-        // the value does not) a value that no longer moves.
-        let settled = best
-            .as_ref()
-            .is_some_and(|b| (ritz.top - b.top).abs() <= VALUE_SETTLED * ritz.top.abs());
-        let done = ritz.residual < settings.tolerance || beta <= 1e-14 * ritz.top.abs() || settled;
+        // Converged: a small residual. Not when the value alone has settled:
+        // near the onset the wrinkle mode has a close neighbour (the string
+        // mode), its vector converges more slowly than its value, and the
+        // onset wavelength is read from the vector (stopping at a settled
+        // value moved `lambda_over_l_onset` by 1.4e-3 on a 12 000-node
+        // structured lattice; 81 against 121 Lanczos steps).
+        let done = ritz.residual < settings.tolerance || beta <= 1e-14 * ritz.top.abs();
         best = Some(ritz);
         if done {
             break;
