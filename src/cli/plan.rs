@@ -87,14 +87,6 @@ const EXPLICIT_STEP_SHARE: f64 = 0.05;
 /// See [`CostModel::implicit_step_share`] and [`EXPLICIT_STEP_SHARE`].
 const IMPLICIT_STEP_SHARE: f64 = 0.5;
 
-/// Confinement a dynamic sample is assumed to integrate to: `1.25 alpha_c`
-/// with `alpha_c ~ 30` (the reference ribbons), or the largest stress
-/// confinement, capped by `alpha_max`.
-fn dynamic_alpha_end(p: &SampleParams) -> f64 {
-    let stress = p.stress_alphas.iter().copied().fold(0.0, f64::max);
-    p.alpha_max.min(37.5f64.max(stress))
-}
-
 /// Rough time step of a dynamic job without building its mesh: the
 /// explicit default is 0.5 of the stiffest element's bound, taken as half
 /// the mean spacing of a triangular lattice with the job's node count (the
@@ -114,11 +106,15 @@ impl CostModel {
     /// Stored steps of a quasi-static job (`runner::expected_equilibria`,
     /// what its progress bar counts); time steps of a dynamic one (the
     /// twist `theta(alpha_end)` over the twist rate, in steps of the job's
-    /// time step; see [`dynamic_alpha_end`] and [`dynamic_time_step`]).
+    /// time step; see `runner::dynamic_alpha_end` and [`dynamic_time_step`]).
     pub fn steps(&self, p: &SampleParams) -> u64 {
         if !p.method.is_quasistatic() {
-            let theta =
-                crate::units::theta_for_alpha(dynamic_alpha_end(p), p.tension, 1.0, p.aspect());
+            let theta = crate::units::theta_for_alpha(
+                crate::runner::dynamic_alpha_end(p),
+                p.tension,
+                1.0,
+                p.aspect(),
+            );
             let t = theta / p.twist_rate_or_default();
             return (t / dynamic_time_step(p)).ceil().max(1.0) as u64;
         }

@@ -473,15 +473,7 @@ impl<'a> Stepper<'a> {
                 + profile.get(i + 1).copied().unwrap_or(0.0) * t
         };
         let mut v = vec![0.0; self.ribbon.model.n_unknowns];
-        for (node, (d, p)) in self
-            .ribbon
-            .model
-            .dofs
-            .iter()
-            .zip(&self.ribbon.mesh.nodes)
-            .enumerate()
-        {
-            let _ = node;
+        for (d, p) in self.ribbon.model.dofs.iter().zip(&self.ribbon.mesh.nodes) {
             let (x, y) = (p[0], p[1]);
             let envelope = (std::f64::consts::PI * (y / l + 0.5)).sin().max(0.0);
             let w = across(x) * ((k * y).cos() + (k * y).sin()) * envelope;
@@ -672,11 +664,22 @@ mod tests {
     }
 
     /// The equilibrium at `alpha` on the symmetric branch, from the analytic helicoid.
-    fn branch_point(r: &mut Stepper, alpha: f64) -> (Vec<f64>, NewtonReport) {
+    /// The helicoid equilibrium at `alpha` (symmetric subspace).
+    fn branch_point(r: &mut Stepper, alpha: f64) -> Vec<f64> {
         r.symmetric(true);
         r.ribbon.set_twist(r.theta(alpha));
         let start = r.ribbon.helicoid();
-        r.solve_at_twist(alpha, start).unwrap()
+        r.solve_at_twist(alpha, start).unwrap().0
+    }
+
+    /// A thin ribbon (1/eps = 80) on a light mesh, onset near alpha 35.
+    fn thin_ribbon() -> SampleParams {
+        SampleParams {
+            nodes: 1500,
+            h_over_w: 0.005,
+            tension: 0.002,
+            ..Default::default()
+        }
     }
 
     fn max_abs(v: &[f64]) -> f64 {
@@ -685,16 +688,10 @@ mod tests {
 
     #[test]
     fn tangent_matches_the_difference_of_neighbouring_equilibria() {
-        let p = SampleParams {
-            nodes: 1500,
-            h_over_w: 0.005,
-            tension: 0.002,
-            ..Default::default()
-        };
+        let p = thin_ribbon();
         let (mut r, _) = Stepper::new(&p).unwrap();
         let alpha = 20.0;
-        let (q, report) = branch_point(&mut r, alpha);
-        let _ = report;
+        let q = branch_point(&mut r, alpha);
         let tangent = r.tangent(&q).unwrap();
         let d = 0.01;
         let (qp, _) = r.solve(alpha + d, &q).unwrap();
@@ -716,16 +713,10 @@ mod tests {
 
     #[test]
     fn eigenvalue_slope_matches_the_difference_of_neighbouring_eigenvalues() {
-        let p = SampleParams {
-            nodes: 1500,
-            h_over_w: 0.005,
-            tension: 0.002,
-            ..Default::default()
-        };
+        let p = thin_ribbon();
         let (mut r, _) = Stepper::new(&p).unwrap();
         let alpha = 36.0;
-        let (q, report) = branch_point(&mut r, alpha);
-        let _ = (report, &q);
+        let q = branch_point(&mut r, alpha);
         assert!(r.negative_eigenvalues().unwrap() > 0, "unstable at {alpha}");
         let tangent = r.tangent(&q).unwrap();
         let pair = r.eigen(1e-10, None).unwrap();

@@ -183,17 +183,23 @@ mod tests {
         ]
     }
 
+    /// A random well-shaped rest triangle and a random deformed position.
+    fn random_triangle(rng: &mut ChaCha8Rng) -> (TriangleRest, SVector<f64, 9>) {
+        let rest = TriangleRest::new([
+            [0.0, 0.0],
+            [rng.random_range(0.5..1.5), rng.random_range(-0.2..0.2)],
+            [rng.random_range(-0.3..0.6), rng.random_range(0.5..1.5)],
+        ]);
+        let x = SVector::<f64, 9>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+        (rest, x)
+    }
+
     #[test]
     fn derivatives_match_finite_differences() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let mat = PlaneStress::new(1.0, 1.0 / 3.0);
         for _ in 0..50 {
-            let rest = TriangleRest::new([
-                [0.0, 0.0],
-                [rng.random_range(0.5..1.5), rng.random_range(-0.2..0.2)],
-                [rng.random_range(-0.3..0.6), rng.random_range(0.5..1.5)],
-            ]);
-            let x = SVector::<f64, 9>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let (rest, x) = random_triangle(&mut rng);
             let (eg, eh) = fd::check(
                 &x,
                 |x| {
@@ -216,12 +222,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(13);
         let mat = PlaneStress::new(1.0, 1.0 / 3.0);
         for _ in 0..50 {
-            let rest = TriangleRest::new([
-                [0.0, 0.0],
-                [rng.random_range(0.5..1.5), rng.random_range(-0.2..0.2)],
-                [rng.random_range(-0.3..0.6), rng.random_range(0.5..1.5)],
-            ]);
-            let x = SVector::<f64, 9>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let (rest, x) = random_triangle(&mut rng);
             let e = |x: &SVector<f64, 9>| {
                 let n = nodes(x);
                 energy([&n[0], &n[1], &n[2]], &rest, &mat)

@@ -83,7 +83,9 @@ use std::time::{Duration, Instant};
 use rusqlite::Connection;
 
 use progress::Progress;
-pub use progress::{expected_equilibria, ProgressMode, EQUILIBRIA_FULL, EQUILIBRIA_ONSET};
+pub use progress::{
+    dynamic_alpha_end, expected_equilibria, ProgressMode, EQUILIBRIA_FULL, EQUILIBRIA_ONSET,
+};
 
 use crate::experiment::SampleParams;
 use crate::experiment::{run_sample_from, SampleProgress, SampleResult};

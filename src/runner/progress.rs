@@ -42,9 +42,7 @@ pub const EQUILIBRIA_ONSET: u64 = 6;
 /// than expected shows a full bar until it ends.
 pub fn expected_equilibria(p: &SampleParams) -> u64 {
     if !p.method.is_quasistatic() {
-        let stress = p.stress_alphas.iter().copied().fold(0.0, f64::max);
-        let end = p.alpha_max.min(37.5f64.max(stress));
-        return ((end / p.alpha_step).ceil() as u64 + 1).max(1);
+        return ((dynamic_alpha_end(p) / p.alpha_step).ceil() as u64 + 1).max(1);
     }
     let stress = p
         .stress_alphas
@@ -56,6 +54,14 @@ pub fn expected_equilibria(p: &SampleParams) -> u64 {
             Observe::Full => EQUILIBRIA_FULL,
             Observe::Onset => EQUILIBRIA_ONSET,
         }
+}
+
+/// Confinement a dynamic sample is assumed to integrate to, before its
+/// onset is known: `1.25 alpha_c` with `alpha_c ~ 30` (the reference
+/// ribbons), or the largest stress confinement, capped by `alpha_max`.
+pub fn dynamic_alpha_end(p: &SampleParams) -> f64 {
+    let stress = p.stress_alphas.iter().copied().fold(0.0, f64::max);
+    p.alpha_max.min(37.5f64.max(stress))
 }
 
 /// Overall-bar units per job (a job's progress in thousandths).
