@@ -18,13 +18,16 @@ use serde_json::Value;
 mod common;
 use common::{ribbon, run, write_sweep, Out, SMALL};
 
-/// Six jobs of a few seconds each, so that a task can be cancelled mid-job.
+/// Six jobs of about 3 s each on one core of ours (0.9 s at 1 400 nodes
+/// with these stress confinements; one stress point alone takes 0.3 s), so
+/// that the task cancelled 0.3 s after it is seen running is still mid-job
+/// on a machine twice as fast.
 const E2E: &str = r#"campaign = "e2e"
 [fixed]
-nodes = 1400
+nodes = 3000
 alpha_max = 40
 alpha_step = 2
-stress_alphas = [30]
+stress_alphas = [2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36, 38]
 observe = "onset"
 [grid]
 h_over_w = 0.02
