@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use ribbon::experiment::{run_sample_from, SampleProgress, CHECKPOINT_EVERY_STEPS};
 use ribbon::queue::{self, EnqueueOptions, Provenance};
-use ribbon::store::{self, Checkpoint};
+use ribbon::store::{self, checkpoint, Checkpoint};
 use ribbon::sweep;
 
 /// Panic payload that stops the sample at its first checkpoint.
@@ -70,12 +70,12 @@ fn main() -> anyhow::Result<()> {
     let t = Instant::now();
     let mut bytes = Vec::new();
     for _ in 0..reps {
-        bytes = progress.encode(&p);
+        bytes = checkpoint::encode(&progress, &p);
     }
     let encode = t.elapsed().as_secs_f64() / f64::from(reps);
     let t = Instant::now();
     for _ in 0..reps {
-        SampleProgress::decode(&bytes, &p)?;
+        checkpoint::decode(&bytes, &p)?;
     }
     let decode = t.elapsed().as_secs_f64() / f64::from(reps);
 

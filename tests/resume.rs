@@ -5,9 +5,9 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use ribbon::experiment::progress::{CheckpointError, CHECKPOINT_FORMAT, CHECKPOINT_MAGIC};
 use ribbon::experiment::SampleParams;
 use ribbon::experiment::{run_sample_from, SampleProgress, SampleResult, CHECKPOINT_EVERY_STEPS};
+use ribbon::store::checkpoint::{self, CheckpointError, CHECKPOINT_FORMAT, CHECKPOINT_MAGIC};
 
 /// Goes through all the stages, with checkpoints in each: 9 helicoid
 /// steps (the stress confinements to 40, the first unstable), the onset
@@ -42,7 +42,7 @@ fn physics(r: &SampleResult) -> serde_json::Value {
 }
 
 fn resume(p: &SampleParams, bytes: &[u8]) -> (SampleResult, Vec<usize>) {
-    let progress = SampleProgress::decode(bytes, p).unwrap();
+    let progress = checkpoint::decode(bytes, p).unwrap();
     let mut reported = Vec::new();
     let res = run_sample_from(p, Some(progress), |rec| reported.push(rec.step), |_| {}).unwrap();
     (res, reported)
@@ -52,13 +52,18 @@ fn resume(p: &SampleParams, bytes: &[u8]) -> (SampleResult, Vec<usize>) {
 fn a_stopped_sample_resumes_from_its_last_checkpoint_to_the_uninterrupted_result() {
     let p = params();
     let mut checkpoints: Vec<Vec<u8>> = Vec::new();
-    let reference =
-        run_sample_from(&p, None, |_| {}, |cp| checkpoints.push(cp.encode(&p))).unwrap();
+    let reference = run_sample_from(
+        &p,
+        None,
+        |_| {},
+        |cp| checkpoints.push(checkpoint::encode(cp, &p)),
+    )
+    .unwrap();
     assert!(reference.alpha_c.is_some(), "the sample wrinkles");
     let n = reference.steps.len();
     let decoded: Vec<SampleProgress> = checkpoints
         .iter()
-        .map(|b| SampleProgress::decode(b, &p).unwrap())
+        .map(|b| checkpoint::decode(b, &p).unwrap())
         .collect();
     // One checkpoint every CHECKPOINT_EVERY_STEPS steps, in every stage.
     let at: Vec<usize> = decoded.iter().map(|c| c.steps().len()).collect();
@@ -90,12 +95,12 @@ fn a_stopped_sample_resumes_from_its_last_checkpoint_to_the_uninterrupted_result
                     panic!("stopped at step {stop_at}");
                 }
             },
-            |cp| last = Some(cp.encode(&p)),
+            |cp| last = Some(checkpoint::encode(cp, &p)),
         )
     }));
     assert!(stopped.is_err());
     let bytes = last.expect("a checkpoint before the stop");
-    let from = SampleProgress::decode(&bytes, &p).unwrap().steps().len();
+    let from = checkpoint::decode(&bytes, &p).unwrap().steps().len();
     assert!(
         from <= stop_at && from + CHECKPOINT_EVERY_STEPS > stop_at,
         "{from}"
@@ -135,22 +140,22 @@ fn checkpoints_of_another_job_or_format_are_refused() {
         None,
         |_| {},
         |cp| {
-            first.get_or_insert_with(|| cp.encode(&short));
+            first.get_or_insert_with(|| checkpoint::encode(cp, &short));
         },
     )
     .unwrap();
     let bytes = first.unwrap();
     assert!(bytes.starts_with(CHECKPOINT_MAGIC));
-    assert!(SampleProgress::decode(&bytes, &short).is_ok());
+    assert!(checkpoint::decode(&bytes, &short).is_ok());
     // Another job: other parameters.
     assert_eq!(
-        SampleProgress::decode(&bytes, &p).unwrap_err(),
+        checkpoint::decode(&bytes, &p).unwrap_err(),
         CheckpointError::OtherJob
     );
     // Another format version.
     let mut other = bytes.clone();
     other[8..12].copy_from_slice(&(CHECKPOINT_FORMAT + 1).to_le_bytes());
-    let e = SampleProgress::decode(&other, &short).unwrap_err();
+    let e = checkpoint::decode(&other, &short).unwrap_err();
     assert_eq!(
         e,
         CheckpointError::Format {
@@ -161,11 +166,11 @@ fn checkpoints_of_another_job_or_format_are_refused() {
     assert!(e.to_string().contains("format"), "{e}");
     // Not a checkpoint at all, or cut short.
     assert_eq!(
-        SampleProgress::decode(b"{\"json\": true}", &short).unwrap_err(),
+        checkpoint::decode(b"{\"json\": true}", &short).unwrap_err(),
         CheckpointError::NotACheckpoint
     );
     assert!(matches!(
-        SampleProgress::decode(&bytes[..bytes.len() / 2], &short).unwrap_err(),
+        checkpoint::decode(&bytes[..bytes.len() / 2], &short).unwrap_err(),
         CheckpointError::Corrupt(_)
     ));
 }

@@ -70,7 +70,7 @@ use rand_chacha::ChaCha8Rng;
 use super::error::SampleError;
 use super::params::{Method, Observe, SampleParams, DEFAULT_IMPLICIT_STEP, EXPLICIT_SAFETY};
 use super::progress::SampleProgress;
-use super::result::{SampleResult, StepRecord, StressPoint};
+use super::result::{DynamicSummary, SampleResult, StepRecord, StressPoint};
 use super::stepper::{Stability, Stepper};
 use super::wrinkles::{self, Phase};
 use crate::mechanics::assembly::Dof;
@@ -85,32 +85,6 @@ use crate::units;
 const APPRECIABLE: f64 = 5.0;
 /// Amplitude checks per confinement step of the sampling grid.
 const MONITOR_PER_STEP: f64 = 10.0;
-
-/// What a dynamic sample's time integration used and did.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct DynamicSummary {
-    /// `implicit` or `explicit`.
-    pub method: Method,
-    /// Largest time step used (units of `t0`; the last step before each
-    /// sampling point is shortened to land on it).
-    pub time_step: f64,
-    /// The stiffest element's explicit bound (`solver::dynamics::stable_step_estimate`).
-    pub stable_step_estimate: f64,
-    /// `omega = d theta / dt` (rad per `t0`).
-    pub twist_rate: f64,
-    /// Damping coefficient `c` (`1 / t0`).
-    pub damping: f64,
-    /// Imperfection load (force per area in `(h/W) E h / W`).
-    pub imperfection: f64,
-    /// Time steps taken.
-    pub time_steps: usize,
-    /// Time reached (units of `t0`).
-    pub final_time: f64,
-    /// Newton iterations over all implicit steps (0 for explicit).
-    pub newton_iterations: usize,
-    /// Largest speed component seen at the sampling points (`W / t0`).
-    pub max_speed: f64,
-}
 
 /// The time stepper of a method.
 enum Integrator {
@@ -469,7 +443,7 @@ pub fn run_dynamic(
         eigen_solves: 0,
         steps,
         dynamics: Some(summary),
-        ..SampleResult::unmeasured(p, &r, calibration, wall_s)
+        ..r.unmeasured(calibration, wall_s)
     })
 }
 

@@ -2,12 +2,15 @@
 //! take it through its onset (quasi-static equilibria, time integration,
 //! probes), observables and results.
 //!
-//! Modules and their arrows (each uses only those after it): this
-//! dispatcher; `quasistatic`, `dynamic`, `probe`, `twist` (the methods);
-//! `stepper` (equilibria, stability, records); `progress` (the resumable
-//! state), `result` (what a sample records), `setup` (mesh, calibration),
-//! `error`; and the leaves `params`, `resolution`, `calibration`,
-//! `observables`, `wrinkles`.
+//! Modules and their arrows (each uses only those after it; no file
+//! imports one before it): this dispatcher; the methods, `quasistatic`
+//! (with its `onset` refinement), `probe` (which times explicit steps of
+//! `dynamic`), `twist` and `dynamic`; `onset`; `stepper` (equilibria,
+//! stability, records); `progress` (the resumable state); `result` (what a
+//! sample records: result, step, stress point, dynamic and probe
+//! summaries); `setup` (mesh, calibration); `error`; `resolution` (the
+//! continuum onset and mesh choice); and the leaves `params`,
+//! `calibration`, `observables`, `wrinkles`.
 
 pub mod calibration;
 pub mod dynamic;
@@ -47,7 +50,7 @@ pub fn run_sample(
 /// reports only the steps after the progress's through `on_step`; its
 /// result has all of them.
 ///
-/// `resume` must come from this job (check with [`SampleProgress::decode`]);
+/// `resume` must come from this job (`store::checkpoint::decode` checks that);
 /// one whose state vectors do not fit this sample's mesh is an error.
 pub fn run_sample_from(
     p: &SampleParams,

@@ -13,13 +13,11 @@
 
 use std::time::Instant;
 
-use serde::{Deserialize, Serialize};
-
 use super::dynamic::{explicit_stable_step_on, StableStepSearch};
 use super::error::SampleError;
 use super::params::{Probe, SampleParams};
 use super::progress::SampleProgress;
-use super::result::SampleResult;
+use super::result::{ProbeResult, SampleResult};
 use super::stepper::Stepper;
 use super::wrinkles::Phase;
 
@@ -30,29 +28,6 @@ use super::wrinkles::Phase;
 pub const PROBE_STEPS: usize = 600;
 /// Relative width of the final bracket of a probe.
 pub const PROBE_TOLERANCE: f64 = 0.02;
-
-/// What a probe job measured.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ProbeResult {
-    /// Which probe.
-    pub kind: Probe,
-    /// Confinement of the equilibrium probed.
-    pub alpha: f64,
-    /// Largest step found stable (the bracket's lower end), units of `t0`.
-    pub measured_step: f64,
-    /// `[stable, unstable]`.
-    pub bracket: [f64; 2],
-    /// The stiffest element's bound (`solver::dynamics::stable_step_estimate`).
-    pub estimate: f64,
-    /// Step sizes tried.
-    pub probes: usize,
-    /// Verlet steps per step size.
-    pub steps_per_probe: usize,
-    /// Nominal mesh spacing, units of `W`.
-    pub spacing: f64,
-    /// Smallest triangle angle of the mesh, degrees.
-    pub min_angle_deg: f64,
-}
 
 /// Run the probe of `p` (`p.probe` must be set). A `resume` is refused:
 /// probes offer no checkpoints.
@@ -96,7 +71,7 @@ pub fn run_probe(
         phase: Phase::Other,
         eigen_solves: 0,
         probe: Some(probe),
-        ..SampleResult::unmeasured(p, &r, calibration, start.elapsed().as_secs_f64())
+        ..r.unmeasured(calibration, start.elapsed().as_secs_f64())
     })
 }
 

@@ -140,7 +140,7 @@ fn finish(
     let l = r.ribbon.length();
     let mut res = SampleResult {
         wrinkled_branch_stable: true,
-        ..SampleResult::unmeasured(p, r, calibration, wall_s)
+        ..r.unmeasured(calibration, wall_s)
     };
     match end {
         End::NoOnset(phase) => res.phase = phase,

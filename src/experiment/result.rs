@@ -2,12 +2,11 @@
 //! chosen confinements ([`StressPoint`]), and the whole result
 //! ([`SampleResult`]). Plain data, shared by every method.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::observables::StressProfile;
-use super::params::SampleParams;
+use super::params::{Method, Probe};
 use super::setup::Calibration;
-use super::stepper::Stepper;
 use super::wrinkles::Phase;
 use crate::work::WorkCounts;
 
@@ -155,54 +154,60 @@ pub struct SampleResult {
     /// What the time integration of a dynamic sample used and did (absent
     /// for quasi-static samples).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub dynamics: Option<super::dynamic::DynamicSummary>,
+    pub dynamics: Option<DynamicSummary>,
     /// Smallest triangle angle of the mesh, degrees (`mesh::MeshQuality`).
     pub min_angle_deg: f64,
     /// What a probe job measured (absent for samples); its other
     /// observables are `None`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub probe: Option<super::probe::ProbeResult>,
+    pub probe: Option<ProbeResult>,
 }
 
-impl SampleResult {
-    /// A result of `p` with every observable unset and the counters,
-    /// timings and mesh figures of the stepper `r`: the twist protocol, the
-    /// dynamic methods and the probes start from it and fill in what they
-    /// measured.
-    pub(crate) fn unmeasured(
-        p: &SampleParams,
-        r: &Stepper<'_>,
-        calibration: Calibration,
-        wall_s: f64,
-    ) -> SampleResult {
-        SampleResult {
-            inv_eps: p.inv_eps(),
-            alpha_c: None,
-            alpha_c_bracket: None,
-            alpha_c_amplitude: None,
-            lambda_over_l: None,
-            lambda_alpha: None,
-            lambda_over_l_onset: None,
-            r_wr_over_w: None,
-            sigma_c_over_t: None,
-            stress: Vec::new(),
-            phase: Phase::Stable,
-            mode_centre_fraction: None,
-            second_eigenvalue_at_onset: None,
-            nodes: r.ribbon.mesh.nodes.len(),
-            unknowns: r.ribbon.model.n_unknowns,
-            solves: r.solves,
-            onset_solves: 0,
-            eigen_solves: r.eigen_solves,
-            counts: r.work(),
-            wrinkled_branch_stable: false,
-            calibration,
-            timings: r.timings,
-            wall_s,
-            steps: Vec::new(),
-            dynamics: None,
-            min_angle_deg: r.ribbon.mesh.quality().min_angle_deg,
-            probe: None,
-        }
-    }
+/// What a dynamic sample's time integration used and did.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct DynamicSummary {
+    /// `implicit` or `explicit`.
+    pub method: Method,
+    /// Largest time step used (units of `t0`; the last step before each
+    /// sampling point is shortened to land on it).
+    pub time_step: f64,
+    /// The stiffest element's explicit bound (`solver::dynamics::stable_step_estimate`).
+    pub stable_step_estimate: f64,
+    /// `omega = d theta / dt` (rad per `t0`).
+    pub twist_rate: f64,
+    /// Damping coefficient `c` (`1 / t0`).
+    pub damping: f64,
+    /// Imperfection load (force per area in `(h/W) E h / W`).
+    pub imperfection: f64,
+    /// Time steps taken.
+    pub time_steps: usize,
+    /// Time reached (units of `t0`).
+    pub final_time: f64,
+    /// Newton iterations over all implicit steps (0 for explicit).
+    pub newton_iterations: usize,
+    /// Largest speed component seen at the sampling points (`W / t0`).
+    pub max_speed: f64,
+}
+
+/// What a probe job measured.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ProbeResult {
+    /// Which probe.
+    pub kind: Probe,
+    /// Confinement of the equilibrium probed.
+    pub alpha: f64,
+    /// Largest step found stable (the bracket's lower end), units of `t0`.
+    pub measured_step: f64,
+    /// `[stable, unstable]`.
+    pub bracket: [f64; 2],
+    /// The stiffest element's bound (`solver::dynamics::stable_step_estimate`).
+    pub estimate: f64,
+    /// Step sizes tried.
+    pub probes: usize,
+    /// Verlet steps per step size.
+    pub steps_per_probe: usize,
+    /// Nominal mesh spacing, units of `W`.
+    pub spacing: f64,
+    /// Smallest triangle angle of the mesh, degrees.
+    pub min_angle_deg: f64,
 }

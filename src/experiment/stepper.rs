@@ -8,13 +8,13 @@ use super::error::SampleError;
 use super::observables::{bins_for, centreline_stress_of, stress_profile_of, triangle_stresses};
 use super::params::SampleParams;
 use super::progress::{Reading, SampleProgress, Stage};
-use super::result::{Branch, SampleTimings, StepRecord, StressPoint};
+use super::result::{Branch, SampleResult, SampleTimings, StepRecord, StressPoint};
 use super::setup::{calibrated_ribbon, newton_settings, sample_mesh, Calibration};
 use super::wrinkles;
 use crate::mechanics::ribbon::Ribbon;
+use crate::mechanics::symmetry::Reflection;
 use crate::solver::newton::{minimize, NewtonReport, NewtonSettings, NewtonWorkspace};
 use crate::solver::stability::{lanczos, lowest_eigenpair, Eigenpair, LanczosSettings};
-use crate::solver::symmetry::Reflection;
 use crate::units;
 use crate::work::WorkCounts;
 
@@ -123,6 +123,42 @@ enum Held {
 }
 
 impl<'a> Stepper<'a> {
+    /// A result of this sample with every observable unset and the
+    /// stepper's counters, timings and mesh figures: the twist protocol,
+    /// the dynamic methods and the probes start from it and fill in what
+    /// they measured.
+    pub(crate) fn unmeasured(&self, calibration: Calibration, wall_s: f64) -> SampleResult {
+        SampleResult {
+            inv_eps: self.p.inv_eps(),
+            alpha_c: None,
+            alpha_c_bracket: None,
+            alpha_c_amplitude: None,
+            lambda_over_l: None,
+            lambda_alpha: None,
+            lambda_over_l_onset: None,
+            r_wr_over_w: None,
+            sigma_c_over_t: None,
+            stress: Vec::new(),
+            phase: wrinkles::Phase::Stable,
+            mode_centre_fraction: None,
+            second_eigenvalue_at_onset: None,
+            nodes: self.ribbon.mesh.nodes.len(),
+            unknowns: self.ribbon.model.n_unknowns,
+            solves: self.solves,
+            onset_solves: 0,
+            eigen_solves: self.eigen_solves,
+            counts: self.work(),
+            wrinkled_branch_stable: false,
+            calibration,
+            timings: self.timings,
+            wall_s,
+            steps: Vec::new(),
+            dynamics: None,
+            min_angle_deg: self.ribbon.mesh.quality().min_angle_deg,
+            probe: None,
+        }
+    }
+
     /// Check the parameters, build the mesh and the calibrated ribbon at
     /// zero twist, analyse the Hessian's pattern.
     pub(crate) fn new(p: &'a SampleParams) -> Result<(Self, Calibration), SampleError> {
@@ -187,7 +223,7 @@ impl<'a> Stepper<'a> {
 
     /// Restrict Newton to the mirror-symmetric subspace (helicoid and onset:
     /// past the onset the helicoid is a saddle that unrestricted Newton would
-    /// slide off, see `solver::symmetry`) or lift the restriction.
+    /// slide off, see `mechanics::symmetry`) or lift the restriction.
     pub(crate) fn symmetric(&mut self, on: bool) {
         self.ws
             .restrict_to(if on { self.symmetry.clone() } else { None });

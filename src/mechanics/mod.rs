@@ -10,6 +10,7 @@ pub mod hinge;
 pub mod kernel;
 pub mod ribbon;
 pub mod spring;
+pub mod symmetry;
 
 use serde::{Deserialize, Serialize};
 

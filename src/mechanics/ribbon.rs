@@ -12,9 +12,9 @@ use nalgebra::Vector3;
 
 use super::assembly::{CstElement, Dof, HingeElement, Model, SpringElement};
 use super::cst::{PlaneStress, TriangleRest};
+use super::symmetry::Reflection;
 use super::{hinge, spring, StretchModel};
 use crate::mesh::Mesh;
-use crate::solver::symmetry::Reflection;
 
 /// Constants of the elastic model in scaled units.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

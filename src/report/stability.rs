@@ -44,7 +44,7 @@ use super::figures::{ensure_font, render, FigureFile, Layer, Marker, Panel, PALE
 use super::load::LoadError;
 use super::ReportError;
 use crate::experiment::params::{Method, SampleParams};
-use crate::experiment::probe::ProbeResult;
+use crate::experiment::result::ProbeResult;
 use crate::solver::FailureClass;
 
 /// One job as the study sees it.

@@ -41,12 +41,12 @@
 //! The simulation hands out a checkpoint (a [`SampleProgress`]) at a step
 //! boundary every 5 stored steps, or after 60 s
 //! ([`CHECKPOINT_EVERY_STEPS`], [`CHECKPOINT_EVERY_S`]). The worker encodes
-//! it ([`SampleProgress::encode`]) and sends it to the writer behind the
+//! it ([`checkpoint::encode`]) and sends it to the writer behind the
 //! steps it covers; the writer stores it with [`queue::write_checkpoint`],
 //! fenced like every other write. When a job is claimed again (after a
 //! kill, whose lease expired, or a stop, which gave it back),
 //! [`queue::prepare_resume`] returns its checkpoint and deletes the steps
-//! stored after it; the writer decodes it ([`SampleProgress::decode`]) and
+//! stored after it; the writer decodes it ([`checkpoint::decode`]) and
 //! the worker continues the sample from there with [`run_sample_from`],
 //! rewriting only the steps after the checkpoint. The sample is
 //! deterministic and the progress holds all its state, so the result equals
@@ -91,6 +91,7 @@ use crate::experiment::SampleParams;
 use crate::experiment::{run_sample_from, SampleProgress, SampleResult};
 use crate::experiment::{SampleError, StepRecord};
 use crate::queue::{self, Lease, Provenance, QueueError};
+use crate::store::checkpoint;
 use crate::store::{Checkpoint, ProfileRow, ResultRow, StepRow, StressPoint};
 
 /// Default lease of a claimed job.
@@ -709,7 +710,7 @@ impl Writer {
         let Some(cp) = queue::prepare_resume(&self.conn, &lease.job_id, &lease.token)? else {
             return Ok(None);
         };
-        let refused = match SampleProgress::decode(&cp.state, &lease.params) {
+        let refused = match checkpoint::decode(&cp.state, &lease.params) {
             Ok(progress) if progress.last_step() == Some(cp.step as usize) => {
                 let restored = progress.steps().len();
                 self.summary.resumed += 1;
@@ -877,7 +878,7 @@ fn run_job(
             checkpoint: Checkpoint {
                 step: step as u32,
                 alpha: pr.alpha(),
-                state: pr.encode(p),
+                state: checkpoint::encode(pr, p),
             },
         });
     };

@@ -5,7 +5,6 @@ pub mod dynamics;
 pub mod linear;
 pub mod newton;
 pub mod stability;
-pub mod symmetry;
 
 /// How a solver failed, for every method (quasi-static Newton, implicit and
 /// explicit time stepping): the first word of a failed job's stored reason,

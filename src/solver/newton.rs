@@ -16,8 +16,8 @@ use std::time::Instant;
 use faer::Par;
 
 use super::linear::{FactorError, SparseCholesky};
-use super::symmetry::Reflection;
 use crate::mechanics::assembly::{EnergyParts, Model, Pattern};
+use crate::mechanics::symmetry::Reflection;
 use crate::work::{count, Op};
 
 /// Newton settings, built argmin-style: `NewtonSettings::default().gradient_tolerance(1e-10)`.

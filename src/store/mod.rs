@@ -11,6 +11,7 @@
 //! Writes from workers go through [`crate::queue`], which fences each one by
 //! the job's lease token; this module only defines the rows and reads them.
 
+pub mod checkpoint;
 mod rows;
 
 use std::path::{Path, PathBuf};
