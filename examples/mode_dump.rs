@@ -9,7 +9,7 @@
 use ribbon::experiment::params::SampleParams;
 use ribbon::experiment::setup::{calibrated_ribbon, newton_settings, sample_mesh};
 use ribbon::solver::newton::{minimize, NewtonWorkspace};
-use ribbon::solver::stability::{lowest_eigenpair, LanczosSettings};
+use ribbon::solver::stability::{lowest_eigenpair, LanczosSettings, Pencil, ShiftStart};
 use ribbon::units;
 use std::io::Write;
 
@@ -44,14 +44,16 @@ fn main() {
         rb.set_twist(theta);
         let rep = minimize(&rb.model, &mut q, &settings, &mut ws);
         let hess = ws.hessian().to_vec();
+        let pencil = Pencil {
+            model: &rb.model,
+            hess: &hess,
+            mass: &mass,
+        };
         let pair = lowest_eigenpair(
-            &rb.model,
-            &hess,
-            &mass,
+            pencil,
             ws.cholesky(),
             None,
-            1e-8,
-            true,
+            ShiftStart::Unshifted(1e-8),
             &LanczosSettings::default(),
         )
         .unwrap();

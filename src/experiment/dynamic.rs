@@ -69,13 +69,14 @@ use rand_chacha::ChaCha8Rng;
 
 use super::error::SampleError;
 use super::params::{Method, Observe, SampleParams, DEFAULT_IMPLICIT_STEP, EXPLICIT_SAFETY};
-use super::progress::SampleProgress;
+use super::progress::{Reading, SampleProgress};
 use super::result::{DynamicSummary, SampleResult, StepRecord, StressPoint};
 use super::stepper::{Stability, Stepper};
 use super::wrinkles::{self, Phase};
 use crate::mechanics::assembly::Dof;
 use crate::solver::dynamics::{
-    check_state, implicit_euler_step, stable_step_estimate, State, StepFailure, Verlet, MAX_SPEED,
+    check_state, implicit_euler_step, stable_step_estimate, Motion, State, StepFailure, Verlet,
+    MAX_SPEED,
 };
 use crate::solver::newton::{NewtonReport, Termination, Timings};
 use crate::units;
@@ -112,7 +113,37 @@ struct Run<'s, 'p> {
     max_speed: f64,
 }
 
-impl Run<'_, '_> {
+impl<'s, 'p> Run<'s, 'p> {
+    /// A run of `p` from the equilibrium `q0` at rest, at zero twist, with
+    /// time step `dt` and the method's integrator.
+    fn at_rest(r: &'s mut Stepper<'p>, p: &'p SampleParams, dt: f64, q0: Vec<f64>) -> Self {
+        let imperfection = imperfection_load(r, p);
+        let n = r.ribbon.model.n_unknowns;
+        let mut run = Run {
+            r,
+            p,
+            method: p.method,
+            dt,
+            omega: p.twist_rate_or_default(),
+            damping: p.damping_or_default(),
+            integrator: Integrator::Implicit,
+            state: State::at_rest(q0, 0.0),
+            imperfection,
+            force: vec![0.0; n],
+            time_steps: 0,
+            newton_iterations: 0,
+            since_record: (0, 0),
+            max_speed: 0.0,
+        };
+        if p.method == Method::Explicit {
+            run.update_force(0.0);
+            let force = (!run.imperfection.is_empty()).then_some(run.force.as_slice());
+            let verlet = Verlet::new(&run.r.ribbon.model, &run.state.q, force);
+            run.integrator = Integrator::Explicit(Box::new(verlet));
+        }
+        run
+    }
+
     fn alpha_at(&self, theta: f64) -> f64 {
         units::alpha(
             units::eta(theta, 1.0, self.r.ribbon.length()),
@@ -148,20 +179,16 @@ impl Run<'_, '_> {
             self.r.ribbon.set_twist(theta);
             self.update_force(theta);
             let force = (!self.imperfection.is_empty()).then_some(self.force.as_slice());
+            let motion = Motion {
+                model: &self.r.ribbon.model,
+                mass: &self.r.mass,
+                force,
+                damping: self.damping,
+            };
             let outcome = match &mut self.integrator {
-                Integrator::Explicit(v) => v.step(
-                    &self.r.ribbon.model,
-                    &self.r.mass,
-                    force,
-                    self.damping,
-                    h,
-                    &mut self.state,
-                ),
+                Integrator::Explicit(v) => v.step(motion, h, &mut self.state),
                 Integrator::Implicit => implicit_euler_step(
-                    &self.r.ribbon.model,
-                    &self.r.mass,
-                    force,
-                    self.damping,
+                    motion,
                     h,
                     &mut self.state,
                     &self.r.settings,
@@ -289,11 +316,7 @@ pub fn run_dynamic(
     }
     let start = Instant::now();
     let (mut r, calibration) = Stepper::new(p)?;
-    let method = p.method;
     let estimate = stable_step_estimate(&r.ribbon.model, &r.mass);
-    let dt = time_step_for(p, estimate);
-    let omega = p.twist_rate_or_default();
-    let damping = p.damping_or_default();
 
     // 1. The untwisted equilibrium, at rest.
     let t0 = Instant::now();
@@ -301,140 +324,47 @@ pub fn run_dynamic(
     let (q0, report) = r.solve(0.0, &helicoid)?;
     let rec = r.record(0.0, &q0, &report, Stability::default(), "dynamic", t0);
     on_step(&rec);
-    let imperfection = imperfection_load(&r, p);
-    let n = r.ribbon.model.n_unknowns;
-    let mut run = Run {
-        r: &mut r,
-        p,
-        method,
-        dt,
-        omega,
-        damping,
-        integrator: Integrator::Implicit,
-        state: State::at_rest(q0, 0.0),
-        imperfection,
-        force: vec![0.0; n],
-        time_steps: 0,
-        newton_iterations: 0,
-        since_record: (0, 0),
-        max_speed: 0.0,
-    };
-    if method == Method::Explicit {
-        run.update_force(0.0);
-        let force = (!run.imperfection.is_empty()).then_some(run.force.as_slice());
-        let verlet = Verlet::new(&run.r.ribbon.model, &run.state.q, force);
-        run.integrator = Integrator::Explicit(Box::new(verlet));
-    }
+    let mut run = Run::at_rest(&mut r, p, time_step_for(p, estimate), q0);
 
     // 2-3. Turn the rods, sample, watch the amplitude.
-    let schedule = sampling_grid(p);
-    let mut integration_s = 0.0;
-    let monitor_step = p.alpha_step / MONITOR_PER_STEP;
-    let mut alpha = 0.0;
-    let mut last = (0.0, rec.amplitude);
-    let mut alpha_end = p.alpha_max;
-    let mut stress: Vec<StressPoint> = Vec::new();
-    let mut onset: Option<DynamicOnset> = None;
-    let mut reading = None;
-    let mut last_reading = None;
-    let mut step_after = f64::INFINITY;
-    let mut next_record = schedule
-        .iter()
-        .copied()
-        .find(|&a| a > 1e-12)
-        .unwrap_or(alpha_end);
-    let is_stress = |a: f64| p.stress_alphas.iter().any(|&s| (s - a).abs() < 1e-12);
-    let mut t_rec = Instant::now();
-    while alpha < alpha_end - 1e-12 {
-        // A check at least one full time step ahead: a step longer than the
-        // monitoring interval is taken whole, not cut to the interval.
-        let one_step = run.alpha_at(run.omega * (run.state.t + run.dt));
-        let target = next_record
-            .min((alpha + monitor_step).max(one_step))
-            .min(alpha_end);
-        let t_adv = Instant::now();
-        run.advance_to(target)?;
-        integration_s += t_adv.elapsed().as_secs_f64();
-        alpha = target;
-        let amp = run.amplitude();
-        let crossed = onset.is_none() && amp >= p.amplitude_threshold;
-        let due = alpha >= next_record - 1e-12 || alpha >= alpha_end - 1e-12;
-        if !crossed && !due {
-            last = (alpha, amp);
-            continue;
-        }
-        let rec = run.record(alpha, t_rec);
-        t_rec = Instant::now();
-        on_step(&rec);
-        if is_stress(alpha) {
-            stress.push(StressPoint {
-                alpha,
-                sigma0_over_t: rec.sigma0_over_t,
-                buckled: onset.is_some() || crossed,
-            });
-        }
-        if crossed {
-            let o = DynamicOnset::at(run.r, &run.state.q, last, (alpha, amp), p, &rec);
-            alpha_end = p
-                .alpha_max
-                .min((1.25 * o.alpha).max(p.stress_alphas.iter().copied().fold(0.0, f64::max)));
-            step_after = p.alpha_step.min(0.02 * o.alpha).max(1e-3);
-            onset = Some(o);
-            if p.observe == Observe::Onset {
-                break;
-            }
-        }
-        if onset.is_some() {
-            if let Some(x) = run.r.read_observables(&run.state.q, alpha) {
-                last_reading = Some(x);
-                if reading.is_none() && amp >= APPRECIABLE * p.amplitude_threshold {
-                    reading = Some(x);
-                }
-            }
-            let stop = p
-                .stress_alphas
-                .iter()
-                .copied()
-                .filter(|&s| s > alpha + 1e-12)
-                .fold(alpha_end, f64::min);
-            next_record = (alpha + step_after).min(stop);
-        } else {
-            next_record = schedule
-                .iter()
-                .copied()
-                .find(|&a| a > alpha + 1e-12)
-                .unwrap_or(alpha_end);
-        }
-        last = (alpha, amp);
-    }
+    let mut watch = Watch::new(p, rec.amplitude);
+    watch.twist(&mut run, &mut on_step)?;
     check_state(&run.state).map_err(|f| run.failure(f, run.state.t, 0.0))?;
     let summary = DynamicSummary {
-        method,
-        time_step: dt,
+        method: p.method,
+        time_step: run.dt,
         stable_step_estimate: estimate,
-        twist_rate: omega,
-        damping,
+        twist_rate: run.omega,
+        damping: run.damping,
         imperfection: p.imperfection_or_default(),
         time_steps: run.time_steps,
         final_time: run.state.t,
         newton_iterations: run.newton_iterations,
         max_speed: run.max_speed,
     };
-    let implicit_steps = if method == Method::Implicit {
+    let implicit_steps = if p.method == Method::Implicit {
         run.time_steps
     } else {
         0
     };
-    r.timings.equilibrium_s += integration_s;
-    stress.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
+    r.timings.equilibrium_s += watch.integration_s;
     let wall_s = start.elapsed().as_secs_f64();
     let steps = std::mem::take(&mut r.steps);
+    let Watch {
+        mut stress,
+        onset,
+        reading,
+        last_reading,
+        ..
+    } = watch;
+    stress.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
+    let reading = reading.or(last_reading);
     Ok(SampleResult {
         alpha_c_amplitude: onset.as_ref().map(|o| o.alpha),
-        lambda_over_l: reading.or(last_reading).map(|x| x.1),
-        lambda_alpha: reading.or(last_reading).map(|x| x.0),
+        lambda_over_l: reading.map(|x| x.1),
+        lambda_alpha: reading.map(|x| x.0),
         lambda_over_l_onset: onset.as_ref().and_then(|o| o.lambda_over_l),
-        r_wr_over_w: reading.or(last_reading).and_then(|x| x.2),
+        r_wr_over_w: reading.and_then(|x| x.2),
         sigma_c_over_t: onset.as_ref().map(|o| o.sigma_c_over_t),
         stress,
         phase: onset.as_ref().map_or(Phase::Stable, |o| o.phase),
@@ -445,6 +375,146 @@ pub fn run_dynamic(
         dynamics: Some(summary),
         ..r.unmeasured(calibration, wall_s)
     })
+}
+
+/// What the twisting loop of a dynamic sample tracks between its samples
+/// (the amplitude checks in between only move `last`).
+struct Watch<'p> {
+    p: &'p SampleParams,
+    /// The sampling grid before the onset.
+    schedule: Vec<f64>,
+    /// The last confinement reached.
+    alpha: f64,
+    /// The last amplitude check, `(alpha, amplitude)`.
+    last: (f64, f64),
+    /// Where the twisting stops (moves in once the onset is seen).
+    alpha_end: f64,
+    /// The next confinement sampled.
+    next_record: f64,
+    /// The sampling interval past the onset.
+    step_after: f64,
+    stress: Vec<StressPoint>,
+    onset: Option<DynamicOnset>,
+    /// The wavelength reading of the first appreciably wrinkled sample.
+    reading: Option<Reading>,
+    /// The latest wavelength reading.
+    last_reading: Option<Reading>,
+    /// Wall time in the time integration.
+    integration_s: f64,
+}
+
+impl<'p> Watch<'p> {
+    fn new(p: &'p SampleParams, amplitude: f64) -> Self {
+        let schedule = sampling_grid(p);
+        let next_record = schedule
+            .iter()
+            .copied()
+            .find(|&a| a > 1e-12)
+            .unwrap_or(p.alpha_max);
+        Watch {
+            p,
+            schedule,
+            alpha: 0.0,
+            last: (0.0, amplitude),
+            alpha_end: p.alpha_max,
+            next_record,
+            step_after: f64::INFINITY,
+            stress: Vec::new(),
+            onset: None,
+            reading: None,
+            last_reading: None,
+            integration_s: 0.0,
+        }
+    }
+
+    /// Turn the rods to the end: advance in amplitude checks, record at the
+    /// sampling points and where the amplitude first crosses the threshold.
+    fn twist(
+        &mut self,
+        run: &mut Run,
+        on_step: &mut impl FnMut(&StepRecord),
+    ) -> Result<(), SampleError> {
+        let p = self.p;
+        let monitor_step = p.alpha_step / MONITOR_PER_STEP;
+        let mut t_rec = Instant::now();
+        while self.alpha < self.alpha_end - 1e-12 {
+            // A check at least one full time step ahead: a step longer than the
+            // monitoring interval is taken whole, not cut to the interval.
+            let one_step = run.alpha_at(run.omega * (run.state.t + run.dt));
+            let target = self
+                .next_record
+                .min((self.alpha + monitor_step).max(one_step))
+                .min(self.alpha_end);
+            let t_adv = Instant::now();
+            run.advance_to(target)?;
+            self.integration_s += t_adv.elapsed().as_secs_f64();
+            self.alpha = target;
+            let amp = run.amplitude();
+            let crossed = self.onset.is_none() && amp >= p.amplitude_threshold;
+            let due = target >= self.next_record - 1e-12 || target >= self.alpha_end - 1e-12;
+            if !crossed && !due {
+                self.last = (target, amp);
+                continue;
+            }
+            let rec = run.record(target, t_rec);
+            t_rec = Instant::now();
+            on_step(&rec);
+            if self.sampled(run, &rec, amp, crossed) {
+                break;
+            }
+            self.last = (target, amp);
+        }
+        Ok(())
+    }
+
+    /// Take in the sample `rec` at `self.alpha` (amplitude `amp`, `crossed`
+    /// if it is the first past the threshold) and choose the next sampling
+    /// point. Returns whether the twisting stops here (onset only).
+    fn sampled(&mut self, run: &mut Run, rec: &StepRecord, amp: f64, crossed: bool) -> bool {
+        let p = self.p;
+        let alpha = self.alpha;
+        if p.stress_alphas.iter().any(|&s| (s - alpha).abs() < 1e-12) {
+            self.stress.push(StressPoint {
+                alpha,
+                sigma0_over_t: rec.sigma0_over_t,
+                buckled: self.onset.is_some() || crossed,
+            });
+        }
+        if crossed {
+            let o = DynamicOnset::at(run.r, &run.state.q, self.last, (alpha, amp), p, rec);
+            self.alpha_end = p
+                .alpha_max
+                .min((1.25 * o.alpha).max(p.stress_alphas.iter().copied().fold(0.0, f64::max)));
+            self.step_after = p.alpha_step.min(0.02 * o.alpha).max(1e-3);
+            self.onset = Some(o);
+            if p.observe == Observe::Onset {
+                return true;
+            }
+        }
+        if self.onset.is_some() {
+            if let Some(x) = run.r.read_observables(&run.state.q, alpha) {
+                self.last_reading = Some(x);
+                if self.reading.is_none() && amp >= APPRECIABLE * p.amplitude_threshold {
+                    self.reading = Some(x);
+                }
+            }
+            let stop = p
+                .stress_alphas
+                .iter()
+                .copied()
+                .filter(|&s| s > alpha + 1e-12)
+                .fold(self.alpha_end, f64::min);
+            self.next_record = (alpha + self.step_after).min(stop);
+        } else {
+            self.next_record = self
+                .schedule
+                .iter()
+                .copied()
+                .find(|&a| a > alpha + 1e-12)
+                .unwrap_or(self.alpha_end);
+        }
+        false
+    }
 }
 
 /// What the first state past the amplitude threshold says about the onset.
@@ -586,7 +656,10 @@ pub(crate) fn explicit_stable_step_on(
         let mut state = State::at_rest(q_kick.clone(), 0.0);
         let mut verlet = Verlet::new(model, &state.q, None);
         for _ in 0..search.steps {
-            if verlet.step(model, mass, None, 0.0, dt, &mut state).is_err() {
+            if verlet
+                .step(Motion::free(model, mass), dt, &mut state)
+                .is_err()
+            {
                 return false;
             }
             let excess = state.kinetic_energy(mass) + verlet.energy().total() - v_eq;

@@ -47,7 +47,7 @@ use super::progress::{Bound, HelicoidLeg, Onset, Prediction, SampleProgress, Sta
 use super::result::{SampleResult, StepRecord, StressPoint};
 use super::stepper::{Checkpoints, Stability, Stepper};
 use super::wrinkles::{self, Phase};
-use crate::solver::newton::Termination;
+use crate::solver::newton::{NewtonReport, Termination};
 use crate::units;
 
 /// How far past `alpha_c` (relative) the branch switch happens.
@@ -420,41 +420,8 @@ fn wrinkled(
             SNAP_BUDGET * r.settings.max_iterations
         };
         let t0 = Instant::now();
-        let attempt = if fast {
-            // The tangent predictor or the turned state, whichever is
-            // nearer equilibrium (see `onset`).
-            let turned = r
-                .ribbon
-                .rotate_by(&leg.q_w, r.theta(target) - r.ribbon.theta);
-            r.ribbon.set_twist(r.theta(target));
-            let start = match &leg.tangent {
-                Some(t) => {
-                    let d = target - alpha;
-                    let tangent = leg.q_w.iter().zip(t).map(|(a, b)| a + d * b).collect();
-                    r.better_start(tangent, turned)
-                }
-                None => turned,
-            };
-            r.solve_capped(target, start, cap)
-        } else {
-            // Secant predictor: extrapolate the last two accepted states
-            // linearly in alpha (the wrinkle pattern moves smoothly along
-            // the branch; turning the cross-sections alone would shear it).
-            let predicted: Vec<f64> = match &leg.previous {
-                Some((a_prev, q_prev)) if alpha > *a_prev => {
-                    let f = (target - alpha) / (alpha - a_prev);
-                    leg.q_w
-                        .iter()
-                        .zip(q_prev)
-                        .map(|(a, b)| a + f * (a - b))
-                        .collect()
-                }
-                _ => leg.q_w.clone(),
-            };
-            // The predictor already carries the new twist.
-            r.solve_capped(target, predicted, cap)
-        };
-        let (qn, report) = match attempt {
+        let attempt = attempt_step(r, &leg, target, fast, cap);
+        let solved = match attempt {
             Ok(x) if x.1.iterations <= MAX_BRANCH_ITERATIONS || !can_retry => x,
             Err(e) if !can_retry => return Err(e),
             _ => {
@@ -470,46 +437,110 @@ fn wrinkled(
                 continue;
             }
         };
-        let stable = r.stable()?;
-        leg.all_stable &= stable;
-        let rec = r.record(
-            target,
-            &qn,
-            &report,
-            Stability::checked(stable),
-            "wrinkled",
-            t0,
-        );
-        on_step(&rec);
-        if r.is_stress_alpha(target) {
-            r.stress.push(StressPoint {
-                alpha: target,
-                sigma0_over_t: rec.sigma0_over_t,
-                buckled: true,
-            });
-        }
-        leg.amplitude_trace.push((target, rec.amplitude));
-        if let Some(x) = r.read_observables(&qn, target) {
-            leg.last_reading = Some(x);
-            if leg.reading.is_none() && rec.amplitude >= APPRECIABLE * p.amplitude_threshold {
-                leg.reading = Some(x);
-            }
-        }
-        // From the reading on, steps go straight to the stops: keep the
-        // tangent of the accepted state for their predictor.
-        leg.tangent = if leg.reading.is_some() {
-            r.tangent(&qn)
-        } else {
-            None
-        };
-        leg.previous = Some((alpha, std::mem::replace(&mut leg.q_w, qn)));
-        leg.alpha = target;
+        let iterations = accept(r, &mut leg, target, solved, t0, on_step)?;
         // Aim at about six Newton iterations per step.
-        if report.iterations <= 6 {
+        if iterations <= 6 {
             leg.step = (leg.step * 1.6).min(max_step);
-        } else if report.iterations > 10 {
+        } else if iterations > 10 {
             leg.step *= 0.7;
         }
     }
     Ok(leg)
+}
+
+/// One attempt at the wrinkled branch's next state at `target` (at most
+/// `cap` Newton iterations). From the reading on (`fast`), straight to the
+/// next stop from the tangent predictor or the turned state, whichever is
+/// nearer equilibrium (see `onset`); before it, from the secant through the
+/// last two accepted states.
+fn attempt_step(
+    r: &mut Stepper,
+    leg: &WrinkledLeg,
+    target: f64,
+    fast: bool,
+    cap: usize,
+) -> Result<(Vec<f64>, NewtonReport), SampleError> {
+    let alpha = leg.alpha;
+    if fast {
+        let turned = r
+            .ribbon
+            .rotate_by(&leg.q_w, r.theta(target) - r.ribbon.theta);
+        r.ribbon.set_twist(r.theta(target));
+        let start = match &leg.tangent {
+            Some(t) => {
+                let d = target - alpha;
+                let tangent = leg.q_w.iter().zip(t).map(|(a, b)| a + d * b).collect();
+                r.better_start(tangent, turned)
+            }
+            None => turned,
+        };
+        return r.solve_capped(target, start, cap);
+    }
+    // Secant predictor: extrapolate the last two accepted states linearly
+    // in alpha (the wrinkle pattern moves smoothly along the branch;
+    // turning the cross-sections alone would shear it).
+    let predicted: Vec<f64> = match &leg.previous {
+        Some((a_prev, q_prev)) if alpha > *a_prev => {
+            let f = (target - alpha) / (alpha - a_prev);
+            leg.q_w
+                .iter()
+                .zip(q_prev)
+                .map(|(a, b)| a + f * (a - b))
+                .collect()
+        }
+        _ => leg.q_w.clone(),
+    };
+    // The predictor already carries the new twist.
+    r.solve_capped(target, predicted, cap)
+}
+
+/// Record the accepted wrinkled state `qn` at `target` (its solve
+/// started at `t0`): its stability, stress point, amplitude and wavelength
+/// reading, and the tangent the next step's predictor needs. Returns the
+/// Newton iterations it took, for the step control.
+fn accept(
+    r: &mut Stepper,
+    leg: &mut WrinkledLeg,
+    target: f64,
+    (qn, report): (Vec<f64>, NewtonReport),
+    t0: Instant,
+    on_step: &mut dyn FnMut(&StepRecord),
+) -> Result<usize, SampleError> {
+    let p = r.p;
+    let alpha = leg.alpha;
+    let stable = r.stable()?;
+    leg.all_stable &= stable;
+    let rec = r.record(
+        target,
+        &qn,
+        &report,
+        Stability::checked(stable),
+        "wrinkled",
+        t0,
+    );
+    on_step(&rec);
+    if r.is_stress_alpha(target) {
+        r.stress.push(StressPoint {
+            alpha: target,
+            sigma0_over_t: rec.sigma0_over_t,
+            buckled: true,
+        });
+    }
+    leg.amplitude_trace.push((target, rec.amplitude));
+    if let Some(x) = r.read_observables(&qn, target) {
+        leg.last_reading = Some(x);
+        if leg.reading.is_none() && rec.amplitude >= APPRECIABLE * p.amplitude_threshold {
+            leg.reading = Some(x);
+        }
+    }
+    // From the reading on, steps go straight to the stops: keep the
+    // tangent of the accepted state for their predictor.
+    leg.tangent = if leg.reading.is_some() {
+        r.tangent(&qn)
+    } else {
+        None
+    };
+    leg.previous = Some((alpha, std::mem::replace(&mut leg.q_w, qn)));
+    leg.alpha = target;
+    Ok(report.iterations)
 }

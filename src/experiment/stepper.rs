@@ -14,7 +14,9 @@ use super::wrinkles;
 use crate::mechanics::ribbon::Ribbon;
 use crate::mechanics::symmetry::Reflection;
 use crate::solver::newton::{minimize, NewtonReport, NewtonSettings, NewtonWorkspace};
-use crate::solver::stability::{lanczos, lowest_eigenpair, Eigenpair, LanczosSettings};
+use crate::solver::stability::{
+    lanczos, lowest_eigenpair, Eigenpair, LanczosSettings, Pencil, ShiftStart,
+};
 use crate::units;
 use crate::work::WorkCounts;
 
@@ -351,17 +353,17 @@ impl<'a> Stepper<'a> {
         let alpha = self.alpha();
         let first = shift.unwrap_or(self.last_shift);
         let (hess, chol) = self.ws.hessian_and_cholesky();
-        let pair = lowest_eigenpair(
-            &self.ribbon.model,
+        let pencil = Pencil {
+            model: &self.ribbon.model,
             hess,
-            &self.mass,
-            chol,
-            self.mode.as_deref(),
-            first,
-            shift.is_none(),
-            &settings,
-        )
-        .ok_or(SampleError::Stability { alpha })?;
+            mass: &self.mass,
+        };
+        let start = match shift {
+            None => ShiftStart::Unshifted(first),
+            Some(_) => ShiftStart::At(first),
+        };
+        let pair = lowest_eigenpair(pencil, chol, self.mode.as_deref(), start, &settings)
+            .ok_or(SampleError::Stability { alpha })?;
         self.eigen_solves += pair.steps;
         self.factor = Held::Nothing;
         if pair.shift > 0.0 {

@@ -159,19 +159,45 @@ pub struct Model {
     hinge_scatter: Vec<Scatter>,
 }
 
+/// How the nodes' coordinates follow the unknowns.
+#[derive(Debug, Clone)]
+pub struct Kinematics {
+    /// How each node's coordinates are determined.
+    pub dofs: Vec<[Dof; 3]>,
+    /// Number of unknowns.
+    pub n_unknowns: usize,
+    /// Base positions: the value of fixed coordinates and the origin of rod-driven ones.
+    pub base: Vec<Vector3<f64>>,
+}
+
+/// The elements of a sheet: stretching (springs or triangles) and bending.
+#[derive(Debug, Clone)]
+pub struct Elements {
+    /// Springs (empty for the CST model).
+    pub springs: Vec<SpringElement>,
+    /// Constant-strain triangles (empty for the spring model).
+    pub triangles: Vec<CstElement>,
+    /// Material of the triangles.
+    pub material: PlaneStress,
+    /// Bending hinges.
+    pub hinges: Vec<HingeElement>,
+}
+
 impl Model {
-    /// Build the model and its sparsity pattern.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        dofs: Vec<[Dof; 3]>,
-        n_unknowns: usize,
-        base: Vec<Vector3<f64>>,
-        springs: Vec<SpringElement>,
-        triangles: Vec<CstElement>,
-        material: PlaneStress,
-        hinges: Vec<HingeElement>,
-        loads: Vec<(usize, f64)>,
-    ) -> Model {
+    /// Build the model and its sparsity pattern; `loads` are generalised
+    /// forces on unknowns (the load potential is `-sum f q`).
+    pub fn new(kinematics: Kinematics, elements: Elements, loads: Vec<(usize, f64)>) -> Model {
+        let Kinematics {
+            dofs,
+            n_unknowns,
+            base,
+        } = kinematics;
+        let Elements {
+            springs,
+            triangles,
+            material,
+            hinges,
+        } = elements;
         let local = |nodes: &[usize]| -> Vec<(u32, f64)> {
             let mut out = Vec::with_capacity(3 * nodes.len());
             for &n in nodes {

@@ -10,7 +10,7 @@
 
 use nalgebra::Vector3;
 
-use super::assembly::{CstElement, Dof, HingeElement, Model, SpringElement};
+use super::assembly::{CstElement, Dof, Elements, HingeElement, Kinematics, Model, SpringElement};
 use super::cst::{PlaneStress, TriangleRest};
 use super::symmetry::Reflection;
 use super::{hinge, spring, StretchModel};
@@ -47,6 +47,25 @@ pub fn build(
     tension: f64,
     planar: bool,
 ) -> Model {
+    let (kinematics, rod) = kinematics(mesh, grip, planar);
+    let elements = Elements {
+        springs: match stretch {
+            StretchModel::Springs => spring_elements(mesh, el),
+            StretchModel::Cst => Vec::new(),
+        },
+        triangles: match stretch {
+            StretchModel::Cst => cst_elements(mesh),
+            StretchModel::Springs => Vec::new(),
+        },
+        material: PlaneStress::new(1.0, el.poisson),
+        hinges: hinge_elements(mesh, el),
+    };
+    Model::new(kinematics, elements, vec![(rod, tension)])
+}
+
+/// The unknowns of each node under `grip` (`planar`: no out-of-plane
+/// ones), the rods' displacement last; returns it with the rod's unknown.
+fn kinematics(mesh: &Mesh, grip: Grip, planar: bool) -> (Kinematics, usize) {
     let n = mesh.nodes.len();
     let clamped = mesh.is_clamped();
     let mut top = vec![false; n];
@@ -93,19 +112,34 @@ pub fn build(
         }
     }
     let rod = next;
-    let n_unknowns = next + 1;
     for &i in &rod_nodes {
         dofs[i][1] = Dof::Rod {
             index: rod,
             weight: if top[i] { 0.5 } else { -0.5 },
         };
     }
-    let base: Vec<Vector3<f64>> = mesh
+    let base = mesh
         .nodes
         .iter()
         .map(|p| Vector3::new(p[0], p[1], 0.0))
         .collect();
+    let kinematics = Kinematics {
+        dofs,
+        n_unknowns: next + 1,
+        base,
+    };
+    (kinematics, rod)
+}
 
+/// Distance between two nodes of the flat mesh.
+fn rest_distance(mesh: &Mesh, a: usize, b: usize) -> f64 {
+    let (p, q) = (mesh.nodes[a], mesh.nodes[b]);
+    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
+}
+
+/// One spring per edge, with Van Gelder's stiffness from the edge's
+/// length and the area of its triangles.
+fn spring_elements(mesh: &Mesh, el: &Elasticity) -> Vec<SpringElement> {
     let areas: Vec<f64> = (0..mesh.triangles.len())
         .map(|t| mesh.triangle_area(t))
         .collect();
@@ -116,44 +150,39 @@ pub fn build(
             .map(|&t| areas[t])
             .sum()
     };
-    let dist = |a: usize, b: usize| {
-        let (p, q) = (mesh.nodes[a], mesh.nodes[b]);
-        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
-    };
-    let springs = match stretch {
-        StretchModel::Springs => mesh
-            .edges
-            .iter()
-            .enumerate()
-            .map(|(e, &[a, b])| {
-                let rest = dist(a, b);
-                SpringElement {
-                    nodes: [a, b],
-                    rest,
-                    k: el.spring_scale * spring::van_gelder_stiffness(1.0, edge_area(e), rest),
-                }
-            })
-            .collect(),
-        StretchModel::Cst => Vec::new(),
-    };
-    let triangles = match stretch {
-        StretchModel::Cst => mesh
-            .triangles
-            .iter()
-            .map(|&t| CstElement {
-                nodes: t,
-                rest: TriangleRest::new([mesh.nodes[t[0]], mesh.nodes[t[1]], mesh.nodes[t[2]]]),
-            })
-            .collect(),
-        StretchModel::Springs => Vec::new(),
-    };
-    // Hinge stiffness from the rest edge length and the two adjacent triangle areas.
+    mesh.edges
+        .iter()
+        .enumerate()
+        .map(|(e, &[a, b])| {
+            let rest = rest_distance(mesh, a, b);
+            SpringElement {
+                nodes: [a, b],
+                rest,
+                k: el.spring_scale * spring::van_gelder_stiffness(1.0, edge_area(e), rest),
+            }
+        })
+        .collect()
+}
+
+/// One constant-strain triangle per mesh triangle.
+fn cst_elements(mesh: &Mesh) -> Vec<CstElement> {
+    mesh.triangles
+        .iter()
+        .map(|&t| CstElement {
+            nodes: t,
+            rest: TriangleRest::new([mesh.nodes[t[0]], mesh.nodes[t[1]], mesh.nodes[t[2]]]),
+        })
+        .collect()
+}
+
+/// One hinge per interior edge; stiffness from the rest edge length and
+/// the two adjacent triangle areas.
+fn hinge_elements(mesh: &Mesh, el: &Elasticity) -> Vec<HingeElement> {
     let tri_area = |a: usize, b: usize, c: usize| {
         let (p, q, r) = (mesh.nodes[a], mesh.nodes[b], mesh.nodes[c]);
         0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1])).abs()
     };
-    let hinges = mesh
-        .hinges
+    mesh.hinges
         .iter()
         .map(|h| {
             let [a, b] = h.edge;
@@ -164,22 +193,12 @@ pub fn build(
                 k: hinge::stiffness(
                     el.hinge_calibration,
                     el.bending_modulus,
-                    dist(a, b),
+                    rest_distance(mesh, a, b),
                     area_sum,
                 ),
             }
         })
-        .collect();
-    Model::new(
-        dofs,
-        n_unknowns,
-        base,
-        springs,
-        triangles,
-        PlaneStress::new(1.0, el.poisson),
-        hinges,
-        vec![(rod, tension)],
-    )
+        .collect()
 }
 
 /// Free length between the rods: from the innermost gripped node of the

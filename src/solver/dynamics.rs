@@ -95,21 +95,49 @@ pub fn check_state(state: &State) -> Result<(), StepFailure> {
     Ok(())
 }
 
+/// The equation of motion `M q'' = f - grad E(q) - c M q'` the integrators
+/// step: the model's energy `E`, lumped masses `M`, an external force `f`
+/// per unknown (or none) and mass-proportional damping `c`.
+#[derive(Debug, Clone, Copy)]
+pub struct Motion<'a> {
+    /// The potential energy.
+    pub model: &'a Model,
+    /// Lumped mass per unknown.
+    pub mass: &'a [f64],
+    /// External force per unknown, if any.
+    pub force: Option<&'a [f64]>,
+    /// Damping coefficient `c`.
+    pub damping: f64,
+}
+
+impl<'a> Motion<'a> {
+    /// Undamped and unforced.
+    pub fn free(model: &'a Model, mass: &'a [f64]) -> Self {
+        Motion {
+            model,
+            mass,
+            force: None,
+            damping: 0.0,
+        }
+    }
+}
+
 /// One backward-Euler step of size `dt` from `state` (updated in place),
-/// with the model already at the end of the step's prescribed motion.
-/// `force` is the external force per unknown (or none). The workspace's
-/// inertia term is set for the step and removed after it.
-#[allow(clippy::too_many_arguments)]
+/// with the model already at the end of the step's prescribed motion. The
+/// workspace's inertia term is set for the step and removed after it.
 pub fn implicit_euler_step(
-    model: &Model,
-    mass: &[f64],
-    force: Option<&[f64]>,
-    damping: f64,
+    motion: Motion,
     dt: f64,
     state: &mut State,
     settings: &NewtonSettings,
     ws: &mut NewtonWorkspace,
 ) -> Result<NewtonReport, StepFailure> {
+    let Motion {
+        model,
+        mass,
+        force,
+        damping,
+    } = motion;
     let a = 1.0 + damping * dt;
     let weight: Vec<f64> = mass.iter().map(|m| m * a / (dt * dt)).collect();
     // The external force is a linear term: it shifts the centre by w^-1 f.
@@ -186,15 +214,13 @@ impl Verlet {
 
     /// One step of size `dt` from `state` (updated in place); the model must
     /// already be at the end of the step's prescribed motion.
-    pub fn step(
-        &mut self,
-        model: &Model,
-        mass: &[f64],
-        force: Option<&[f64]>,
-        damping: f64,
-        dt: f64,
-        state: &mut State,
-    ) -> Result<(), StepFailure> {
+    pub fn step(&mut self, motion: Motion, dt: f64, state: &mut State) -> Result<(), StepFailure> {
+        let Motion {
+            model,
+            mass,
+            force,
+            damping,
+        } = motion;
         let h = 0.5 * dt;
         for i in 0..mass.len() {
             state.v[i] += h * (self.force[i] / mass[i] - damping * state.v[i]);
@@ -262,7 +288,7 @@ pub fn stable_step_estimate(model: &Model, mass: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mechanics::assembly::SpringElement;
+    use crate::mechanics::assembly::{Elements, Kinematics, SpringElement};
     use crate::mechanics::cst::PlaneStress;
     use nalgebra::Vector3;
 
@@ -291,13 +317,17 @@ mod tests {
             })
             .collect();
         let model = Model::new(
-            dofs,
-            n,
-            base,
-            springs,
-            Vec::new(),
-            PlaneStress::new(1.0, 0.3),
-            Vec::new(),
+            Kinematics {
+                dofs,
+                n_unknowns: n,
+                base,
+            },
+            Elements {
+                springs,
+                triangles: Vec::new(),
+                material: PlaneStress::new(1.0, 0.3),
+                hinges: Vec::new(),
+            },
             Vec::new(),
         );
         (model, vec![1.0; n])
@@ -311,7 +341,7 @@ mod tests {
         let mut state = State::at_rest(q, 0.0);
         let mut v = Verlet::new(&model, &state.q, None);
         for _ in 0..steps {
-            v.step(&model, &mass, None, 0.0, dt, &mut state)?;
+            v.step(Motion::free(&model, &mass), dt, &mut state)?;
         }
         Ok(state.kinetic_energy(&mass) + v.energy().total())
     }
@@ -344,8 +374,14 @@ mod tests {
         let e0 = model.energy(&state.q).total();
         const DT: f64 = 10.0;
         for _ in 0..50 {
-            implicit_euler_step(&model, &mass, None, 0.0, DT, &mut state, &settings, &mut ws)
-                .unwrap();
+            implicit_euler_step(
+                Motion::free(&model, &mass),
+                DT,
+                &mut state,
+                &settings,
+                &mut ws,
+            )
+            .unwrap();
             // Backward Euler dissipates: the mechanical energy never grows.
             let e = model.energy(&state.q).total() + state.kinetic_energy(&mass);
             assert!(e <= e0 * (1.0 + 1e-9), "{e} > {e0}");
@@ -363,17 +399,12 @@ mod tests {
         let settings = NewtonSettings::default().gradient_tolerance(1e-13);
         let f = vec![1e-3; 5];
         for _ in 0..400 {
-            implicit_euler_step(
-                &model,
-                &mass,
-                Some(&f),
-                1.0,
-                0.5,
-                &mut state,
-                &settings,
-                &mut ws,
-            )
-            .unwrap();
+            let motion = Motion {
+                force: Some(&f),
+                damping: 1.0,
+                ..Motion::free(&model, &mass)
+            };
+            implicit_euler_step(motion, 0.5, &mut state, &settings, &mut ws).unwrap();
         }
         // Static: u'' = -f per unit length on 6 unit springs, u_i = f i (6 - i) / 2.
         for (i, (x, x0)) in state.q.iter().zip(&q).enumerate() {

@@ -410,153 +410,216 @@ pub fn minimize(
 ) -> NewtonReport {
     let mut tally = Tally::default();
     count(Op::Equilibrium);
-    let pattern = model.pattern();
     if let Some(sym) = &ws.symmetry {
         sym.symmetrize(q);
     }
     loop {
-        let t = Instant::now();
-        let energy = model.assemble(q, false, &mut ws.grad, &mut ws.hess);
-        let kinetic = match &ws.inertia {
-            Some(inertia) => {
-                inertia.add_derivatives(q, pattern, &mut ws.grad, &mut ws.hess);
-                inertia.energy(q)
-            }
-            None => 0.0,
-        };
-        tally.timings.assembly += t.elapsed().as_secs_f64();
+        let at = assemble(model, q, ws, &mut tally);
         let gnorm = inf_norm(&ws.grad);
-        if !gnorm.is_finite() || !(energy.total() + kinetic).is_finite() {
-            return tally.finish(Termination::NonFinite, gnorm, energy);
-        }
-        if gnorm <= settings.gradient_tolerance {
-            return tally.finish(Termination::Converged, gnorm, energy);
-        }
-        if tally.iterations >= settings.max_iterations {
-            return tally.finish(Termination::MaxIterations, gnorm, energy);
+        if let Some(stop) = stop_before_step(settings, &tally, &at, gnorm) {
+            return tally.finish(stop, gnorm, at.energy);
         }
         tally.iterations += 1;
         count(Op::NewtonIteration);
-
-        // Factorise and solve: the exact Hessian (Cholesky; in the symmetric
-        // subspace L D L^T, which also takes an indefinite one), else the
-        // regularised Hessian.
-        let t = Instant::now();
-        let mut ok = if ws.symmetry.is_some() {
-            ws.chol.factorize_indefinite(&ws.hess).is_ok()
-        } else {
-            ws.chol.factorize(&ws.hess).is_ok()
-        };
-        tally.timings.factorization += t.elapsed().as_secs_f64();
-        let mut rel = f64::INFINITY;
-        let mut have_step = false;
-        tally.inertia = None;
-        if ok {
-            let t = Instant::now();
-            rel = newton_step(pattern, settings, ws);
-            if let Some(sym) = &ws.symmetry {
-                sym.symmetrize(&mut ws.step);
-            }
-            tally.timings.solve += t.elapsed().as_secs_f64();
-            let negative = ws.chol.negative_pivots().unwrap_or(0);
-            // An indefinite step is taken only where it is accurate and
-            // goes downhill inside the subspace.
-            have_step = negative == 0
-                || (rel <= 1e3 * settings.residual_tolerance && dot(&ws.grad, &ws.step) < 0.0);
-            ok = have_step;
-            if have_step {
-                tally.inertia = Some(negative);
-                tally.indefinite += usize::from(negative > 0);
-            }
+        if !search_direction(model, q, settings, ws, &mut tally) {
+            return tally.finish(Termination::FactorizationFailed, gnorm, at.energy);
         }
-        if !have_step {
-            tally.regularized += 1;
-            let t = Instant::now();
-            ok = factorize_regularized(model, q, ws, &mut tally);
-            tally.timings.factorization += t.elapsed().as_secs_f64();
-            if ok {
-                let t = Instant::now();
-                rel = newton_step(pattern, settings, ws);
-                tally.timings.solve += t.elapsed().as_secs_f64();
-            }
-        }
-        if !ok {
-            return tally.finish(Termination::FactorizationFailed, gnorm, energy);
-        }
-        tally.max_residual = tally.max_residual.max(rel);
-        if let Some(sym) = &ws.symmetry {
-            sym.symmetrize(&mut ws.step);
-        }
-
-        let gl2 = dot(&ws.grad, &ws.grad).sqrt();
-        let mut slope = dot(&ws.grad, &ws.step);
-        if slope.is_nan() || slope >= 0.0 {
-            // Not a descent direction (should not happen with a positive definite solve): steepest descent.
-            for (s, g) in ws.step.iter_mut().zip(&ws.grad) {
-                *s = -g;
-            }
-            if let Some(sym) = &ws.symmetry {
-                sym.symmetrize(&mut ws.step);
-            }
-            slope = -gl2 * gl2;
-        }
+        let slope = descent_slope(ws);
 
         // At the round-off floor the gradient cannot fall further: the
         // predicted decrease of the Newton step (half the decrement) is
         // below the energy's round-off. Converged, if the gradient is near
         // its tolerance.
-        let magnitude = energy.stretch.abs() + energy.bend.abs() + energy.load.abs() + kinetic;
-        if -0.5 * slope <= ROUNDOFF_DECREMENT * magnitude
+        if -0.5 * slope <= ROUNDOFF_DECREMENT * at.magnitude
             && gnorm <= FLOOR_GRADIENT_FACTOR * settings.gradient_tolerance
         {
-            return tally.finish(Termination::Converged, gnorm, energy);
+            return tally.finish(Termination::Converged, gnorm, at.energy);
         }
+        if !line_search(model, q, settings, ws, &mut tally, &at, gnorm, slope) {
+            return tally.finish(Termination::Stalled, gnorm, at.energy);
+        }
+    }
+}
 
-        // Backtracking line search on the energy; where the energy is blind,
-        // the gradient is the merit function.
+/// The energy at an iterate, with the inertia term's share.
+struct Iterate {
+    /// The model's energy parts.
+    energy: EnergyParts,
+    /// The inertia term (0 without one).
+    kinetic: f64,
+    /// Sum of the parts' magnitudes: the scale of the energy's round-off.
+    magnitude: f64,
+}
+
+/// Assemble the gradient and Hessian at `q` (with the inertia term, if any)
+/// into the workspace.
+fn assemble(model: &Model, q: &[f64], ws: &mut NewtonWorkspace, tally: &mut Tally) -> Iterate {
+    let t = Instant::now();
+    let energy = model.assemble(q, false, &mut ws.grad, &mut ws.hess);
+    let kinetic = match &ws.inertia {
+        Some(inertia) => {
+            inertia.add_derivatives(q, model.pattern(), &mut ws.grad, &mut ws.hess);
+            inertia.energy(q)
+        }
+        None => 0.0,
+    };
+    tally.timings.assembly += t.elapsed().as_secs_f64();
+    let magnitude = energy.stretch.abs() + energy.bend.abs() + energy.load.abs() + kinetic;
+    Iterate {
+        energy,
+        kinetic,
+        magnitude,
+    }
+}
+
+/// Why to stop at an assembled iterate before taking a step, if at all.
+fn stop_before_step(
+    settings: &NewtonSettings,
+    tally: &Tally,
+    at: &Iterate,
+    gnorm: f64,
+) -> Option<Termination> {
+    if !gnorm.is_finite() || !(at.energy.total() + at.kinetic).is_finite() {
+        Some(Termination::NonFinite)
+    } else if gnorm <= settings.gradient_tolerance {
+        Some(Termination::Converged)
+    } else if tally.iterations >= settings.max_iterations {
+        Some(Termination::MaxIterations)
+    } else {
+        None
+    }
+}
+
+/// Factorise and solve into `ws.step`: the exact Hessian (Cholesky; in the
+/// symmetric subspace `L D L^T`, which also takes an indefinite one), else
+/// the regularised Hessian. Returns whether a factorisation succeeded.
+fn search_direction(
+    model: &Model,
+    q: &[f64],
+    settings: &NewtonSettings,
+    ws: &mut NewtonWorkspace,
+    tally: &mut Tally,
+) -> bool {
+    let pattern = model.pattern();
+    let t = Instant::now();
+    let factored = if ws.symmetry.is_some() {
+        ws.chol.factorize_indefinite(&ws.hess).is_ok()
+    } else {
+        ws.chol.factorize(&ws.hess).is_ok()
+    };
+    tally.timings.factorization += t.elapsed().as_secs_f64();
+    let mut rel = f64::INFINITY;
+    let mut have_step = false;
+    tally.inertia = None;
+    if factored {
         let t = Instant::now();
-        let e0 = energy.total() + kinetic;
-        let mut alpha = 1.0;
-        let mut accepted = false;
-        if settings.line_search && -0.5 * slope <= ENERGY_BLIND_DECREMENT * magnitude {
-            for ((tq, qi), si) in ws.trial.iter_mut().zip(q.iter()).zip(&ws.step) {
-                *tq = qi + si;
-            }
-            let mut g = model.gradient(&ws.trial);
-            if let Some(inertia) = &ws.inertia {
-                inertia.add_gradient(&ws.trial, &mut g);
-            }
-            let g_trial = inf_norm(&g);
-            if g_trial <= 0.5 * gnorm {
-                tally.timings.line_search += t.elapsed().as_secs_f64();
-                q.copy_from_slice(&ws.trial);
-                continue;
-            }
+        rel = newton_step(pattern, settings, ws);
+        if let Some(sym) = &ws.symmetry {
+            sym.symmetrize(&mut ws.step);
         }
-        let tries = if settings.line_search {
-            settings.max_backtracks
-        } else {
-            1
-        };
-        for _ in 0..tries {
-            for ((tq, qi), si) in ws.trial.iter_mut().zip(q.iter()).zip(&ws.step) {
-                *tq = qi + alpha * si;
-            }
-            let e = model.energy(&ws.trial).total()
-                + ws.inertia.as_ref().map_or(0.0, |i| i.energy(&ws.trial));
-            let roundoff = 1e-14 * magnitude;
-            if !settings.line_search
-                || (e.is_finite() && e <= e0 + settings.armijo * alpha * slope + roundoff)
-            {
-                accepted = true;
-                break;
-            }
-            alpha *= 0.5;
+        tally.timings.solve += t.elapsed().as_secs_f64();
+        let negative = ws.chol.negative_pivots().unwrap_or(0);
+        // An indefinite step is taken only where it is accurate and
+        // goes downhill inside the subspace.
+        have_step = negative == 0
+            || (rel <= 1e3 * settings.residual_tolerance && dot(&ws.grad, &ws.step) < 0.0);
+        if have_step {
+            tally.inertia = Some(negative);
+            tally.indefinite += usize::from(negative > 0);
         }
-        tally.timings.line_search += t.elapsed().as_secs_f64();
-        if !accepted {
-            return tally.finish(Termination::Stalled, gnorm, energy);
+    }
+    if !have_step {
+        tally.regularized += 1;
+        let t = Instant::now();
+        let ok = factorize_regularized(model, q, ws, tally);
+        tally.timings.factorization += t.elapsed().as_secs_f64();
+        if !ok {
+            return false;
         }
+        let t = Instant::now();
+        rel = newton_step(pattern, settings, ws);
+        tally.timings.solve += t.elapsed().as_secs_f64();
+    }
+    tally.max_residual = tally.max_residual.max(rel);
+    if let Some(sym) = &ws.symmetry {
+        sym.symmetrize(&mut ws.step);
+    }
+    true
+}
+
+/// The slope `g . p` of the step, which is turned into steepest descent
+/// if it is not a descent direction (it should be, after a positive
+/// definite solve).
+fn descent_slope(ws: &mut NewtonWorkspace) -> f64 {
+    let slope = dot(&ws.grad, &ws.step);
+    if !(slope.is_nan() || slope >= 0.0) {
+        return slope;
+    }
+    let gl2 = dot(&ws.grad, &ws.grad).sqrt();
+    for (s, g) in ws.step.iter_mut().zip(&ws.grad) {
+        *s = -g;
+    }
+    if let Some(sym) = &ws.symmetry {
+        sym.symmetrize(&mut ws.step);
+    }
+    -gl2 * gl2
+}
+
+/// Move `q` along `ws.step`: backtracking (Armijo) on the energy; where the
+/// energy is blind to the step, the full step if it halves the gradient.
+/// Returns whether a step was accepted.
+#[allow(clippy::too_many_arguments)]
+fn line_search(
+    model: &Model,
+    q: &mut [f64],
+    settings: &NewtonSettings,
+    ws: &mut NewtonWorkspace,
+    tally: &mut Tally,
+    at: &Iterate,
+    gnorm: f64,
+    slope: f64,
+) -> bool {
+    let t = Instant::now();
+    if settings.line_search && -0.5 * slope <= ENERGY_BLIND_DECREMENT * at.magnitude {
+        for ((tq, qi), si) in ws.trial.iter_mut().zip(q.iter()).zip(&ws.step) {
+            *tq = qi + si;
+        }
+        let mut g = model.gradient(&ws.trial);
+        if let Some(inertia) = &ws.inertia {
+            inertia.add_gradient(&ws.trial, &mut g);
+        }
+        if inf_norm(&g) <= 0.5 * gnorm {
+            tally.timings.line_search += t.elapsed().as_secs_f64();
+            q.copy_from_slice(&ws.trial);
+            return true;
+        }
+    }
+    let e0 = at.energy.total() + at.kinetic;
+    let tries = if settings.line_search {
+        settings.max_backtracks
+    } else {
+        1
+    };
+    let mut alpha = 1.0;
+    let mut accepted = false;
+    for _ in 0..tries {
+        for ((tq, qi), si) in ws.trial.iter_mut().zip(q.iter()).zip(&ws.step) {
+            *tq = qi + alpha * si;
+        }
+        let e = model.energy(&ws.trial).total()
+            + ws.inertia.as_ref().map_or(0.0, |i| i.energy(&ws.trial));
+        let roundoff = 1e-14 * at.magnitude;
+        if !settings.line_search
+            || (e.is_finite() && e <= e0 + settings.armijo * alpha * slope + roundoff)
+        {
+            accepted = true;
+            break;
+        }
+        alpha *= 0.5;
+    }
+    tally.timings.line_search += t.elapsed().as_secs_f64();
+    if accepted {
         q.copy_from_slice(&ws.trial);
     }
+    accepted
 }

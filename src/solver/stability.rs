@@ -63,22 +63,46 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Factorise `hess + s M`, growing `s` until it succeeds; returns `s`.
-/// With `try_unshifted`, `s = 0` is tried first (the stability test);
-/// without, the caller knows `hess` is indefinite and starts at `first_shift`.
+/// The generalised eigenproblem `H v = lambda M v`: Hessian values on the
+/// model's pattern, and lumped masses.
+#[derive(Debug, Clone, Copy)]
+pub struct Pencil<'a> {
+    /// Whose pattern `hess` is on.
+    pub model: &'a Model,
+    /// `H`, lower triangle.
+    pub hess: &'a [f64],
+    /// `M`, diagonal.
+    pub mass: &'a [f64],
+}
+
+/// Where the shift of a shift-invert starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ShiftStart {
+    /// `H` itself first (the stability test), then this shift and up if
+    /// `H` is not positive definite.
+    Unshifted(f64),
+    /// `H` is known to be indefinite: start at this shift.
+    At(f64),
+}
+
+/// Factorise `H + s M`, growing `s` until it succeeds; returns `s`.
 pub fn factorize_shifted(
-    model: &Model,
-    hess: &[f64],
-    mass: &[f64],
+    pencil: Pencil,
     chol: &mut SparseCholesky,
-    first_shift: f64,
-    try_unshifted: bool,
+    start: ShiftStart,
 ) -> Option<f64> {
+    let Pencil { model, hess, mass } = pencil;
     let pattern = model.pattern();
     let mut shifted = hess.to_vec();
-    if try_unshifted && chol.factorize(&shifted).is_ok() {
-        return Some(0.0);
-    }
+    let first_shift = match start {
+        ShiftStart::Unshifted(first) => {
+            if chol.factorize(&shifted).is_ok() {
+                return Some(0.0);
+            }
+            first
+        }
+        ShiftStart::At(first) => first,
+    };
     let mut s = first_shift.max(1e-300);
     for _ in 0..60 {
         for (i, &slot) in pattern.diag.iter().enumerate() {
@@ -92,24 +116,18 @@ pub fn factorize_shifted(
     None
 }
 
-/// Lowest eigenpair of `H v = lambda M v` for the Hessian values `hess`.
-/// `guess` (e.g. the previous critical mode) seeds the start vector;
-/// `shift_guess` is the first shift tried if `H` is not positive definite
-/// (or, without `try_unshifted`, the first tried at all: see
+/// Lowest eigenpair of the pencil. `guess` (e.g. the previous critical
+/// mode) seeds the start vector; `start` says where the shift starts (see
 /// [`factorize_shifted`]).
-#[allow(clippy::too_many_arguments)]
 pub fn lowest_eigenpair(
-    model: &Model,
-    hess: &[f64],
-    mass: &[f64],
+    pencil: Pencil,
     chol: &mut SparseCholesky,
     guess: Option<&[f64]>,
-    shift_guess: f64,
-    try_unshifted: bool,
+    start: ShiftStart,
     settings: &LanczosSettings,
 ) -> Option<Eigenpair> {
-    let shift = factorize_shifted(model, hess, mass, chol, shift_guess, try_unshifted)?;
-    lanczos(mass, chol, shift, guess, settings)
+    let shift = factorize_shifted(pencil, chol, start)?;
+    lanczos(pencil.mass, chol, shift, guess, settings)
 }
 
 /// [`lowest_eigenpair`] with `chol` already holding a positive definite
@@ -254,7 +272,7 @@ impl Ritz {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mechanics::assembly::{Dof, Model, SpringElement};
+    use crate::mechanics::assembly::{Dof, Elements, Kinematics, Model, SpringElement};
     use crate::mechanics::cst::PlaneStress;
     use nalgebra::Vector3;
 
@@ -279,13 +297,17 @@ mod tests {
             })
             .collect();
         Model::new(
-            dofs,
-            next,
-            base,
-            springs,
-            vec![],
-            PlaneStress::new(1.0, 0.3),
-            vec![],
+            Kinematics {
+                dofs,
+                n_unknowns: next,
+                base,
+            },
+            Elements {
+                springs,
+                triangles: vec![],
+                material: PlaneStress::new(1.0, 0.3),
+                hinges: vec![],
+            },
             vec![],
         )
     }
@@ -301,13 +323,14 @@ mod tests {
         let mass = vec![1.0; model.n_unknowns];
         let mut chol = SparseCholesky::analyze(model.pattern(), faer::Par::Seq).unwrap();
         let pair = lowest_eigenpair(
-            &model,
-            &h,
-            &mass,
+            Pencil {
+                model: &model,
+                hess: &h,
+                mass: &mass,
+            },
             &mut chol,
             None,
-            1e-3,
-            true,
+            ShiftStart::Unshifted(1e-3),
             &LanczosSettings::default(),
         )
         .unwrap();
@@ -324,13 +347,14 @@ mod tests {
             h[slot] -= 2.0 * exact * mass[i];
         }
         let pair = lowest_eigenpair(
-            &model,
-            &h,
-            &mass,
+            Pencil {
+                model: &model,
+                hess: &h,
+                mass: &mass,
+            },
             &mut chol,
             None,
-            1e-3,
-            true,
+            ShiftStart::Unshifted(1e-3),
             &LanczosSettings::default(),
         )
         .unwrap();
