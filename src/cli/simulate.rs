@@ -2,168 +2,165 @@
 
 use std::io::Write;
 
-use clap::Args;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::{Arg, ArgAction, ArgMatches, Args, Command, FromArgMatches};
 
-use crate::experiment::params::{Method, Observe, SampleParams};
+use crate::experiment::params::{Domain, Flag, Param, SampleParams, Value, MAX_NODES, PARAMS};
 use crate::experiment::resolution;
 use crate::experiment::run_sample;
 use crate::experiment::StepRecord;
-use crate::mechanics::StretchModel;
-use crate::mesh::MeshKind;
 
-/// `--nodes`: a count, or `auto`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum NodeCount {
-    /// This many nodes (the mesh's target).
-    Count(usize),
-    /// Sized by `experiment::resolution` for the target error.
-    Auto,
+/// Physics and numerics of one sample: one flag per parameter of the table
+/// (`experiment::params::PARAMS`) whose item has one, with its help, value
+/// name and default; defaults are the reference ribbon (W = 2.54 cm,
+/// h/W = 0.01, L = 45.7 cm, E = 3.4 GPa, nu = 1/3, T = 0.005).
+#[derive(Debug, Clone)]
+pub struct SampleArgs {
+    /// The flags given, over the defaults; not yet validated.
+    given: SampleParams,
+    /// `--nodes auto`: the count is chosen for the target error.
+    auto_nodes: bool,
+    /// `--target-error`, which sizes automatic meshes only.
+    target_error: Option<f64>,
 }
 
-impl std::str::FromStr for NodeCount {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        if s == "auto" {
-            return Ok(NodeCount::Auto);
+/// What one flag's value says.
+#[derive(Debug, Clone)]
+enum Given {
+    Value(Value),
+    AutoNodes,
+}
+
+/// The parameter of `--target-error`: it sizes `--nodes auto`, and is set
+/// on the sample with the node count it chose.
+const TARGET_ERROR: &str = "target_error";
+
+/// The parameters that have a flag, in table order.
+fn flagged() -> impl Iterator<Item = &'static Param> {
+    PARAMS.iter().filter(|p| p.spec.flag != Flag::No)
+}
+
+fn real(s: &str) -> Result<Given, String> {
+    s.parse::<f64>()
+        .map(|x| Given::Value(Value::Real(x)))
+        .map_err(|e| e.to_string())
+}
+
+fn node_count(s: &str) -> Result<Given, String> {
+    if s == "auto" {
+        return Ok(Given::AutoNodes);
+    }
+    s.parse::<u64>()
+        .map(|n| Given::Value(Value::Count(n)))
+        .map_err(|_| {
+            format!("expected a whole number of nodes (at least the mesh's floor, at most {MAX_NODES}) or `auto`, got `{s}`")
+        })
+}
+
+/// A text the command keeps for the process (clap without its `string`
+/// feature takes `&'static str`): the flag names and defaults, built once.
+fn keep(s: String) -> &'static str {
+    s.leak()
+}
+
+/// The flag of `param`: its value parser by domain, help, value name, default.
+fn flag_arg(param: &'static Param) -> Arg {
+    let spec = &param.spec;
+    let arg = Arg::new(param.name)
+        .long(keep(param.flag()))
+        .help(spec.help);
+    if spec.flag == Flag::Negated {
+        return arg.action(ArgAction::SetTrue);
+    }
+    let arg = arg.value_name(spec.var).action(ArgAction::Set);
+    let arg = match spec.domain {
+        Domain::Real { .. } => arg.value_parser(real),
+        Domain::Reals { .. } => arg
+            .value_parser(real)
+            .value_delimiter(',')
+            .action(ArgAction::Append),
+        // A plain `u64`, which `cli::negative_numbers` gives its range in errors.
+        Domain::Count { .. } => arg.value_parser(clap::value_parser!(u64)),
+        Domain::Choice(names) => {
+            arg.value_parser(PossibleValuesParser::new(names).map(|w| Given::Value(Value::Word(w))))
         }
-        s.parse()
-            .map(NodeCount::Count)
-            .map_err(|_| {
-                format!("expected a whole number of nodes (at least the mesh's floor, at most 2000000) or `auto`, got `{s}`")
-            })
+        Domain::Nodes => arg.value_parser(node_count),
+        Domain::Bool => unreachable!("a switch's flag is negated: {}", param.name),
+    };
+    match param.default_value() {
+        Some(Value::Reals(xs)) => arg.default_values(xs.iter().map(|x| keep(x.to_string()))),
+        Some(v) => arg.default_value(keep(v.to_string())),
+        None => arg,
     }
 }
 
-/// Physics and numerics of one sample; defaults are the reference ribbon
-/// (W = 2.54 cm, h/W = 0.01, L = 45.7 cm, E = 3.4 GPa, nu = 1/3, T = 0.005).
-#[derive(Debug, Clone, Args)]
-pub struct SampleArgs {
-    /// Thickness ratio h/W, in (0, 1).
-    #[arg(long, default_value_t = 0.01, value_name = "RATIO")]
-    pub h_over_w: f64,
-    /// Ribbon width W in metres.
-    #[arg(long, default_value_t = 0.0254, value_name = "M")]
-    pub width: f64,
-    /// Ribbon length L in metres (> W).
-    #[arg(long, default_value_t = 0.457, value_name = "M")]
-    pub length: f64,
-    /// Tensional strain T = F / (E h W), in (0, 1).
-    #[arg(long, default_value_t = 0.005, value_name = "T")]
-    pub tension: f64,
-    /// Young's modulus E in pascals.
-    #[arg(long, default_value_t = 3.4e9, value_name = "PA")]
-    pub youngs_modulus: f64,
-    /// Poisson's ratio, in (-1, 0.5).
-    #[arg(long, default_value_t = 1.0 / 3.0, value_name = "NU")]
-    pub poisson: f64,
-    /// Target node count of the mesh, from the mesh's floor (358 random, 604
-    /// structured for L/W = 18; more for longer ribbons) to 2000000, or `auto`:
-    /// the structured CST mesh that resolves the predicted mode to --target-error.
-    #[arg(long, default_value = "11250", value_name = "N|auto")]
-    pub nodes: NodeCount,
-    /// With --nodes auto: relative error on alpha_c and lambda_lon to size the mesh for.
-    #[arg(long, value_name = "REL")]
-    pub target_error: Option<f64>,
-    /// Mesh kind: random (blue noise + Delaunay) or structured (triangular lattice).
-    #[arg(long, default_value = "random", value_name = "KIND")]
-    pub mesh: MeshKind,
-    /// Do not mirror the random node set under x -> -x (breaks the pitchfork symmetry).
-    #[arg(long)]
-    pub no_mirror: bool,
-    /// Stretching model: springs (Van Gelder, the published model) or cst (exact E and nu).
-    #[arg(long, default_value = "springs", value_name = "MODEL")]
-    pub stretch: StretchModel,
-    /// Seed of every random choice (mesh sampling, perturbations).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Largest confinement alpha = eta^2 / T the twist may reach; the sample
-    /// stops at max(1.25 alpha_c, largest stress confinement) when that is smaller.
-    #[arg(long, default_value_t = 150.0, value_name = "ALPHA")]
-    pub alpha_max: f64,
-    /// Largest confinement increment on the wrinkled branch before the wavelength is read (the
-    /// helicoid is solved only at the stress confinements and around the predicted onset).
-    #[arg(long, default_value_t = 2.0, value_name = "ALPHA")]
-    pub alpha_step: f64,
-    /// Confinements at which the centreline stress is recorded.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![30.0, 40.0, 50.0, 60.0], value_name = "A,B,..")]
-    pub stress_alphas: Vec<f64>,
-    /// Wrinkle amplitude (units of the thickness h) that defines the amplitude-based onset.
-    #[arg(long, default_value_t = 0.1, value_name = "H")]
-    pub amplitude_threshold: f64,
-    /// Relative tolerance on alpha_c of the stability criterion.
-    #[arg(long, default_value_t = 1e-4, value_name = "REL")]
-    pub onset_tolerance: f64,
-    /// What to compute: full (onset, then the wrinkled branch) or onset (stop after the onset and its mode).
-    #[arg(long, value_enum, default_value_t = Observe::Full, value_name = "WHAT")]
-    pub observe: Observe,
-    /// How states are reached: quasistatic (equilibria), or time integration
-    /// of Newton's second law, implicit (backward Euler) or explicit (velocity Verlet).
-    #[arg(long, value_enum, default_value_t = Method::Quasistatic, value_name = "METHOD")]
-    pub method: Method,
-    /// Dynamic methods: time step in t0 = W sqrt(rho/E) [default: explicit 0.5 x the
-    /// stiffest element's bound, implicit 20].
-    #[arg(long, value_name = "T0")]
-    pub time_step: Option<f64>,
-    /// Dynamic methods: angular velocity d theta/dt of the end-to-end twist, rad per t0 [default: 1e-3].
-    #[arg(long, value_name = "RAD_PER_T0")]
-    pub twist_rate: Option<f64>,
-    /// Dynamic methods: mass-proportional damping c (force -c M v), per t0 [default: 0.005].
-    #[arg(long, value_name = "PER_T0")]
-    pub damping: Option<f64>,
-    /// Dynamic methods: symmetry-breaking imperfection load per area, units of (h/W) E h / W [default: 1e-5].
-    #[arg(long, value_name = "LOAD")]
-    pub imperfection: Option<f64>,
-    /// Newton iteration cap per equilibrium or implicit time step [default: 60].
-    #[arg(long, value_name = "N")]
-    pub newton_max_iterations: Option<usize>,
-    /// Take every Newton step in full (no backtracking line search).
-    #[arg(long)]
-    pub no_line_search: bool,
-    /// Move the free nodes of the mesh by a seeded random fraction of the
-    /// spacing, in [0, 0.4] (poorly shaped triangles; the clamps stay).
-    #[arg(long, value_name = "FRACTION")]
-    pub mesh_jitter: Option<f64>,
+impl Args for SampleArgs {
+    fn augment_args(cmd: Command) -> Command {
+        flagged().fold(cmd, |cmd, param| cmd.arg(flag_arg(param)))
+    }
+    fn augment_args_for_update(cmd: Command) -> Command {
+        Self::augment_args(cmd)
+    }
+}
+
+impl FromArgMatches for SampleArgs {
+    fn from_arg_matches(m: &ArgMatches) -> Result<Self, clap::Error> {
+        let mut args = SampleArgs {
+            given: SampleParams::default(),
+            auto_nodes: false,
+            target_error: None,
+        };
+        args.update_from_arg_matches(m)?;
+        Ok(args)
+    }
+
+    fn update_from_arg_matches(&mut self, m: &ArgMatches) -> Result<(), clap::Error> {
+        for param in flagged() {
+            if param.spec.flag == Flag::Negated {
+                if m.get_flag(param.name) {
+                    (param.set)(&mut self.given, &Value::Bool(false));
+                }
+                continue;
+            }
+            if let Domain::Count { .. } = param.spec.domain {
+                if let Some(n) = m.get_one::<u64>(param.name) {
+                    (param.set)(&mut self.given, &Value::Count(*n));
+                }
+                continue;
+            }
+            let Some(given) = m.get_many::<Given>(param.name) else {
+                continue;
+            };
+            let mut reals = Vec::new();
+            for g in given {
+                match g {
+                    Given::AutoNodes => self.auto_nodes = true,
+                    Given::Value(Value::Real(x)) if param.name == TARGET_ERROR => {
+                        self.target_error = Some(*x)
+                    }
+                    Given::Value(Value::Real(x))
+                        if matches!(param.spec.domain, Domain::Reals { .. }) =>
+                    {
+                        reals.push(*x)
+                    }
+                    Given::Value(v) => (param.set)(&mut self.given, v),
+                }
+            }
+            if matches!(param.spec.domain, Domain::Reals { .. }) {
+                (param.set)(&mut self.given, &Value::Reals(reals));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl SampleArgs {
     /// The validated sample parameters (bad values are usage errors naming the flag).
     pub fn params(&self) -> anyhow::Result<SampleParams> {
-        let p = SampleParams {
-            h_over_w: self.h_over_w,
-            width: self.width,
-            length: self.length,
-            tension: self.tension,
-            youngs_modulus: self.youngs_modulus,
-            poisson: self.poisson,
-            nodes: match self.nodes {
-                NodeCount::Count(n) => n,
-                NodeCount::Auto => SampleParams::default().nodes,
-            },
-            mesh: self.mesh,
-            mirror: !self.no_mirror,
-            seed: self.seed,
-            stretch: self.stretch,
-            alpha_max: self.alpha_max,
-            alpha_step: self.alpha_step,
-            stress_alphas: self.stress_alphas.clone(),
-            amplitude_threshold: self.amplitude_threshold,
-            onset_tolerance: self.onset_tolerance,
-            observe: self.observe,
-            method: self.method,
-            time_step: self.time_step,
-            twist_rate: self.twist_rate,
-            damping: self.damping,
-            imperfection: self.imperfection,
-            newton_max_iterations: self.newton_max_iterations,
-            target_error: None,
-            line_search: !self.no_line_search,
-            mesh_jitter: self.mesh_jitter,
-            probe: None,
-            probe_alpha: None,
-        };
+        let p = self.given.clone();
         p.validate().map_err(super::flag_error)?;
-        let p = match (self.nodes, self.target_error) {
-            (NodeCount::Auto, target) => {
+        let p = match (self.auto_nodes, self.target_error) {
+            (true, target) => {
                 let target = target.unwrap_or(resolution::DEFAULT_TARGET_ERROR);
                 let chosen = resolution::auto_nodes(&p, target)
                     .map_err(|e| super::UsageError(format!("--nodes auto: {e}")))?;
@@ -173,18 +170,19 @@ impl SampleArgs {
                     ..p
                 }
             }
-            (NodeCount::Count(_), Some(_)) => {
+            (false, Some(_)) => {
                 return Err(super::UsageError(
                     "--target-error sizes automatic meshes only: give it with --nodes auto".into(),
                 )
                 .into())
             }
-            (NodeCount::Count(_), None) => p,
+            (false, None) => p,
         };
-        let p = if self.method.is_quasistatic() {
+        let p = if p.method.is_quasistatic() {
             p
         } else {
-            p.with_method(self.method)
+            let method = p.method;
+            p.with_method(method)
         };
         Ok(p)
     }

@@ -10,6 +10,7 @@
 
 pub mod error;
 pub mod id;
+mod settings;
 
 use std::collections::{HashMap, HashSet};
 use std::ops::Range;
@@ -21,11 +22,10 @@ use toml::Spanned;
 pub use error::SweepError;
 pub use id::{job_id, params_json};
 
-use crate::experiment::params::{ParamError, Probe, MAX_MESH_JITTER};
+use crate::experiment::params::{Param, ParamError, Value};
 use crate::experiment::resolution;
-use crate::experiment::{Method, Observe, SampleParams};
-use crate::mechanics::StretchModel;
-use crate::mesh::MeshKind;
+use crate::experiment::SampleParams;
+use settings::{array_valued, axes, is_axis, Settings};
 
 /// Largest number of jobs one sweep may expand to.
 pub const MAX_JOBS: usize = 100_000;
@@ -73,33 +73,6 @@ pub fn parse(path: &Path, text: &str) -> Result<Sweep, SweepError> {
 type Node<'i> = Spanned<DeValue<'i>>;
 
 const TOP_KEYS: &[&str] = &["campaign", "description", "fixed", "grid", "ribbon"];
-const AXES: &[&str] = &["h_over_w", "width", "tension"];
-const OVERRIDES: &[&str] = &[
-    "length",
-    "youngs_modulus",
-    "poisson",
-    "nodes",
-    "mesh",
-    "mirror",
-    "stretch",
-    "alpha_max",
-    "alpha_step",
-    "stress_alphas",
-    "observe",
-    "method",
-    "time_step",
-    "twist_rate",
-    "damping",
-    "imperfection",
-    "newton_max_iterations",
-    "target_error",
-    "line_search",
-    "mesh_jitter",
-    "probe",
-    "probe_alpha",
-];
-const SEED_KEYS: &[&str] = &["seed", "replicas"];
-
 /// Where a value was set: its dotted key and byte span.
 #[derive(Debug, Clone)]
 struct Origin {
@@ -112,34 +85,6 @@ struct Origin {
 struct Point {
     value: f64,
     origin: Origin,
-}
-
-/// The settings of `[fixed]` or of a block's overrides.
-#[derive(Debug, Clone, Default)]
-struct Settings {
-    length: Option<f64>,
-    youngs_modulus: Option<f64>,
-    poisson: Option<f64>,
-    nodes: Option<Nodes>,
-    mesh: Option<MeshKind>,
-    mirror: Option<bool>,
-    stretch: Option<StretchModel>,
-    alpha_max: Option<f64>,
-    alpha_step: Option<f64>,
-    stress_alphas: Option<Vec<f64>>,
-    observe: Option<Observe>,
-    method: Option<Method>,
-    time_step: Option<f64>,
-    twist_rate: Option<f64>,
-    damping: Option<f64>,
-    imperfection: Option<f64>,
-    newton_max_iterations: Option<usize>,
-    target_error: Option<f64>,
-    line_search: Option<bool>,
-    mesh_jitter: Option<f64>,
-    probe: Option<Probe>,
-    probe_alpha: Option<f64>,
-    origins: HashMap<&'static str, Origin>,
 }
 
 /// The node counts `nodes = "auto"` chose so far in one sweep, by the
@@ -165,89 +110,6 @@ impl AutoSizing {
         let n = resolution::auto_nodes(p, target)?.nodes;
         self.chosen.insert(key, n);
         Ok(n)
-    }
-}
-
-/// `nodes = N` or `nodes = "auto"` (sized by `experiment::resolution`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Nodes {
-    Count(usize),
-    Auto,
-}
-
-impl Settings {
-    /// Write these settings over `p`; `auto` tracks whether the node count
-    /// is still to be chosen (`nodes = "auto"` in this or an earlier layer).
-    fn apply(&self, p: &mut SampleParams, auto: &mut bool) {
-        if let Some(v) = self.length {
-            p.length = v;
-        }
-        if let Some(v) = self.youngs_modulus {
-            p.youngs_modulus = v;
-        }
-        if let Some(v) = self.poisson {
-            p.poisson = v;
-        }
-        match self.nodes {
-            Some(Nodes::Count(n)) => {
-                p.nodes = n;
-                *auto = false;
-            }
-            Some(Nodes::Auto) => *auto = true,
-            None => {}
-        }
-        if self.target_error.is_some() {
-            p.target_error = self.target_error;
-        }
-        if let Some(v) = self.mesh {
-            p.mesh = v;
-        }
-        if let Some(v) = self.mirror {
-            p.mirror = v;
-        }
-        if let Some(v) = self.stretch {
-            p.stretch = v;
-        }
-        if let Some(v) = self.alpha_max {
-            p.alpha_max = v;
-        }
-        if let Some(v) = self.alpha_step {
-            p.alpha_step = v;
-        }
-        if let Some(v) = &self.stress_alphas {
-            p.stress_alphas = v.clone();
-        }
-        if let Some(v) = self.observe {
-            p.observe = v;
-        }
-        if let Some(v) = self.method {
-            p.method = v;
-        }
-        for (dst, src) in [
-            (&mut p.time_step, self.time_step),
-            (&mut p.twist_rate, self.twist_rate),
-            (&mut p.damping, self.damping),
-            (&mut p.imperfection, self.imperfection),
-        ] {
-            if src.is_some() {
-                *dst = src;
-            }
-        }
-        if self.newton_max_iterations.is_some() {
-            p.newton_max_iterations = self.newton_max_iterations;
-        }
-        if let Some(v) = self.line_search {
-            p.line_search = v;
-        }
-        if self.mesh_jitter.is_some() {
-            p.mesh_jitter = self.mesh_jitter;
-        }
-        if self.probe.is_some() {
-            p.probe = self.probe;
-        }
-        if self.probe_alpha.is_some() {
-            p.probe_alpha = self.probe_alpha;
-        }
     }
 }
 
@@ -280,10 +142,10 @@ impl Block<'_, '_> {
     /// How many jobs the block expands to (saturating), and the keys that
     /// multiply it (`h_over_w 2 x nodes 10 x replicas 3`).
     fn count(&self, replicas: u64) -> (u128, String) {
-        let mut factors: Vec<(&str, usize)> = AXES
+        let mut factors: Vec<(&str, usize)> = axes()
             .iter()
             .zip(&self.axes)
-            .map(|(a, points)| (*a, points.len()))
+            .map(|(a, points)| (a.name, points.len()))
             .collect();
         factors.extend(self.lists.iter().map(|l| (l.name, l.items.len())));
         factors.push(("replicas", replicas as usize));
@@ -298,10 +160,6 @@ impl Block<'_, '_> {
         (n, shown.join(" x "))
     }
 }
-
-/// Keys of a block that stay single even when written as a TOML array
-/// (`stress_alphas` is itself a list of confinements).
-const ARRAY_VALUED: &[&str] = &["stress_alphas"];
 
 struct Parser<'a> {
     file: &'a Path,
@@ -437,23 +295,6 @@ impl<'a> Parser<'a> {
         Ok(x)
     }
 
-    /// A finite number strictly inside `(lo, hi)`.
-    fn number_in(
-        &self,
-        key: &str,
-        v: &Node<'_>,
-        lo: f64,
-        hi: f64,
-        what: &str,
-    ) -> Result<f64, SweepError> {
-        let x = self.number(key, v, what)?;
-        if x > lo && x < hi {
-            Ok(x)
-        } else {
-            Err(self.err(key, Some(&v.span()), format!("expected {what}, got {x}")))
-        }
-    }
-
     fn array<'n, 'i>(&self, key: &str, v: &'n Node<'i>) -> Result<&'n [Node<'i>], SweepError> {
         match v.get_ref() {
             DeValue::Array(a) => Ok(a),
@@ -546,7 +387,7 @@ impl<'a> Parser<'a> {
                         }
                         replicas = r as u64;
                     }
-                    _ if AXES.contains(&name) => {
+                    _ if is_axis(name) => {
                         return Err(self.err(
                             &key,
                             Some(&k.span()),
@@ -655,9 +496,9 @@ impl<'a> Parser<'a> {
                                 let mut p = base.clone();
                                 let mut auto = fixed_auto;
                                 variant.apply(&mut p, &mut auto);
-                                p.h_over_w = h.value;
-                                p.width = w.value;
-                                p.tension = t.value;
+                                for (axis, point) in axes().iter().zip([h, w, t]) {
+                                    (axis.set)(&mut p, &Value::Real(point.value));
+                                }
                                 p.seed = seed + r;
                                 let axis_origins = [&h.origin, &w.origin, &t.origin];
                                 self.resolve_nodes(
@@ -717,280 +558,21 @@ impl<'a> Parser<'a> {
         Ok(s)
     }
 
-    /// One fixed physics/numerics key, in `[fixed]` or as a block override.
-    fn setting(
-        &self,
-        s: &mut Settings,
-        key: &str,
-        name: &str,
-        k: &Spanned<toml::de::DeString<'_>>,
-        v: &Node<'_>,
-        in_fixed: bool,
-    ) -> Result<(), SweepError> {
-        let field: &'static str = match name {
-            "length" => {
-                s.length = Some(self.number_in(
-                    key,
-                    v,
-                    0.0,
-                    f64::INFINITY,
-                    "a positive length in metres",
-                )?);
-                "length"
-            }
-            "youngs_modulus" => {
-                s.youngs_modulus = Some(self.number_in(
-                    key,
-                    v,
-                    0.0,
-                    f64::INFINITY,
-                    "a positive modulus in pascals",
-                )?);
-                "youngs_modulus"
-            }
-            "poisson" => {
-                s.poisson = Some(self.number_in(key, v, -1.0, 0.5, "a number in (-1, 0.5)")?);
-                "poisson"
-            }
-            "nodes" if matches!(v.get_ref(), DeValue::String(_)) => {
-                let m = self.string(key, v)?;
-                if m != "auto" {
-                    return Err(self.err(
-                        key,
-                        Some(&v.span()),
-                        format!("expected an integer node count in 50..=2000000 or \"auto\", got a string \"{m}\""),
-                    ));
-                }
-                s.nodes = Some(Nodes::Auto);
-                "nodes"
-            }
-            "target_error" => {
-                s.target_error = Some(self.number_in(
-                    key,
-                    v,
-                    1e-4,
-                    0.5,
-                    "a relative error in (1e-4, 0.5) (with nodes = \"auto\")",
-                )?);
-                "target_error"
-            }
-            "nodes" => {
-                let n =
-                    self.integer(key, v, "an integer node count in 50..=2000000 or \"auto\"")?;
-                if !(50..=2_000_000).contains(&n) {
-                    return Err(self.err(
-                        key,
-                        Some(&v.span()),
-                        format!("expected an integer node count in 50..=2000000, got {n}"),
-                    ));
-                }
-                s.nodes = Some(Nodes::Count(n as usize));
-                "nodes"
-            }
-            "mesh" => {
-                let m = self.string(key, v)?;
-                s.mesh = Some(
-                    m.parse::<MeshKind>()
-                        .map_err(|e| self.err(key, Some(&v.span()), e))?,
-                );
-                "mesh"
-            }
-            "stretch" => {
-                let m = self.string(key, v)?;
-                s.stretch = Some(
-                    m.parse::<StretchModel>()
-                        .map_err(|e| self.err(key, Some(&v.span()), e))?,
-                );
-                "stretch"
-            }
-            "mirror" => {
-                s.mirror = Some(self.boolean(key, v)?);
-                "mirror"
-            }
-            "observe" => {
-                let m = self.string(key, v)?;
-                s.observe = Some(match m.as_str() {
-                    "full" => Observe::Full,
-                    "onset" => Observe::Onset,
-                    other => {
-                        return Err(self.err(
-                            key,
-                            Some(&v.span()),
-                            format!("expected \"full\" or \"onset\", got \"{other}\""),
-                        ))
-                    }
-                });
-                "observe"
-            }
-            "method" => {
-                let m = self.string(key, v)?;
-                s.method = Some(
-                    m.parse::<Method>()
-                        .map_err(|e| self.err(key, Some(&v.span()), e))?,
-                );
-                "method"
-            }
-            "time_step" => {
-                s.time_step = Some(self.number_in(
-                    key,
-                    v,
-                    0.0,
-                    1e6,
-                    "a time step in (0, 1e6) (units of t0)",
-                )?);
-                "time_step"
-            }
-            "twist_rate" => {
-                s.twist_rate = Some(self.number_in(
-                    key,
-                    v,
-                    0.0,
-                    1.0,
-                    "a twist rate in (0, 1) (rad per t0)",
-                )?);
-                "twist_rate"
-            }
-            "damping" | "imperfection" => {
-                let x = self.number(key, v, "a number in [0, 1e6)")?;
-                if !(0.0..1e6).contains(&x) {
-                    return Err(self.err(
-                        key,
-                        Some(&v.span()),
-                        format!("expected a number in [0, 1e6), got {x}"),
-                    ));
-                }
-                if name == "damping" {
-                    s.damping = Some(x);
-                    "damping"
-                } else {
-                    s.imperfection = Some(x);
-                    "imperfection"
-                }
-            }
-            "newton_max_iterations" => {
-                let n = self.integer(key, v, "an integer iteration cap in 1..=100000")?;
-                if !(1..=100_000).contains(&n) {
-                    return Err(self.err(
-                        key,
-                        Some(&v.span()),
-                        format!("expected an integer iteration cap in 1..=100000, got {n}"),
-                    ));
-                }
-                s.newton_max_iterations = Some(n as usize);
-                "newton_max_iterations"
-            }
-            "line_search" => {
-                s.line_search = Some(self.boolean(key, v)?);
-                "line_search"
-            }
-            "mesh_jitter" => {
-                let what = "a jitter in [0, 0.4] (a fraction of the mesh spacing)";
-                let x = self.number(key, v, what)?;
-                if !(0.0..=MAX_MESH_JITTER).contains(&x) {
-                    return Err(self.err(
-                        key,
-                        Some(&v.span()),
-                        format!("expected {what}, got {x}"),
-                    ));
-                }
-                s.mesh_jitter = Some(x);
-                "mesh_jitter"
-            }
-            "probe" => {
-                let m = self.string(key, v)?;
-                s.probe = Some(
-                    m.parse::<Probe>()
-                        .map_err(|e| self.err(key, Some(&v.span()), e))?,
-                );
-                "probe"
-            }
-            "probe_alpha" => {
-                let what = "a confinement in [0, 1e4)";
-                let x = self.number(key, v, what)?;
-                if !(0.0..1e4).contains(&x) {
-                    return Err(self.err(
-                        key,
-                        Some(&v.span()),
-                        format!("expected {what}, got {x}"),
-                    ));
-                }
-                s.probe_alpha = Some(x);
-                "probe_alpha"
-            }
-            "alpha_max" => {
-                s.alpha_max =
-                    Some(self.number_in(key, v, 0.0, 1e4, "a confinement in (0, 1e4)")?);
-                "alpha_max"
-            }
-            "alpha_step" => {
-                s.alpha_step =
-                    Some(self.number_in(key, v, 0.0, 1e4, "a confinement step in (0, 1e4)")?);
-                "alpha_step"
-            }
-            "stress_alphas" => {
-                let items = self.array(key, v)?;
-                let mut out: Vec<f64> = Vec::with_capacity(items.len());
-                for (i, item) in items.iter().enumerate() {
-                    let ik = format!("{key}[{i}]");
-                    let a = self.number_in(&ik, item, 0.0, 1e4, "a confinement in (0, 1e4)")?;
-                    if out.contains(&a) {
-                        return Err(self.err(
-                            &ik,
-                            Some(&item.span()),
-                            format!("expected distinct confinements, got {a} twice"),
-                        ));
-                    }
-                    out.push(a);
-                }
-                s.stress_alphas = Some(out);
-                "stress_alphas"
-            }
-            _ => {
-                let mut expected: Vec<&str> = Vec::new();
-                if in_fixed {
-                    expected.extend(OVERRIDES);
-                    expected.extend(SEED_KEYS);
-                } else {
-                    expected.extend(AXES);
-                    expected.extend(OVERRIDES);
-                }
-                let hint = if !in_fixed && SEED_KEYS.contains(&name) {
-                    " (seeds and replicas are set once, in [fixed])".to_string()
-                } else {
-                    String::new()
-                };
-                return Err(self.err(
-                    key,
-                    Some(&k.span()),
-                    format!("unknown key{hint}; expected one of {}", expected.join(", ")),
-                ));
-            }
-        };
-        s.origins.insert(
-            field,
-            Origin {
-                key: key.to_string(),
-                span: v.span(),
-            },
-        );
-        Ok(())
-    }
-
     fn block<'n, 'i>(
         &self,
         name: String,
         span: Range<usize>,
         t: &'n DeTable<'i>,
     ) -> Result<Block<'n, 'i>, SweepError> {
-        let mut axes: [Option<Vec<Point>>; 3] = [None, None, None];
+        let mut given: [Option<Vec<Point>>; 3] = [None, None, None];
         let mut overrides = Settings::default();
         let mut lists = Vec::new();
         for (k, v) in t.iter() {
             let kname = k.get_ref().as_ref();
             let key = format!("{name}.{kname}");
-            match AXES.iter().position(|a| *a == kname) {
+            match axes().iter().position(|a| a.name == kname) {
                 Some(i) => {
-                    let points = self.axis(&key, kname, v)?;
+                    let points = self.axis(&key, axes()[i], v)?;
                     let mut seen = HashSet::with_capacity(points.len());
                     for pt in &points {
                         if !seen.insert(pt.value.to_bits()) {
@@ -1004,18 +586,16 @@ impl<'a> Parser<'a> {
                             ));
                         }
                     }
-                    axes[i] = Some(points);
+                    given[i] = Some(points);
                 }
                 None => match v.get_ref() {
-                    DeValue::Array(items) if !ARRAY_VALUED.contains(&kname) => {
-                        lists.push(ListKey {
-                            key,
-                            span: v.span(),
-                            name: kname,
-                            k,
-                            items,
-                        })
-                    }
+                    DeValue::Array(items) if !array_valued(kname) => lists.push(ListKey {
+                        key,
+                        span: v.span(),
+                        name: kname,
+                        k,
+                        items,
+                    }),
                     _ => self.setting(&mut overrides, &key, kname, k, v, false)?,
                 },
             }
@@ -1045,16 +625,16 @@ impl<'a> Parser<'a> {
             }
         }
         let mut out: [Vec<Point>; 3] = Default::default();
-        for (i, a) in axes.into_iter().enumerate() {
+        for (i, a) in given.into_iter().enumerate() {
             match a {
                 Some(a) => out[i] = a,
                 None => {
                     return Err(self.err(
-                        &format!("{name}.{}", AXES[i]),
+                        &format!("{name}.{}", axes()[i].name),
                         Some(&span),
                         format!(
                             "missing; expected `{}` in `{name}` (a number, a list, or {{ values | linspace | logspace = ... }})",
-                            AXES[i]
+                            axes()[i].name
                         ),
                     ))
                 }
@@ -1088,17 +668,12 @@ impl<'a> Parser<'a> {
         Ok(variants)
     }
 
-    /// Domain of an axis value: open interval and a description.
-    fn axis_domain(axis: &str) -> (f64, f64, &'static str) {
-        match axis {
-            "h_over_w" => (0.0, 1.0, "a thickness ratio h/W in (0, 1)"),
-            "width" => (0.0, f64::INFINITY, "a positive width in metres"),
-            _ => (0.0, 1.0, "a tensional strain in (0, 1)"),
-        }
-    }
-
-    fn axis(&self, key: &str, axis: &str, v: &Node<'_>) -> Result<Vec<Point>, SweepError> {
-        let (lo, hi, what) = Self::axis_domain(axis);
+    fn axis(&self, key: &str, axis: &Param, v: &Node<'_>) -> Result<Vec<Point>, SweepError> {
+        let what = axis.spec.what;
+        let real = |key: &str, v: &Node<'_>| match self.param_value(key, axis, v)? {
+            Value::Real(x) => Ok(x),
+            other => unreachable!("an axis holds numbers, got {other:?}"),
+        };
         let point = |value: f64, k: String, span: Range<usize>| Point {
             value,
             origin: Origin { key: k, span },
@@ -1116,14 +691,14 @@ impl<'a> Parser<'a> {
                 .enumerate()
                 .map(|(i, item)| {
                     let ik = format!("{key}[{i}]");
-                    let x = self.number_in(&ik, item, lo, hi, what)?;
+                    let x = real(&ik, item)?;
                     Ok(point(x, ik, item.span()))
                 })
                 .collect()
         };
         match v.get_ref() {
             DeValue::Integer(_) | DeValue::Float(_) => {
-                let x = self.number_in(key, v, lo, hi, what)?;
+                let x = real(key, v)?;
                 Ok(vec![point(x, key.to_string(), v.span())])
             }
             DeValue::Array(items) => list(items, key),
@@ -1149,8 +724,8 @@ impl<'a> Parser<'a> {
                                 format!("expected [first, last, count], got {} items", items.len()),
                             ));
                         }
-                        let a = self.number_in(&format!("{fk}[0]"), &items[0], lo, hi, what)?;
-                        let b = self.number_in(&format!("{fk}[1]"), &items[1], lo, hi, what)?;
+                        let a = real(&format!("{fk}[0]"), &items[0])?;
+                        let b = real(&format!("{fk}[1]"), &items[1])?;
                         let nk = format!("{fk}[2]");
                         let n = self.integer(&nk, &items[2], "a point count (integer >= 1)")?;
                         if n < 1 || n as usize > MAX_JOBS {
@@ -1239,7 +814,7 @@ impl<'a> Parser<'a> {
             }
             // A [fixed] target meant for automatic meshes does not apply to
             // a block that gives its node count; anywhere else it is a mistake.
-            if block.target_error.is_none() && fixed_auto {
+            if !block.has("target_error") && fixed_auto {
                 p.target_error = None;
                 return Ok(());
             }
@@ -1269,7 +844,7 @@ impl<'a> Parser<'a> {
         axis_origins: [&Origin; 3],
     ) -> Result<(), SweepError> {
         let place = |name: &str| -> (String, Option<Range<usize>>) {
-            if let Some(i) = AXES.iter().position(|a| *a == name) {
+            if let Some(i) = axes().iter().position(|a| a.name == name) {
                 let o = axis_origins[i];
                 return (o.key.clone(), Some(o.span.clone()));
             }

@@ -1,4 +1,5 @@
 use super::*;
+use crate::mesh::MeshKind;
 
 const GOOD: &str = r#"
 campaign = "t"
