@@ -394,6 +394,24 @@ sample_params! {
             applies: Some(probe_only),
             ..Spec::BASE
         };
+        /// The quasi-static protocol's first helicoid probe, as a multiple of
+        /// the continuum onset (`lsa`; 24, the thin limit, when it has none):
+        /// above the onset of every discretisation measured (the published
+        /// random springs sit 7-8 % below the continuum, structured CST
+        /// within 5 % of it), so that the refinement starts on the unstable
+        /// side, close enough for few steps. A mesh further below the
+        /// continuum wants it lower, one far above higher (stable probes
+        /// grow by 1.1 until one is unstable). Left out of the id at its
+        /// default.
+        #[serde(default = "defaults::onset_probe::value", skip_serializing_if = "defaults::onset_probe::is")]
+        onset_probe: f64 = 1.06 => Spec {
+            unit: "alpha_c (continuum)",
+            var: "RATIO",
+            help: "Quasi-static protocol: first helicoid probe, as a multiple of the continuum onset alpha_c (above the mesh's onset starts the refinement on its unstable side).",
+            what: "a multiple of the continuum onset in (0, 10)",
+            domain: Domain::real(Bound::Open(0.0), Bound::Open(10.0)),
+            ..Spec::BASE
+        };
     }
 }
 
@@ -724,12 +742,18 @@ impl Param {
     /// default where the object leaves it out (as ids do at the default):
     /// what reports group by, without a separate copy of the defaults.
     pub fn json_or_default(&self, params: &serde_json::Value) -> serde_json::Value {
-        params.get(self.name).cloned().unwrap_or_else(|| {
-            serde_json::to_value(SampleParams::default())
-                .ok()
-                .and_then(|d| d.get(self.name).cloned())
-                .unwrap_or(serde_json::Value::Null)
-        })
+        use serde_json::Value as Json;
+        if let Some(v) = params.get(self.name) {
+            return v.clone();
+        }
+        match self.default_value() {
+            None => Json::Null,
+            Some(Value::Real(x)) => Json::from(x),
+            Some(Value::Count(n)) => Json::from(n),
+            Some(Value::Bool(b)) => Json::Bool(b),
+            Some(Value::Word(w)) => Json::String(w),
+            Some(Value::Reals(xs)) => Json::from(xs),
+        }
     }
 
     /// Check this parameter of `p`: where it applies, its domain, its rule.
@@ -1315,6 +1339,106 @@ mod tests {
         let back: SampleParams = serde_json::from_value(json).unwrap();
         assert_eq!(back, d);
         assert_eq!(d.with_method(Method::Quasistatic), p);
+    }
+
+    /// Every field is in the table, and each item reads back what it sets:
+    /// its default, and its choices by name.
+    #[test]
+    fn the_table_covers_every_field_and_round_trips() {
+        let all = SampleParams {
+            time_step: Some(1.0),
+            twist_rate: Some(0.1),
+            damping: Some(0.1),
+            imperfection: Some(0.1),
+            newton_max_iterations: Some(5),
+            target_error: Some(0.01),
+            mesh_jitter: Some(0.1),
+            probe: Some(Probe::ExplicitStep),
+            probe_alpha: Some(1.0),
+            line_search: false,
+            observe: Observe::Onset,
+            method: Method::Implicit,
+            onset_probe: 1.2,
+            ..Default::default()
+        };
+        let json = serde_json::to_value(&all).unwrap();
+        let fields: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        let mut names: Vec<&str> = PARAMS.iter().map(|p| p.name).collect();
+        names.sort();
+        assert_eq!(fields, names);
+        for param in PARAMS {
+            let mut p = SampleParams::default();
+            if let Some(v) = (param.get)(&all) {
+                (param.set)(&mut p, &v);
+                assert_eq!((param.get)(&p), Some(v), "{}", param.name);
+            }
+            if let Domain::Choice(names) = param.spec.domain {
+                for name in names {
+                    let v = (param.parse_word)(name).unwrap();
+                    (param.set)(&mut p, &v);
+                    assert_eq!((param.get)(&p), Some(v), "{}", param.name);
+                }
+            }
+        }
+        let sample: Vec<&str> = group(Group::Sample).map(|p| p.name).collect();
+        assert_eq!(
+            sample,
+            [
+                "h_over_w",
+                "width",
+                "length",
+                "tension",
+                "youngs_modulus",
+                "poisson"
+            ]
+        );
+    }
+
+    /// A stored job without a parameter reads it back at its default.
+    #[test]
+    fn json_or_default_fills_left_out_parameters() {
+        let stored = serde_json::to_value(SampleParams::default()).unwrap();
+        let mesh = Param::named("mesh").unwrap();
+        assert_eq!(mesh.json_or_default(&stored), "random");
+        let method = Param::named("method").unwrap();
+        assert!(stored.get("method").is_none());
+        assert_eq!(method.json_or_default(&stored), "quasistatic");
+        let step = Param::named("time_step").unwrap();
+        assert!(step.json_or_default(&stored).is_null());
+    }
+
+    /// `onset_probe` is left out of the id at its default (so every earlier
+    /// id holds), in it otherwise, and refused outside (0, 10).
+    #[test]
+    fn onset_probe_is_in_the_id_only_when_set() {
+        let p = SampleParams::default();
+        assert_eq!(p.onset_probe, 1.06);
+        assert!(serde_json::to_value(&p)
+            .unwrap()
+            .get("onset_probe")
+            .is_none());
+        let q = SampleParams {
+            onset_probe: 1.2,
+            ..p.clone()
+        };
+        q.validate().unwrap();
+        let json = serde_json::to_value(&q).unwrap();
+        assert_eq!(json["onset_probe"], 1.2);
+        assert_eq!(serde_json::from_value::<SampleParams>(json).unwrap(), q);
+        for bad in [0.0, 10.0, f64::NAN] {
+            let e = SampleParams {
+                onset_probe: bad,
+                ..p.clone()
+            }
+            .validate()
+            .unwrap_err();
+            assert_eq!(e.name, "onset_probe");
+        }
     }
 
     #[test]

@@ -705,3 +705,20 @@ line_search = true
         "probe job",
     );
 }
+
+/// `onset_probe`, a parameter added by its table item alone, is a sweep key
+/// with its domain, and left out of the id at its default.
+#[test]
+fn onset_probe_is_a_key_with_its_domain() {
+    let base = parse_str(GOOD).unwrap();
+    let at_default = parse_str(&GOOD.replace("[fixed]", "[fixed]\nonset_probe = 1.06")).unwrap();
+    assert_eq!(base.jobs[0].id, at_default.jobs[0].id);
+    let set = parse_str(&GOOD.replace("[fixed]", "[fixed]\nonset_probe = 1.2")).unwrap();
+    assert_eq!(set.jobs[0].params.onset_probe, 1.2);
+    assert_ne!(base.jobs[0].id, set.jobs[0].id);
+    refused(
+        &GOOD.replace("[fixed]", "[fixed]\nonset_probe = 0"),
+        "fixed.onset_probe",
+        "expected a multiple of the continuum onset in (0, 10), got 0",
+    );
+}
