@@ -110,3 +110,43 @@ fn large_tension_buckles_transversally_first() {
     let alpha_c = res.alpha_c.unwrap();
     assert!(alpha_c > 3.0 && alpha_c < 12.0, "alpha_c = {alpha_c}");
 }
+
+/// `onset_probe` places the first helicoid equilibrium above the stress
+/// confinements at that multiple of the continuum onset (`lsa`), and the
+/// onset it refines to does not depend on where the probe started: each
+/// refinement is within the onset tolerance (1e-4 relative) of the exact
+/// onset, so the two are within 2e-4 of each other.
+#[test]
+fn onset_probe_sets_the_first_helicoid_probe() {
+    let base = SampleParams {
+        h_over_w: 0.01,
+        tension: 0.004,
+        nodes: 1400,
+        stress_alphas: vec![],
+        observe: ribbon::experiment::Observe::Onset,
+        ..Default::default()
+    };
+    let continuum = ribbon::experiment::resolution::predict_mode(&base)
+        .unwrap()
+        .alpha_c;
+    let mut onsets = Vec::new();
+    for probe in [1.06, 1.3] {
+        let p = SampleParams {
+            onset_probe: probe,
+            ..base.clone()
+        };
+        let res = run_sample(&p, |_| {}).unwrap();
+        let first = &res.steps[0];
+        assert_eq!(first.branch, "helicoid");
+        assert!(
+            (first.alpha / (probe * continuum) - 1.0).abs() < 1e-12,
+            "probe {probe}: first equilibrium at {} for a continuum onset {continuum}",
+            first.alpha
+        );
+        onsets.push(res.alpha_c.unwrap());
+    }
+    assert!(
+        (onsets[0] / onsets[1] - 1.0).abs() < 2e-4,
+        "onsets {onsets:?}"
+    );
+}

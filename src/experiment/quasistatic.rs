@@ -3,7 +3,7 @@
 //!
 //! 1. Helicoid branch, in the mirror-symmetric subspace: the equilibria at
 //!    the stress confinements below the onset, then a probe just above the
-//!    continuum onset (`lsa`, milliseconds; [`PROBE_FRACTION`] of it), and
+//!    continuum onset (`lsa`, milliseconds; `onset_probe` times it), and
 //!    further ones, [`PROBE_GROWTH`] apart, while they are stable. The
 //!    stability test of each equilibrium is the inertia of the `L D L^T`
 //!    factorisation its last Newton step used.
@@ -63,11 +63,6 @@ const MAX_BRANCH_ITERATIONS: usize = 20;
 /// the state past the fold lies on another branch, and the line-searched
 /// descent from the last state takes longer to reach it.
 const SNAP_BUDGET: usize = 10;
-/// The first probe, relative to the continuum onset: above the onset of
-/// every discretisation measured (the published random springs sit 7-8 %
-/// below the continuum, structured CST within 5 % of it), so that the
-/// refinement starts on the unstable side, close enough for few steps.
-pub(crate) const PROBE_FRACTION: f64 = 1.06;
 /// Ratio of successive probes while they are stable.
 pub(crate) const PROBE_GROWTH: f64 = 1.1;
 
@@ -91,7 +86,7 @@ pub(crate) fn run(
             // the thin limit, up.
             let first = predicted.as_ref().map_or(24.0, |m| m.alpha_c);
             Stage::Helicoid(HelicoidLeg {
-                probe: PROBE_FRACTION * first,
+                probe: p.onset_probe * first,
                 predicted,
                 last: None,
                 lower: None,
