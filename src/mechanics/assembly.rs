@@ -133,6 +133,22 @@ struct Scatter {
 
 const NONE: u32 = u32::MAX;
 
+/// Elements per chunk of [`ordered_sum`].
+const SUM_CHUNK: usize = 1024;
+
+/// `sum f(item)` in parallel, bit for bit the same on every run and thread
+/// count: fixed chunks summed in order, then the chunk sums in order.
+/// (rayon's `sum` splits where its scheduler happens to, so the last bits
+/// of an energy changed from run to run, and with them, rarely, a line
+/// search's decision.)
+fn ordered_sum<T: Sync>(items: &[T], f: impl Fn(&T) -> f64 + Sync) -> f64 {
+    let chunks: Vec<f64> = items
+        .par_chunks(SUM_CHUNK)
+        .map(|c| c.iter().map(&f).sum::<f64>())
+        .collect();
+    chunks.iter().sum()
+}
+
 /// A discretised elastic sheet with its boundary conditions: everything
 /// needed to evaluate energy, gradient and Hessian for a vector of unknowns.
 #[derive(Debug, Clone)]
@@ -318,37 +334,26 @@ impl Model {
     /// Energy parts at `q` (no derivatives; used by line searches).
     pub fn energy(&self, q: &[f64]) -> EnergyParts {
         let x = self.positions(q);
-        let stretch: f64 = self
-            .springs
-            .par_iter()
-            .map(|e| spring::energy(&x[e.nodes[0]], &x[e.nodes[1]], e.rest, e.k))
-            .sum::<f64>()
-            + self
-                .triangles
-                .par_iter()
-                .map(|e| {
-                    cst::energy(
-                        [&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]]],
-                        &e.rest,
-                        &self.material,
-                    )
-                })
-                .sum::<f64>();
-        let bend: f64 = self
-            .hinges
-            .par_iter()
-            .map(|e| {
-                hinge::energy(
-                    [
-                        &x[e.nodes[0]],
-                        &x[e.nodes[1]],
-                        &x[e.nodes[2]],
-                        &x[e.nodes[3]],
-                    ],
-                    e.k,
-                )
-            })
-            .sum();
+        let stretch = ordered_sum(&self.springs, |e| {
+            spring::energy(&x[e.nodes[0]], &x[e.nodes[1]], e.rest, e.k)
+        }) + ordered_sum(&self.triangles, |e| {
+            cst::energy(
+                [&x[e.nodes[0]], &x[e.nodes[1]], &x[e.nodes[2]]],
+                &e.rest,
+                &self.material,
+            )
+        });
+        let bend = ordered_sum(&self.hinges, |e| {
+            hinge::energy(
+                [
+                    &x[e.nodes[0]],
+                    &x[e.nodes[1]],
+                    &x[e.nodes[2]],
+                    &x[e.nodes[3]],
+                ],
+                e.k,
+            )
+        });
         EnergyParts {
             stretch,
             bend,
