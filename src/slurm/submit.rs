@@ -253,22 +253,56 @@ fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
 pub fn submit(conn: &Connection, o: &SubmitOptions) -> anyhow::Result<SubmitReport> {
     let db = super::absolute(&o.db);
     let dir = CampaignDir::of_db(&db);
+    let chosen = jobs_to_submit(conn, &db, o)?;
+    let next: i64 = conn.query_row(
+        "SELECT COALESCE(max(id), 0) + 1 FROM slurm_submissions",
+        [],
+        |r| r.get(0),
+    )?;
+    let sub_dir = dir.submission(next);
+    let mut report = SubmitReport {
+        submission: next,
+        dir: sub_dir.clone(),
+        jobs: chosen.jobs.len(),
+        arrays: Vec::new(),
+        merge_script: sub_dir.join("merge.sbatch"),
+        merge_job_id: None,
+        held_by_live_tasks: chosen.held_by_live_tasks,
+        in_ended_tasks: chosen.in_ended_tasks,
+        commands: Vec::new(),
+    };
+    if chosen.jobs.is_empty() {
+        return Ok(report);
+    }
+    let arrays = assign(&chosen.jobs, o.jobs_per_task, array_size_limit(o)?);
+    for d in [&sub_dir, &dir.logs(), &dir.shards()] {
+        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    }
+    let planned = write_arrays(o, &dir, &db, next, &arrays)?;
+    write_file(&report.merge_script, &merge_script(o, &dir, &db))?;
+    if o.dry_run {
+        record_dry_run(&mut report, &planned);
+    } else {
+        submit_planned(conn, o, &mut report, &planned)?;
+    }
+    Ok(report)
+}
+
+/// The queued jobs this submission takes, and how many it leaves out.
+struct Chosen {
+    jobs: Vec<AssignedJob>,
+    held_by_live_tasks: usize,
+    in_ended_tasks: usize,
+}
+
+/// The campaign's queued jobs, less those no submission may take: with
+/// `--resubmit-failed`, those a live task holds; without, those any earlier
+/// task was given (so submitting twice submits nothing new).
+fn jobs_to_submit(conn: &Connection, db: &Path, o: &SubmitOptions) -> anyhow::Result<Chosen> {
     let queued = queued_jobs(conn, &o.campaign)?;
     let ever_assigned = ids_of(conn, "SELECT job_id FROM slurm_task_jobs", [])?;
-    let held: HashSet<String> = if o.resubmit_failed && !queued.is_empty() {
-        let st = slurm_status(conn, &db, Some(&o.campaign))?;
-        if let Some(e) = &st.squeue_error {
-            bail!("--resubmit-failed needs squeue to tell live tasks from ended ones: {e}");
-        }
-        let mut held = HashSet::new();
-        for t in st.tasks.iter().filter(|t| t.live) {
-            held.extend(ids_of(
-                conn,
-                "SELECT job_id FROM slurm_task_jobs WHERE submission_id = ?1 AND task = ?2",
-                params![t.submission, t.task],
-            )?);
-        }
-        held
+    let held = if o.resubmit_failed && !queued.is_empty() {
+        live_task_jobs(conn, db, &o.campaign)?
     } else {
         HashSet::new()
     };
@@ -287,39 +321,82 @@ pub fn submit(conn: &Connection, o: &SubmitOptions) -> anyhow::Result<SubmitRepo
             }
         })
         .collect();
-
-    let next: i64 = conn.query_row(
-        "SELECT COALESCE(max(id), 0) + 1 FROM slurm_submissions",
-        [],
-        |r| r.get(0),
-    )?;
-    let sub_dir = dir.submission(next);
-    let mut report = SubmitReport {
-        submission: next,
-        dir: sub_dir.clone(),
-        jobs: jobs.len(),
-        arrays: Vec::new(),
-        merge_script: sub_dir.join("merge.sbatch"),
-        merge_job_id: None,
+    Ok(Chosen {
+        jobs,
         held_by_live_tasks: held_n,
         in_ended_tasks: ended_n,
-        commands: Vec::new(),
-    };
-    if jobs.is_empty() {
-        return Ok(report);
+    })
+}
+
+/// The jobs of the campaign's live tasks (see [`super::status`]), which
+/// `--resubmit-failed` must not take; an error when squeue cannot tell
+/// live tasks from ended ones.
+fn live_task_jobs(conn: &Connection, db: &Path, campaign: &str) -> anyhow::Result<HashSet<String>> {
+    let st = slurm_status(conn, db, Some(campaign))?;
+    if let Some(e) = &st.squeue_error {
+        bail!("--resubmit-failed needs squeue to tell live tasks from ended ones: {e}");
     }
+    let mut held = HashSet::new();
+    for t in st.tasks.iter().filter(|t| t.live) {
+        held.extend(ids_of(
+            conn,
+            "SELECT job_id FROM slurm_task_jobs WHERE submission_id = ?1 AND task = ?2",
+            params![t.submission, t.task],
+        )?);
+    }
+    Ok(held)
+}
+
+/// The most tasks per array: `--max-array-size`, else MaxArraySize from
+/// scontrol (on a dry run, 1001 when scontrol cannot be asked), at least 1.
+fn array_size_limit(o: &SubmitOptions) -> anyhow::Result<usize> {
     let max = match o.max_array_size {
         Some(n) => n,
         None if o.dry_run => max_array_size().unwrap_or(1001),
         None => max_array_size()
             .context("reading MaxArraySize (give --max-array-size to skip asking scontrol)")?,
-    }
-    .max(1);
-    let arrays = assign(&jobs, o.jobs_per_task, max);
-    for d in [&sub_dir, &dir.logs(), &dir.shards()] {
-        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    };
+    Ok(max.max(1))
+}
+
+/// One array written to disk, waiting for sbatch.
+struct PlannedArray<'a> {
+    /// Its `array-K.sbatch`.
+    script: PathBuf,
+    /// The submission-wide index of its task 0.
+    first_task: usize,
+    /// The jobs of each of its tasks.
+    tasks: &'a [Vec<AssignedJob>],
+}
+
+impl PlannedArray<'_> {
+    /// The sbatch command that submits it.
+    fn command(&self) -> String {
+        format!("sbatch --parsable {}", self.script.display())
     }
 
+    /// Its line of the report, with its SLURM id once submitted.
+    fn submitted(&self, job_id: Option<String>) -> SubmittedArray {
+        SubmittedArray {
+            script: self.script.clone(),
+            tasks: self.tasks.len(),
+            jobs: self.tasks.iter().map(Vec::len).sum(),
+            job_id,
+        }
+    }
+}
+
+/// Write each array's assignment (`array-K.json`) and script
+/// (`array-K.sbatch`) into submission `next`'s folder, numbering the tasks
+/// across arrays.
+fn write_arrays<'a>(
+    o: &SubmitOptions,
+    dir: &CampaignDir,
+    db: &Path,
+    next: i64,
+    arrays: &'a [Vec<Vec<AssignedJob>>],
+) -> anyhow::Result<Vec<PlannedArray<'a>>> {
+    let sub_dir = dir.submission(next);
     let mut first_task = 0usize;
     let mut planned = Vec::new();
     for (k, tasks) in arrays.iter().enumerate() {
@@ -344,75 +421,60 @@ pub fn submit(conn: &Connection, o: &SubmitOptions) -> anyhow::Result<SubmitRepo
         );
         write_file(
             &script_path,
-            &array_script(o, &dir, &json_path, tasks.len(), &label),
+            &array_script(o, dir, &json_path, tasks.len(), &label),
         )?;
-        planned.push((script_path, first_task, tasks));
+        planned.push(PlannedArray {
+            script: script_path,
+            first_task,
+            tasks,
+        });
         first_task += tasks.len();
     }
-    write_file(&report.merge_script, &merge_script(o, &dir, &db))?;
+    Ok(planned)
+}
 
-    if o.dry_run {
-        for (script, _, tasks) in &planned {
-            report
-                .commands
-                .push(format!("sbatch --parsable {}", script.display()));
-            report.arrays.push(SubmittedArray {
-                script: script.clone(),
-                tasks: tasks.len(),
-                jobs: tasks.iter().map(Vec::len).sum(),
-                job_id: None,
-            });
-        }
-        let deps: Vec<String> = (0..planned.len()).map(|k| format!("<array-{k}>")).collect();
-        report.commands.push(format!(
-            "sbatch --parsable --dependency=afterany:{} {}",
-            deps.join(":"),
-            report.merge_script.display()
-        ));
-        return Ok(report);
+/// A dry run's report: the arrays without ids, and the commands that would
+/// be run, the merge job's with placeholders for the arrays' ids.
+fn record_dry_run(report: &mut SubmitReport, planned: &[PlannedArray]) {
+    for p in planned {
+        report.commands.push(p.command());
+        report.arrays.push(p.submitted(None));
     }
+    let deps: Vec<String> = (0..planned.len()).map(|k| format!("<array-{k}>")).collect();
+    report.commands.push(format!(
+        "sbatch --parsable --dependency=afterany:{} {}",
+        deps.join(":"),
+        report.merge_script.display()
+    ));
+}
 
+/// Record the submission, submit each array and record its tasks as sbatch
+/// accepts it (so a failure part way leaves the database true to what
+/// SLURM has), then the merge job depending on them all.
+fn submit_planned(
+    conn: &Connection,
+    o: &SubmitOptions,
+    report: &mut SubmitReport,
+    planned: &[PlannedArray],
+) -> anyhow::Result<()> {
+    let next = report.submission;
     conn.execute(
         "INSERT INTO slurm_submissions (id, campaign_id, dir, created_at)
          VALUES (?1, (SELECT id FROM campaigns WHERE name = ?2), ?3, ?4)",
-        params![next, o.campaign, sub_dir.to_string_lossy(), now()],
+        params![next, o.campaign, report.dir.to_string_lossy(), now()],
     )?;
     let mut ids = Vec::new();
-    for (script, first, tasks) in &planned {
-        report
-            .commands
-            .push(format!("sbatch --parsable {}", script.display()));
-        let id = sbatch(script, &[]).with_context(|| {
+    for p in planned {
+        report.commands.push(p.command());
+        let id = sbatch(&p.script, &[]).with_context(|| {
             format!(
                 "submitting {} ({} arrays of this submission were submitted before it)",
-                script.display(),
+                p.script.display(),
                 ids.len()
             )
         })?;
-        let tx = conn.unchecked_transaction()?;
-        {
-            let mut task_row = tx.prepare(
-                "INSERT INTO slurm_tasks (submission_id, task, array_job_id, array_task_id, jobs)
-                 VALUES (?1, ?2, ?3, ?4, ?5)",
-            )?;
-            let mut job_row = tx.prepare(
-                "INSERT INTO slurm_task_jobs (submission_id, task, job_id) VALUES (?1, ?2, ?3)",
-            )?;
-            for (i, jobs) in tasks.iter().enumerate() {
-                let task = (first + i) as i64;
-                task_row.execute(params![next, task, id, i as i64, jobs.len() as i64])?;
-                for j in jobs {
-                    job_row.execute(params![next, task, j.id])?;
-                }
-            }
-        }
-        tx.commit()?;
-        report.arrays.push(SubmittedArray {
-            script: script.clone(),
-            tasks: tasks.len(),
-            jobs: tasks.iter().map(Vec::len).sum(),
-            job_id: Some(id.clone()),
-        });
+        record_tasks(conn, next, &id, p)?;
+        report.arrays.push(p.submitted(Some(id.clone())));
         ids.push(id);
     }
     let dep = format!("--dependency=afterany:{}", ids.join(":"));
@@ -427,5 +489,40 @@ pub fn submit(conn: &Connection, o: &SubmitOptions) -> anyhow::Result<SubmitRepo
         params![merge_id, next],
     )?;
     report.merge_job_id = Some(merge_id);
-    Ok(report)
+    Ok(())
+}
+
+/// The `slurm_tasks` and `slurm_task_jobs` rows of one submitted array
+/// (SLURM id `array_job_id`), in one transaction.
+fn record_tasks(
+    conn: &Connection,
+    submission: i64,
+    array_job_id: &str,
+    p: &PlannedArray,
+) -> anyhow::Result<()> {
+    let tx = conn.unchecked_transaction()?;
+    {
+        let mut task_row = tx.prepare(
+            "INSERT INTO slurm_tasks (submission_id, task, array_job_id, array_task_id, jobs)
+             VALUES (?1, ?2, ?3, ?4, ?5)",
+        )?;
+        let mut job_row = tx.prepare(
+            "INSERT INTO slurm_task_jobs (submission_id, task, job_id) VALUES (?1, ?2, ?3)",
+        )?;
+        for (i, jobs) in p.tasks.iter().enumerate() {
+            let task = (p.first_task + i) as i64;
+            task_row.execute(params![
+                submission,
+                task,
+                array_job_id,
+                i as i64,
+                jobs.len() as i64
+            ])?;
+            for j in jobs {
+                job_row.execute(params![submission, task, j.id])?;
+            }
+        }
+    }
+    tx.commit()?;
+    Ok(())
 }
