@@ -176,20 +176,22 @@ fn move_to_merged(dir: &CampaignDir, path: &Path, name: &str) -> anyhow::Result<
     }
 }
 
-/// Columns of `table` in the main database, in order.
-fn columns(conn: &Connection, table: &str) -> anyhow::Result<Vec<String>> {
-    let mut stmt = conn.prepare(&format!("PRAGMA main.table_info({table})"))?;
+/// Columns of `table` in the main database, in order, that the shard's
+/// table has too (a shard of an older ribbon may lack a later migration's).
+fn shared_columns(conn: &Connection, table: &str) -> anyhow::Result<Vec<String>> {
+    let theirs: HashSet<String> = table_columns(conn, "shard", table)?.into_iter().collect();
+    Ok(table_columns(conn, "main", table)?
+        .into_iter()
+        .filter(|c| theirs.contains(c))
+        .collect())
+}
+
+/// Columns of `schema.table`, in order.
+fn table_columns(conn: &Connection, schema: &str, table: &str) -> anyhow::Result<Vec<String>> {
+    let mut stmt = conn.prepare(&format!("PRAGMA {schema}.table_info({table})"))?;
     let cols = stmt
         .query_map([], |r| r.get::<_, String>(1))?
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(cols)
-}
-
-fn shard_columns(conn: &Connection, table: &str) -> anyhow::Result<HashSet<String>> {
-    let mut stmt = conn.prepare(&format!("PRAGMA shard.table_info({table})"))?;
-    let cols = stmt
-        .query_map([], |r| r.get::<_, String>(1))?
-        .collect::<Result<HashSet<_>, _>>()?;
     Ok(cols)
 }
 
@@ -221,6 +223,7 @@ fn merge_shard(conn: &Connection, path: &Path, name: &str) -> anyhow::Result<Sha
     r
 }
 
+/// The shard's `shard_info` row: which task wrote it, where and when.
 #[derive(Default)]
 struct Info {
     campaign: String,
@@ -235,28 +238,15 @@ struct Info {
     interrupted: bool,
 }
 
+/// The merge of the attached shard, inside the caller's transaction (see
+/// the module docs for what each step does and why).
 fn merge_attached(
     conn: &Connection,
     name: &str,
     sha: &str,
     size: u64,
 ) -> anyhow::Result<ShardMerge> {
-    let count = |sql: &str| -> rusqlite::Result<u64> {
-        conn.query_row(sql, [], |r| r.get::<_, i64>(0))
-            .map(|n| n as u64)
-    };
-    let jobs = count("SELECT count(*) FROM shard.jobs")?;
-    let done = count("SELECT count(*) FROM shard.jobs WHERE state = 'done'")?;
-    let failed_in_shard = count("SELECT count(*) FROM shard.jobs WHERE state = 'failed'")?;
-    let mut m = ShardMerge {
-        file: name.to_string(),
-        jobs,
-        done,
-        merged: 0,
-        failed: failed_in_shard,
-        unfinished: jobs - done - failed_in_shard,
-        already: false,
-    };
+    let mut m = shard_counts(conn, name)?;
     let before: Option<i64> = conn
         .query_row("SELECT id FROM main.shards WHERE sha256 = ?1", [sha], |r| {
             r.get(0)
@@ -266,32 +256,81 @@ fn merge_attached(
         m.already = true;
         return Ok(m);
     }
-    let info = conn
-        .query_row(
-            "SELECT campaign, submission_id, task, slurm_job_id, array_job_id, array_task_id,
-                    host, started_at, finished_at, interrupted FROM shard.shard_info WHERE id = 1",
-            [],
-            |r| {
-                Ok(Info {
-                    campaign: r.get(0)?,
-                    submission: r.get(1)?,
-                    task: r.get(2)?,
-                    slurm_job_id: r.get(3)?,
-                    array_job_id: r.get(4)?,
-                    array_task_id: r.get(5)?,
-                    host: r.get(6)?,
-                    started_at: r.get(7)?,
-                    finished_at: r.get(8)?,
-                    interrupted: r.get(9)?,
-                })
-            },
-        )
-        .optional()?
-        .context("it has no shard_info row: not a shard written by `ribbon slurm task`")?;
+    let info = shard_info(conn)?;
     let now = now();
+    stage_jobs(conn)?;
+    m.merged = count(conn, "SELECT count(*) FROM temp.merge_done")?;
+    let missing = count(
+        conn,
+        "SELECT count(*) FROM shard.jobs s WHERE NOT EXISTS (SELECT 1 FROM main.jobs m WHERE m.id = s.id)",
+    )?;
+    if missing > 0 {
+        bail!(
+            "{missing} of its jobs are not in this database: it belongs to another campaign database"
+        );
+    }
+    let shard_id = record_shard(conn, &m, sha, size, &info, now)?;
+    copy_results(conn)?;
+    copy_attempts(conn, name, now)?;
+    mark_jobs(conn, shard_id, now)?;
+    Ok(m)
+}
 
-    // The jobs this shard finishes, with the attempt-number shift that puts
-    // their shard attempts after the campaign's own.
+/// A `count(*)` query.
+fn count(conn: &Connection, sql: &str) -> rusqlite::Result<u64> {
+    conn.query_row(sql, [], |r| r.get::<_, i64>(0))
+        .map(|n| n as u64)
+}
+
+/// The shard's jobs by state; `merged` is filled in later.
+fn shard_counts(conn: &Connection, name: &str) -> rusqlite::Result<ShardMerge> {
+    let jobs = count(conn, "SELECT count(*) FROM shard.jobs")?;
+    let done = count(conn, "SELECT count(*) FROM shard.jobs WHERE state = 'done'")?;
+    let failed = count(
+        conn,
+        "SELECT count(*) FROM shard.jobs WHERE state = 'failed'",
+    )?;
+    Ok(ShardMerge {
+        file: name.to_string(),
+        jobs,
+        done,
+        merged: 0,
+        failed,
+        unfinished: jobs - done - failed,
+        already: false,
+    })
+}
+
+/// The shard's `shard_info`; an error for a database `ribbon slurm task`
+/// did not write.
+fn shard_info(conn: &Connection) -> anyhow::Result<Info> {
+    conn.query_row(
+        "SELECT campaign, submission_id, task, slurm_job_id, array_job_id, array_task_id,
+                host, started_at, finished_at, interrupted FROM shard.shard_info WHERE id = 1",
+        [],
+        |r| {
+            Ok(Info {
+                campaign: r.get(0)?,
+                submission: r.get(1)?,
+                task: r.get(2)?,
+                slurm_job_id: r.get(3)?,
+                array_job_id: r.get(4)?,
+                array_task_id: r.get(5)?,
+                host: r.get(6)?,
+                started_at: r.get(7)?,
+                finished_at: r.get(8)?,
+                interrupted: r.get(9)?,
+            })
+        },
+    )
+    .optional()?
+    .context("it has no shard_info row: not a shard written by `ribbon slurm task`")
+}
+
+/// Fill `temp.merge_done` and `temp.merge_failed`: the jobs this shard
+/// finishes or fails, with the attempt-number shift that puts their shard
+/// attempts after the campaign's own.
+fn stage_jobs(conn: &Connection) -> rusqlite::Result<()> {
     conn.execute_batch(
         "CREATE TEMP TABLE IF NOT EXISTS merge_done (id TEXT PRIMARY KEY, shift INTEGER NOT NULL,
              attempts INTEGER NOT NULL) STRICT;
@@ -309,24 +348,25 @@ fn merge_attached(
                 s.attempts, s.last_error
            FROM shard.jobs s JOIN main.jobs m ON m.id = s.id
           WHERE s.state = 'failed' AND m.state IN ('queued', 'failed');",
-    )?;
-    m.merged = count("SELECT count(*) FROM temp.merge_done")?;
-    let missing = count(
-        "SELECT count(*) FROM shard.jobs s WHERE NOT EXISTS (SELECT 1 FROM main.jobs m WHERE m.id = s.id)",
-    )?;
-    if missing > 0 {
-        bail!(
-            "{missing} of its jobs are not in this database: it belongs to another campaign database"
-        );
-    }
+    )
+}
 
+/// The `shards` row of this merge; returns its id.
+fn record_shard(
+    conn: &Connection,
+    m: &ShardMerge,
+    sha: &str,
+    size: u64,
+    info: &Info,
+    now: f64,
+) -> rusqlite::Result<i64> {
     conn.execute(
         "INSERT INTO main.shards (file, sha256, size, campaign, submission_id, task, slurm_job_id,
              array_job_id, array_task_id, host, interrupted, jobs, jobs_done, jobs_merged,
              jobs_failed, started_at, finished_at, merged_at)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18)",
         params![
-            name,
+            m.file,
             sha,
             size as i64,
             info.campaign,
@@ -346,11 +386,13 @@ fn merge_attached(
             now
         ],
     )?;
-    let shard_id = conn.last_insert_rowid();
+    Ok(conn.last_insert_rowid())
+}
 
-    // Stale rows of an unfinished local attempt, then the shard's rows: the
-    // whole result of a done job, the steps a failed job stored before
-    // failing (as a local run keeps them).
+/// Stale rows of an unfinished local attempt dropped, then the shard's
+/// rows copied: the whole result of a done job, the steps a failed job
+/// stored before failing (as a local run keeps them).
+fn copy_results(conn: &Connection) -> anyhow::Result<()> {
     for tmp in ["merge_done", "merge_failed"] {
         for table in RESULT_TABLES.iter().chain(&["checkpoints"]) {
             conn.execute(
@@ -359,12 +401,7 @@ fn merge_attached(
             )?;
         }
         for table in RESULT_TABLES {
-            let theirs = shard_columns(conn, table)?;
-            let cols: Vec<String> = columns(conn, table)?
-                .into_iter()
-                .filter(|c| theirs.contains(c))
-                .collect();
-            let list = cols.join(", ");
+            let list = shared_columns(conn, table)?.join(", ");
             conn.execute(
                 &format!(
                     "INSERT INTO main.{table} ({list}) SELECT {list} FROM shard.{table}
@@ -374,8 +411,12 @@ fn merge_attached(
             )?;
         }
     }
-    // Attempts: an unfinished campaign attempt (a local run holding the job)
-    // is closed; the shard's attempts follow the campaign's own.
+    Ok(())
+}
+
+/// An unfinished campaign attempt (a local run holding the job) is closed;
+/// the shard's attempts follow the campaign's own.
+fn copy_attempts(conn: &Connection, name: &str, now: f64) -> rusqlite::Result<()> {
     conn.execute(
         "UPDATE main.attempts SET ended_at = ?1, outcome = 'interrupted',
                 error = 'superseded by the result of shard ' || ?2
@@ -394,6 +435,12 @@ fn merge_attached(
             [],
         )?;
     }
+    Ok(())
+}
+
+/// The staged jobs marked `done` or `failed` in the campaign, and each newly
+/// done job's `shard_jobs` row pointing at shard `shard_id`.
+fn mark_jobs(conn: &Connection, shard_id: i64, now: f64) -> rusqlite::Result<()> {
     conn.execute(
         "UPDATE main.jobs SET state = 'done', lease_token = NULL, lease_expires_at = NULL,
                 last_error = NULL, updated_at = ?1,
@@ -411,5 +458,5 @@ fn merge_attached(
              ON CONFLICT (job_id) DO UPDATE SET shard_id = excluded.shard_id",
         [shard_id],
     )?;
-    Ok(m)
+    Ok(())
 }
