@@ -26,7 +26,7 @@ use std::time::Duration;
 use anyhow::{bail, Context};
 use rusqlite::params;
 
-use super::{host, now, remove_db_files, shard_name, ArrayAssignment};
+use super::{host, now, remove_db_files, shard_name, ArrayAssignment, AssignedJob};
 use crate::queue::{self, EnqueueOptions};
 use crate::runner::{self, ProgressMode, RunOptions, RunSummary};
 use crate::store;
@@ -95,6 +95,58 @@ fn with_suffix(p: &Path, suffix: &str) -> PathBuf {
 /// Run the task; `stop` is raised by SIGTERM / Ctrl-C (see `cli::slurm`).
 pub fn run_task(opts: &TaskOptions, stop: Arc<AtomicBool>) -> anyhow::Result<TaskOutcome> {
     let a = ArrayAssignment::read(&opts.assignment)?;
+    let jobs = task_jobs(opts, &a)?;
+    let env = SlurmEnv::current();
+    let global = a.first_task + opts.task_index;
+    let name = shard_name(
+        env.array_job_id.as_deref(),
+        env.array_task_id,
+        a.submission,
+        global,
+    );
+    let paths = ShardPaths::new(&a.campaign_dir, &name)?;
+    let work = &paths.work;
+    remove_db_files(work);
+    eprintln!(
+        "ribbon slurm task: campaign `{}`, submission {}, task {global} ({} jobs) into {}",
+        a.campaign,
+        a.submission,
+        jobs.len(),
+        work.display()
+    );
+    let sub_sweep = shard_sweep(opts, &a, jobs, global);
+    let conn = create_shard(work, &sub_sweep, &a, global, &env)?;
+    let run_opts = RunOptions {
+        workers: opts.workers.max(1),
+        lease: opts.lease,
+        progress: ProgressMode::auto(),
+        simulate: opts.simulate,
+    };
+    let summary = runner::run(conn, &a.campaign, &run_opts, stop.clone())?;
+    let interrupted = summary.interrupted || stop.load(Ordering::SeqCst);
+    seal_shard(work, interrupted)?;
+    paths.publish()?;
+    eprintln!(
+        "ribbon slurm task: {} done, {} failed{} -> {}",
+        summary.done,
+        summary.failed,
+        if interrupted {
+            ", interrupted (the other jobs stay queued)"
+        } else {
+            ""
+        },
+        paths.final_path.display()
+    );
+    Ok(TaskOutcome {
+        shard: paths.final_path,
+        jobs: jobs.len(),
+        summary,
+    })
+}
+
+/// The jobs of task `opts.task_index`, each checked against its parameters'
+/// hash (an assignment edited by hand would store results under wrong ids).
+fn task_jobs<'a>(opts: &TaskOptions, a: &'a ArrayAssignment) -> anyhow::Result<&'a [AssignedJob]> {
     let Some(jobs) = a.tasks.get(opts.task_index) else {
         bail!(
             "task index {} is out of range: the assignment {} has {} tasks",
@@ -113,33 +165,76 @@ pub fn run_task(opts: &TaskOptions, stop: Arc<AtomicBool>) -> anyhow::Result<Tas
             );
         }
     }
-    let env = SlurmEnv::current();
-    let global = a.first_task + opts.task_index;
-    let name = shard_name(
-        env.array_job_id.as_deref(),
-        env.array_task_id,
-        a.submission,
-        global,
-    );
-    let shards = a.campaign_dir.join("shards");
-    std::fs::create_dir_all(&shards).with_context(|| format!("creating {}", shards.display()))?;
-    let final_path = shards.join(&name);
-    let partial = with_suffix(&final_path, ".partial");
-    let work = match scratch_dir() {
-        Some(d) => d.join(format!("ribbon-{}-{}", std::process::id(), name)),
-        None => partial.clone(),
-    };
-    remove_db_files(&work);
-    eprintln!(
-        "ribbon slurm task: campaign `{}`, submission {}, task {global} ({} jobs) into {}",
-        a.campaign,
-        a.submission,
-        jobs.len(),
-        work.display()
-    );
+    Ok(jobs)
+}
 
-    let conn = store::open(&work)?;
-    let sub_sweep = Sweep {
+/// Where a task's shard lives: written at `work` (node-local scratch, or
+/// `partial` itself), copied to `partial`, renamed to `final_path`.
+struct ShardPaths {
+    /// The campaign's `shards/` folder (created).
+    shards: PathBuf,
+    /// `shards/NAME`: the only name a merge reads.
+    final_path: PathBuf,
+    /// `shards/NAME.partial`.
+    partial: PathBuf,
+    /// The database the runner writes.
+    work: PathBuf,
+}
+
+impl ShardPaths {
+    /// The paths of shard `name` of the campaign folder `campaign_dir`,
+    /// creating its `shards/`.
+    fn new(campaign_dir: &Path, name: &str) -> anyhow::Result<Self> {
+        let shards = campaign_dir.join("shards");
+        std::fs::create_dir_all(&shards)
+            .with_context(|| format!("creating {}", shards.display()))?;
+        let final_path = shards.join(name);
+        let partial = with_suffix(&final_path, ".partial");
+        let work = match scratch_dir() {
+            Some(d) => d.join(format!("ribbon-{}-{}", std::process::id(), name)),
+            None => partial.clone(),
+        };
+        Ok(ShardPaths {
+            shards,
+            final_path,
+            partial,
+            work,
+        })
+    }
+
+    /// Copy the sealed shard from scratch to `.partial`, rename it to its
+    /// final name (atomic on one filesystem), sync the folder, and clear
+    /// the scratch copy.
+    fn publish(&self) -> anyhow::Result<()> {
+        let (work, partial, final_path) = (&self.work, &self.partial, &self.final_path);
+        if work != partial {
+            remove_db_files(partial);
+            std::fs::copy(work, partial)
+                .with_context(|| format!("copying {} to {}", work.display(), partial.display()))?;
+            File::open(partial)?.sync_all()?;
+        }
+        std::fs::rename(partial, final_path).with_context(|| {
+            format!("renaming {} to {}", partial.display(), final_path.display())
+        })?;
+        if let Ok(d) = File::open(&self.shards) {
+            let _ = d.sync_all();
+        }
+        if work != partial {
+            remove_db_files(work);
+        }
+        Ok(())
+    }
+}
+
+/// The task's jobs as the sweep of its shard: the campaign's name, the
+/// assignment as its file.
+fn shard_sweep(
+    opts: &TaskOptions,
+    a: &ArrayAssignment,
+    jobs: &[AssignedJob],
+    global: usize,
+) -> Sweep {
+    Sweep {
         path: opts.assignment.clone(),
         campaign: a.campaign.clone(),
         description: Some(format!(
@@ -154,8 +249,20 @@ pub fn run_task(opts: &TaskOptions, stop: Arc<AtomicBool>) -> anyhow::Result<Tas
                 params: j.params.clone(),
             })
             .collect(),
-    };
-    queue::enqueue(&conn, &sub_sweep, &EnqueueOptions::default())?;
+    }
+}
+
+/// A fresh shard database at `work` with the task's jobs enqueued
+/// (`sub_sweep`) and its `shard_info` row.
+fn create_shard(
+    work: &Path,
+    sub_sweep: &Sweep,
+    a: &ArrayAssignment,
+    global: usize,
+    env: &SlurmEnv,
+) -> anyhow::Result<rusqlite::Connection> {
+    let conn = store::open(work)?;
+    queue::enqueue(&conn, sub_sweep, &EnqueueOptions::default())?;
     conn.execute(
         "INSERT INTO shard_info (id, campaign, submission_id, task, slurm_job_id, array_job_id,
              array_task_id, host, started_at)
@@ -171,17 +278,13 @@ pub fn run_task(opts: &TaskOptions, stop: Arc<AtomicBool>) -> anyhow::Result<Tas
             now()
         ],
     )?;
+    Ok(conn)
+}
 
-    let run_opts = RunOptions {
-        workers: opts.workers.max(1),
-        lease: opts.lease,
-        progress: ProgressMode::auto(),
-        simulate: opts.simulate,
-    };
-    let summary = runner::run(conn, &a.campaign, &run_opts, stop.clone())?;
-    let interrupted = summary.interrupted || stop.load(Ordering::SeqCst);
-
-    let conn = store::open(&work)?;
+/// Record the end in `shard_info` and make the shard one self-contained
+/// file: WAL checkpointed into it, journal mode back to DELETE.
+fn seal_shard(work: &Path, interrupted: bool) -> anyhow::Result<()> {
+    let conn = store::open(work)?;
     conn.execute(
         "UPDATE shard_info SET finished_at = ?1, interrupted = ?2 WHERE id = 1",
         params![now(), interrupted],
@@ -191,36 +294,5 @@ pub fn run_task(opts: &TaskOptions, stop: Arc<AtomicBool>) -> anyhow::Result<Tas
     if !mode.eq_ignore_ascii_case("delete") {
         bail!("could not take shard {} out of WAL mode", work.display());
     }
-    drop(conn);
-
-    if work != partial {
-        remove_db_files(&partial);
-        std::fs::copy(&work, &partial)
-            .with_context(|| format!("copying {} to {}", work.display(), partial.display()))?;
-        File::open(&partial)?.sync_all()?;
-    }
-    std::fs::rename(&partial, &final_path)
-        .with_context(|| format!("renaming {} to {}", partial.display(), final_path.display()))?;
-    if let Ok(d) = File::open(&shards) {
-        let _ = d.sync_all();
-    }
-    if work != partial {
-        remove_db_files(&work);
-    }
-    eprintln!(
-        "ribbon slurm task: {} done, {} failed{} -> {}",
-        summary.done,
-        summary.failed,
-        if interrupted {
-            ", interrupted (the other jobs stay queued)"
-        } else {
-            ""
-        },
-        final_path.display()
-    );
-    Ok(TaskOutcome {
-        shard: final_path,
-        jobs: jobs.len(),
-        summary,
-    })
+    Ok(())
 }
