@@ -363,83 +363,103 @@ mod tests {
         ks.iter().map(|k| k.to_string()).collect()
     }
 
-    /// Every rule of the module docs, in order, with its note.
-    #[test]
-    fn judge_follows_the_rules_in_order() {
+    /// `(state, note, live)` of `t` judged with what `seen` knows.
+    fn judged(mut t: TaskStatus, seen: &Seen) -> (String, String, bool) {
+        judge(&mut t, seen);
+        (t.state, t.note, t.live)
+    }
+
+    fn expect(state: &str, note: &str, live: bool) -> (String, String, bool) {
+        (state.to_string(), note.to_string(), live)
+    }
+
+    /// Runs `check` with squeue listing 7_1, sacct knowing 7_5, the shard
+    /// of 7_2 waiting, 7_7 partial, 7_5 merged interrupted, 7_6 merged.
+    fn with_seen(check: impl FnOnce(&Seen)) {
         let queue: HashMap<String, String> = [("7_1".into(), "RUNNING".into())].into();
         let acct: HashMap<String, String> = [("7_5".into(), "TIMEOUT".into())].into();
         let merged: HashMap<String, bool> = [("7_5".into(), true), ("7_6".into(), false)].into();
         let (unmerged, partial) = (keys(&["7_2"]), keys(&["7_7"]));
-        let seen = Seen {
+        check(&Seen {
             queue: Some(&queue),
             acct: Some(&acct),
             unmerged: &unmerged,
             partial: &partial,
             merged: &merged,
-        };
-        let judged = |t: TaskStatus, seen: &Seen| {
-            let mut t = t;
-            judge(&mut t, seen);
-            (t.state, t.note, t.live)
-        };
-        let f = |s: &str, n: &str, live| (s.to_string(), n.to_string(), live);
-        assert_eq!(judged(task(0, 2, 2, 0), &seen), f("done", "", false));
-        assert_eq!(judged(task(1, 2, 0, 0), &seen), f("running", "", true));
-        assert_eq!(
-            judged(task(2, 2, 1, 1), &seen),
-            f(
-                "finished",
-                "1 jobs failed (simulation error; --retry-failed requeues them); \
-                 shard waiting for `ribbon slurm merge`",
-                true
-            )
-        );
-        assert_eq!(
-            judged(task(4, 3, 1, 2), &seen),
-            f(
-                "failed",
-                "2 jobs failed (simulation error; --retry-failed requeues them)",
-                false
-            )
-        );
-        assert_eq!(
-            judged(task(5, 3, 1, 1), &seen),
-            f(
-                "failed",
-                "sacct: TIMEOUT; 1 jobs failed (simulation error; --retry-failed requeues them); \
-                 stopped (SIGTERM: time limit or scancel); 1 of 3 jobs not done",
-                false
-            )
-        );
-        assert_eq!(
-            judged(task(6, 2, 0, 0), &seen),
-            f("failed", "shard merged; 2 of 2 jobs not done", false)
-        );
-        assert_eq!(
-            judged(task(7, 1, 0, 0), &seen),
-            f(
-                "failed",
-                "killed: its .partial shard is left in shards/",
-                false
-            )
-        );
-        assert_eq!(
-            judged(task(8, 1, 0, 0), &seen),
-            f("failed", "ended without a shard", false)
-        );
-        let blind = Seen {
-            queue: None,
-            ..seen
-        };
-        assert_eq!(
-            judged(task(8, 1, 0, 0), &blind),
-            f("unknown", "squeue could not be asked", true)
-        );
-        assert_eq!(
-            judged(task(2, 1, 0, 0), &blind),
-            f("finished", "shard waiting for `ribbon slurm merge`", true),
-            "a waiting shard is known without squeue"
-        );
+        });
+    }
+
+    const FAILED_NOTE: &str = "simulation error; --retry-failed requeues them";
+
+    /// The rules of the module docs in order, with their notes.
+    #[test]
+    fn judge_follows_the_rules_in_order() {
+        with_seen(|seen| {
+            assert_eq!(judged(task(0, 2, 2, 0), seen), expect("done", "", false));
+            assert_eq!(judged(task(1, 2, 0, 0), seen), expect("running", "", true));
+            let note =
+                format!("1 jobs failed ({FAILED_NOTE}); shard waiting for `ribbon slurm merge`");
+            assert_eq!(
+                judged(task(2, 2, 1, 1), seen),
+                expect("finished", &note, true)
+            );
+            let note = format!("2 jobs failed ({FAILED_NOTE})");
+            assert_eq!(
+                judged(task(4, 3, 1, 2), seen),
+                expect("failed", &note, false)
+            );
+        });
+    }
+
+    /// What is known of a task that ended with jobs unfinished.
+    #[test]
+    fn judge_notes_why_a_task_ended() {
+        with_seen(|seen| {
+            let note = format!(
+                "sacct: TIMEOUT; 1 jobs failed ({FAILED_NOTE}); \
+                 stopped (SIGTERM: time limit or scancel); 1 of 3 jobs not done"
+            );
+            assert_eq!(
+                judged(task(5, 3, 1, 1), seen),
+                expect("failed", &note, false)
+            );
+            let note = "shard merged; 2 of 2 jobs not done";
+            assert_eq!(
+                judged(task(6, 2, 0, 0), seen),
+                expect("failed", note, false)
+            );
+            let note = "killed: its .partial shard is left in shards/";
+            assert_eq!(
+                judged(task(7, 1, 0, 0), seen),
+                expect("failed", note, false)
+            );
+            let note = "ended without a shard";
+            assert_eq!(
+                judged(task(8, 1, 0, 0), seen),
+                expect("failed", note, false)
+            );
+        });
+    }
+
+    /// Without squeue, a task not done is unknown, unless its shard waits.
+    #[test]
+    fn judge_without_squeue() {
+        with_seen(|seen| {
+            let blind = Seen {
+                queue: None,
+                ..*seen
+            };
+            let note = "squeue could not be asked";
+            assert_eq!(
+                judged(task(8, 1, 0, 0), &blind),
+                expect("unknown", note, true)
+            );
+            let note = "shard waiting for `ribbon slurm merge`";
+            assert_eq!(
+                judged(task(2, 1, 0, 0), &blind),
+                expect("finished", note, true)
+            );
+        });
     }
 
     #[test]
