@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use super::{DbArg, InputError};
 use crate::serve::{self, ServeOptions};
+use crate::store::{self, StoreError};
 
 /// Arguments of `ribbon serve`.
 #[derive(Debug, Clone, clap::Args)]
@@ -28,9 +29,24 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
         ))
         .into());
     }
-    serve::run(&ServeOptions {
-        db: args.db.db.clone(),
+    let db = &args.db.db;
+    drop(store::open_read_only(db).map_err(|e| match e {
+        StoreError::Missing(_) => anyhow::Error::new(InputError(format!(
+            "--db {}: no database there (create one with `ribbon enqueue SWEEP` or `ribbon run SWEEP`)",
+            db.display()
+        ))),
+        e => e.into(),
+    })?);
+    let listener = std::net::TcpListener::bind(args.bind).map_err(|e| {
+        anyhow::Error::new(InputError(format!(
+            "--bind {}: cannot listen there: {e}",
+            args.bind
+        )))
+    })?;
+    let opts = ServeOptions {
+        db: db.clone(),
         bind: args.bind,
         figures_every: Duration::from_secs(args.figures_every),
-    })
+    };
+    serve::run(&opts, listener)
 }

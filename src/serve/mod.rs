@@ -36,9 +36,6 @@ use std::time::Duration;
 use axum::routing::get;
 use axum::Router;
 
-use crate::cli::InputError;
-use crate::store::{self, StoreError};
-
 pub use api::ApiError;
 pub use db::Db;
 
@@ -77,22 +74,9 @@ pub fn router(state: Arc<AppState>) -> Router {
         .with_state(state)
 }
 
-/// Check the database, bind, print the address, serve until the process is
-/// interrupted.
-pub fn run(opts: &ServeOptions) -> anyhow::Result<()> {
-    drop(store::open_read_only(&opts.db).map_err(|e| match e {
-        StoreError::Missing(_) => anyhow::Error::new(InputError(format!(
-            "--db {}: no database there (create one with `ribbon enqueue SWEEP` or `ribbon run SWEEP`)",
-            opts.db.display()
-        ))),
-        e => e.into(),
-    })?);
-    let listener = std::net::TcpListener::bind(opts.bind).map_err(|e| {
-        anyhow::Error::new(InputError(format!(
-            "--bind {}: cannot listen there: {e}",
-            opts.bind
-        )))
-    })?;
+/// Serve the dashboard on `listener` (bound by the caller, which has
+/// checked the database exists) until the process is interrupted.
+pub fn run(opts: &ServeOptions, listener: std::net::TcpListener) -> anyhow::Result<()> {
     listener.set_nonblocking(true)?;
     let addr = listener.local_addr()?;
     if !addr.ip().is_loopback() {
