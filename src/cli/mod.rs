@@ -21,6 +21,9 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+/// The text helpers are the report's; the subcommands print with them too.
+pub(crate) use crate::report::text::{sig, table};
+
 /// Twisted-ribbon wrinkling: simulate one sample, validate the physics, plan, run and query campaigns.
 #[derive(Debug, Parser)]
 #[command(name = "ribbon", version = env!("RIBBON_VERSION"), about, long_about = None, propagate_version = true)]
@@ -191,35 +194,6 @@ pub struct DbArg {
     pub db: PathBuf,
 }
 
-/// A number with `n` significant digits, without trailing zeros, in plain
-/// notation when that is short and in `e` notation otherwise.
-pub fn sig(x: f64, n: usize) -> String {
-    if !x.is_finite() {
-        return x.to_string();
-    }
-    if x == 0.0 {
-        return "0".to_string();
-    }
-    let mag = x.abs().log10().floor() as i32;
-    if (-4..6).contains(&mag) {
-        let decimals = (n as i32 - 1 - mag).max(0) as usize;
-        let s = format!("{x:.decimals$}");
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    } else {
-        let s = format!("{:.*e}", n.saturating_sub(1), x);
-        match s.split_once('e') {
-            Some((m, e)) if m.contains('.') => {
-                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
-            }
-            _ => s,
-        }
-    }
-}
-
 /// A duration in seconds as `1h 02m`, `3m 05s` or `4.2 s`.
 pub fn human_duration(s: f64) -> String {
     if !s.is_finite() {
@@ -239,58 +213,9 @@ pub fn human_duration(s: f64) -> String {
     }
 }
 
-/// Render rows as an aligned plain-text table; `right[i]` right-aligns column `i`.
-pub fn table(headers: &[&str], rows: &[Vec<String>], right: &[bool]) -> String {
-    let mut widths: Vec<usize> = headers.iter().map(|h| h.chars().count()).collect();
-    for row in rows {
-        for (i, cell) in row.iter().enumerate() {
-            if i < widths.len() {
-                widths[i] = widths[i].max(cell.chars().count());
-            } else {
-                widths.push(cell.chars().count());
-            }
-        }
-    }
-    let line = |cells: &mut dyn Iterator<Item = &str>| -> String {
-        let mut out = String::new();
-        for (i, cell) in cells.enumerate() {
-            if i > 0 {
-                out.push_str("  ");
-            }
-            let pad = widths[i].saturating_sub(cell.chars().count());
-            if right.get(i).copied().unwrap_or(false) {
-                out.push_str(&" ".repeat(pad));
-                out.push_str(cell);
-            } else {
-                out.push_str(cell);
-                out.push_str(&" ".repeat(pad));
-            }
-        }
-        out.trim_end().to_string()
-    };
-    let mut out = line(&mut headers.iter().copied());
-    out.push('\n');
-    for row in rows {
-        out.push_str(&line(&mut row.iter().map(String::as_str)));
-        out.push('\n');
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn significant_digits() {
-        assert_eq!(sig(0.00316227766017, 4), "0.003162");
-        assert_eq!(sig(0.005, 4), "0.005");
-        assert_eq!(sig(400.0, 4), "400");
-        assert_eq!(sig(178.885438, 4), "178.9");
-        assert_eq!(sig(3.4e9, 3), "3.4e9");
-        assert_eq!(sig(1.25e-7, 3), "1.25e-7");
-        assert_eq!(sig(0.0, 3), "0");
-    }
 
     #[test]
     fn durations() {
@@ -298,19 +223,6 @@ mod tests {
         assert_eq!(human_duration(185.0), "3m 05s");
         assert_eq!(human_duration(3720.0), "1h 02m");
         assert_eq!(human_duration(90000.0), "1d 01h");
-    }
-
-    #[test]
-    fn tables_align() {
-        let t = table(
-            &["a", "bb"],
-            &[
-                vec!["xxx".into(), "1".into()],
-                vec!["y".into(), "22".into()],
-            ],
-            &[false, true],
-        );
-        assert_eq!(t, "a    bb\nxxx   1\ny    22\n");
     }
 
     #[test]

@@ -78,7 +78,7 @@ pub struct ReportArgs {
     #[arg(long, value_name = "NAME")]
     pub campaign: Option<String>,
     /// Bootstrap resamples for the 95 % intervals (0: no intervals).
-    #[arg(long, value_name = "N", default_value_t = report::fit::DEFAULT_RESAMPLES)]
+    #[arg(long, value_name = "N", default_value_t = report::scaling::fit::DEFAULT_RESAMPLES)]
     pub resamples: usize,
     /// Seed of the bootstrap.
     #[arg(long, value_name = "S", default_value_t = BootstrapOptions::default().seed)]
@@ -335,7 +335,7 @@ fn base_page(
 fn run_accuracy(args: &ReportArgs) -> anyhow::Result<()> {
     let path = &args.db.db;
     let (samples, load_s) = load(args)?;
-    let jobs = accuracy::load_jobs_from(path, args.campaign.as_deref())
+    let jobs = report::load::accuracy_jobs_from(path, args.campaign.as_deref())
         .map_err(|e| input_error(path, e))?;
     let (report, report_html) = base_page(args, &samples, load_s)?;
     let mut study = accuracy::analyse(&jobs, &AccuracyOptions::default());
@@ -450,8 +450,8 @@ fn run_stability(args: &ReportArgs) -> anyhow::Result<()> {
     let path = &args.db.db;
     let conn =
         crate::store::open_read_only(path).map_err(|e| input_error(path, LoadError::Store(e)))?;
-    let jobs =
-        stability::load_jobs(&conn, args.campaign.as_deref()).map_err(|e| input_error(path, e))?;
+    let jobs = report::load::stability_jobs(&conn, args.campaign.as_deref())
+        .map_err(|e| input_error(path, e))?;
     let study = stability::analyse(&jobs);
     let title = match &args.campaign {
         Some(c) => format!("ribbon stability study: campaign {c}"),

@@ -10,6 +10,7 @@ use rusqlite::types::ValueRef;
 use rusqlite::Connection;
 
 use super::{table, DbArg, InputError};
+use crate::report::text::csv_field;
 use crate::store::{self, StoreError};
 
 /// Output formats of `ribbon sql`.
@@ -135,14 +136,6 @@ fn plain(c: &Cell) -> String {
         Cell::Real(v) => real(*v),
         Cell::Text(t) => t.clone(),
         Cell::Blob(b) => hex(b),
-    }
-}
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
     }
 }
 

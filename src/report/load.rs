@@ -1,8 +1,14 @@
-//! Reading the report's input from the store: every finished sample of a
-//! database (or of one campaign) as a [`SampleRecord`], with its stress
-//! points, in one query.
+//! Every query the reports make of the store, each returning the rows its
+//! study reads (the reports never run SQL elsewhere):
 //!
-//! "Finished" means what `results_view` means: a `results` row whose job is
+//! * [`load_samples`]: every finished sample as a [`SampleRecord`], with its
+//!   stress points, for the scaling report;
+//! * [`accuracy_jobs`]: every job with its `results` row, for the accuracy
+//!   study;
+//! * [`stability_jobs`]: every job with its step counts, for the stability
+//!   study.
+//!
+//! For [`load_samples`], "finished" means what `results_view` means: a `results` row whose job is
 //! `done`. The query reads `jobs` and `results` directly rather than the view
 //! (the view's per-row `campaigns` sub-select is not needed here), left-joins
 //! `stress_points` and orders by `(jobs.seq, alpha)`, so each sample's rows
@@ -12,7 +18,10 @@ use std::path::Path;
 
 use rusqlite::{Connection, OptionalExtension};
 
+use serde::Serialize;
+
 use super::{SampleRecord, StressPoint};
+use crate::experiment::params::SampleParams;
 use crate::store::{self, StoreError};
 
 /// Why the samples could not be loaded.
@@ -32,7 +41,7 @@ impl From<rusqlite::Error> for LoadError {
     }
 }
 
-const QUERY: &str = "
+const SAMPLES_QUERY: &str = "
 SELECT j.seq, j.id, j.h_over_w, j.width, j.length, j.tension,
        r.inv_eps, r.alpha_c, r.lambda_over_l, r.sigma_c_over_t, r.phase,
        s.alpha, s.sigma0_over_t, s.buckled
@@ -72,7 +81,7 @@ pub fn load_samples(
     campaign: Option<&str>,
 ) -> Result<Vec<SampleRecord>, LoadError> {
     let campaign_id = campaign_id(conn, campaign)?;
-    let mut stmt = conn.prepare(QUERY)?;
+    let mut stmt = conn.prepare(SAMPLES_QUERY)?;
     let mut rows = stmt.query([campaign_id])?;
     let mut out: Vec<SampleRecord> = Vec::new();
     let mut last_seq: Option<i64> = None;
@@ -114,4 +123,160 @@ pub fn load_samples_from(
 ) -> Result<Vec<SampleRecord>, LoadError> {
     let conn = store::open_read_only(path)?;
     load_samples(&conn, campaign)
+}
+
+/// A job's `results` row (what the study reads of it).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct JobResult {
+    pub alpha_c: Option<f64>,
+    pub alpha_c_amplitude: Option<f64>,
+    pub lambda_over_l_onset: Option<f64>,
+    pub lambda_over_l: Option<f64>,
+    /// Node count the mesh reached.
+    pub nodes: u64,
+    pub wall_s: f64,
+    pub phase: String,
+}
+
+/// One job of the database.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobRecord {
+    pub job_id: String,
+    /// Enqueue order.
+    pub seq: i64,
+    /// `queued`, `running`, `done` or `failed`.
+    pub state: String,
+    pub last_error: Option<String>,
+    /// `jobs.params_json`, parsed.
+    pub params: serde_json::Value,
+    /// The `results` row of a done job.
+    pub result: Option<JobResult>,
+}
+
+const ACCURACY_QUERY: &str = "
+SELECT j.seq, j.id, j.params_json, j.state, j.last_error,
+       r.alpha_c, r.alpha_c_amplitude, r.lambda_over_l_onset, r.lambda_over_l,
+       r.nodes, r.wall_s, r.phase
+  FROM jobs j
+  LEFT JOIN results r ON r.job_id = j.id AND j.state = 'done'
+ WHERE (?1 IS NULL OR j.seq IN (SELECT cj.job_seq FROM campaign_jobs cj WHERE cj.campaign_id = ?1))
+ ORDER BY j.seq";
+
+/// Every job of `campaign` (or of the whole database), in enqueue order.
+pub fn accuracy_jobs(
+    conn: &Connection,
+    campaign: Option<&str>,
+) -> Result<Vec<JobRecord>, LoadError> {
+    let id = campaign_id(conn, campaign)?;
+    let mut stmt = conn.prepare(ACCURACY_QUERY)?;
+    let mut rows = stmt.query([id])?;
+    let mut out = Vec::new();
+    while let Some(r) = rows.next()? {
+        let params_text: String = r.get(2)?;
+        let nodes: Option<i64> = r.get(9)?;
+        let result = match nodes {
+            Some(nodes) => Some(JobResult {
+                alpha_c: r.get(5)?,
+                alpha_c_amplitude: r.get(6)?,
+                lambda_over_l_onset: r.get(7)?,
+                lambda_over_l: r.get(8)?,
+                nodes: nodes.max(0) as u64,
+                wall_s: r.get(10)?,
+                phase: r.get(11)?,
+            }),
+            None => None,
+        };
+        out.push(JobRecord {
+            seq: r.get(0)?,
+            job_id: r.get(1)?,
+            // a row whose JSON does not parse is reported as unreadable
+            params: serde_json::from_str(&params_text).unwrap_or(serde_json::Value::Null),
+            state: r.get(3)?,
+            last_error: r.get(4)?,
+            result,
+        });
+    }
+    Ok(out)
+}
+
+/// Open `path` read-only and [`accuracy_jobs`] from it.
+pub fn accuracy_jobs_from(
+    path: &Path,
+    campaign: Option<&str>,
+) -> Result<Vec<JobRecord>, LoadError> {
+    let conn = store::open_read_only(path)?;
+    accuracy_jobs(&conn, campaign)
+}
+
+/// One job as the study sees it.
+#[derive(Debug, Clone)]
+pub struct StudyJob {
+    /// Canonical job id.
+    pub job_id: String,
+    /// `queued`, `running`, `done` or `failed`.
+    pub state: String,
+    /// The job's parameters.
+    pub params: SampleParams,
+    /// `jobs.last_error`.
+    pub last_error: Option<String>,
+    /// `results.result_json` of a done job.
+    pub result: Option<serde_json::Value>,
+    /// Stored steps (equilibria or sampled states, also of a failed job).
+    pub steps: usize,
+    /// Largest Newton iteration count of a stored step.
+    pub newton_max: Option<u64>,
+    /// Newton iterations over the stored steps.
+    pub newton_total: Option<u64>,
+    /// Regularised iterations over the stored steps.
+    pub regularized_total: Option<u64>,
+    /// `min_eigenvalue` of the first stored step (the untwisted state).
+    pub lambda_min_0: Option<f64>,
+}
+
+const STABILITY_QUERY: &str = "
+SELECT j.id, j.state, j.params_json, j.last_error,
+       CASE WHEN j.state = 'done' THEN r.result_json END,
+       (SELECT count(*) FROM samples s WHERE s.job_id = j.id),
+       (SELECT max(s.newton_iterations) FROM samples s WHERE s.job_id = j.id),
+       (SELECT sum(s.newton_iterations) FROM samples s WHERE s.job_id = j.id),
+       (SELECT sum(s.regularized_iterations) FROM samples s WHERE s.job_id = j.id),
+       (SELECT s.min_eigenvalue FROM samples s WHERE s.job_id = j.id ORDER BY s.step LIMIT 1)
+  FROM jobs j
+  LEFT JOIN results r ON r.job_id = j.id
+ WHERE (?1 IS NULL OR j.seq IN (SELECT cj.job_seq FROM campaign_jobs cj WHERE cj.campaign_id = ?1))
+ ORDER BY j.seq";
+
+/// Every job of `campaign` (or of the database), in enqueue order, in all
+/// states. Jobs whose parameters this `ribbon` cannot read are skipped.
+pub fn stability_jobs(
+    conn: &Connection,
+    campaign: Option<&str>,
+) -> Result<Vec<StudyJob>, LoadError> {
+    let campaign_id = campaign_id(conn, campaign)?;
+    let mut stmt = conn.prepare(STABILITY_QUERY)?;
+    let mut rows = stmt.query([campaign_id])?;
+    let mut out = Vec::new();
+    while let Some(r) = rows.next()? {
+        let params_json: String = r.get(2)?;
+        let Ok(params) = serde_json::from_str::<SampleParams>(&params_json) else {
+            continue;
+        };
+        let result: Option<String> = r.get(4)?;
+        let u = |i: usize| -> rusqlite::Result<Option<u64>> {
+            Ok(r.get::<_, Option<i64>>(i)?.map(|v| v.max(0) as u64))
+        };
+        out.push(StudyJob {
+            job_id: r.get(0)?,
+            state: r.get(1)?,
+            params,
+            last_error: r.get(3)?,
+            result: result.and_then(|s| serde_json::from_str(&s).ok()),
+            steps: r.get::<_, i64>(5)?.max(0) as usize,
+            newton_max: u(6)?,
+            newton_total: u(7)?,
+            regularized_total: u(8)?,
+            lambda_min_0: r.get(9)?,
+        });
+    }
+    Ok(out)
 }

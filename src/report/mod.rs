@@ -1,114 +1,40 @@
-//! The report: scaling-law fits across samples, their uncertainties, the
-//! `1/eps` lower-bound scan, figures and a self-contained HTML page.
+//! The reports: three studies over one store, with shared plotting, text
+//! and loading.
 //!
-//! The input is a slice of [`SampleRecord`]s (one per sample, whatever store
-//! they come from); [`write_report`] writes everything into one directory.
-//!
-//! * [`fit`]: power-law fits in log–log space with standard errors and a
-//!   seeded (Poisson) bootstrap; the threshold law with `alpha_0` free.
-//! * [`scan`]: the four laws against `eps` for a scan of lower bounds on
-//!   `1/eps`, exclusions, and the near-threshold boundary.
-//! * [`figures`]: every figure as PNG and SVG (plotters, embedded font).
-//! * [`html`]: the self-contained `report.html`.
-//! * [`synthetic`]: campaigns drawn from known laws, for tests and benchmarks.
+//! * [`load`]: every query the reports make of the store, in one place.
+//! * [`plot`]: panels, axes, legends, colours and the PNG/SVG writers.
+//! * [`text`]: significant figures, tables, CSV fields, missing values
+//!   (used by `cli` too).
+//! * [`html`]: the page every report writes into.
+//! * [`scaling`]: the scaling-law fits, the `1/eps` scan, their figures and
+//!   page (`ribbon report`).
 //! * [`accuracy`]: the accuracy study (`ribbon report --study accuracy`).
+//! * [`stability`]: the stability study (`ribbon report --study stability`).
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
-
-use serde::{Deserialize, Serialize};
 
 pub mod accuracy;
-pub mod figures;
-pub mod fit;
 pub mod html;
 pub mod load;
-pub mod scan;
+pub(crate) mod plot;
+pub mod scaling;
 pub mod stability;
-pub mod synthetic;
+pub mod text;
 
-pub use figures::FigureFile;
-
-pub use fit::{
+pub use plot::FigureFile;
+pub use scaling::fit::{
     fit_power_law, fit_threshold_power_law, BootstrapOptions, FailureKind, FitFailure, PowerLawFit,
     ThresholdFit,
 };
-pub use scan::{
+pub use scaling::scan::{
     nt_boundary, nt_rule, partition, run_scan, Exclusion, NtBoundary, Quantity, Scan, ScanRow,
     NT_MIN_POINTS,
 };
-pub use synthetic::{synthetic_campaign, SyntheticLaws};
-
-/// The centreline stress recorded at one chosen confinement: the
-/// simulation's type, as the store holds it (`sigma0_over_t` is
-/// `sigma_yy(0) / T`, stress in units of `E h` divided by `T`; `buckled`
-/// says whether the ribbon had wrinkled there).
-pub use crate::experiment::StressPoint;
-
-/// What the report needs of one sample.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SampleRecord {
-    /// Canonical job id.
-    pub job_id: String,
-    /// Thickness ratio `h/W`.
-    pub h_over_w: f64,
-    /// Width `W` in metres.
-    pub width: f64,
-    /// Length `L` in metres.
-    pub length: f64,
-    /// Tensional strain `T`.
-    pub tension: f64,
-    /// Bendability `1/eps = T (W/h)^2`.
-    pub inv_eps: f64,
-    /// Critical confinement at onset (stability criterion).
-    pub alpha_c: Option<f64>,
-    /// Wrinkle wavelength over the ribbon length, `lambda_lon / L`.
-    pub lambda_over_l: Option<f64>,
-    /// Centreline stress at onset over the tension, `sigma_c(0)/T`.
-    pub sigma_c_over_t: Option<f64>,
-    /// Centreline stress at the chosen confinements.
-    pub stress: Vec<StressPoint>,
-    /// Phase of the first instability (`"longitudinal"` enters the fits).
-    pub phase: String,
-}
-
-/// Settings of a report. Every one of them is written to `fits.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ReportOptions {
-    /// Bootstrap resamples and seed.
-    pub bootstrap: BootstrapOptions,
-    /// A lower bound stays in the scan while at least this many samples
-    /// remain above it; fits with fewer points are null.
-    pub min_points: usize,
-    /// Largest number of non-zero lower bounds in the scan.
-    pub max_lower_bounds: usize,
-    /// Points the gamma and delta fits need at a lower bound to count in
-    /// the near-threshold rule (see [`nt_rule`]).
-    pub nt_min_points: usize,
-    /// Threshold subtracted in the `alpha_c` law (`alpha_0 = 24`).
-    pub alpha_0: f64,
-    /// Title of the HTML page.
-    pub title: String,
-}
-
-impl Default for ReportOptions {
-    fn default() -> Self {
-        ReportOptions {
-            bootstrap: BootstrapOptions::default(),
-            min_points: 4,
-            max_lower_bounds: 40,
-            nt_min_points: NT_MIN_POINTS,
-            alpha_0: 24.0,
-            title: "ribbon report".to_string(),
-        }
-    }
-}
-
-/// How the residual stress of a sample is chosen (printed in the report).
-pub const RESIDUAL_STRESS_RULE: &str = "sigma_res(0)/T of a sample is the recorded \
-sigma_yy(0)/T at the largest confinement alpha among its stress points marked buckled (the \
-point deepest into the wrinkled branch); samples with no buckled stress point have no \
-residual stress and are counted as missing for that fit.";
+pub use scaling::synthetic::{synthetic_campaign, SyntheticLaws};
+pub use scaling::{
+    write_report, ReportOptions, ReportSummary, SampleRecord, StressPoint, ThresholdFree, Timings,
+    RESIDUAL_STRESS_RULE,
+};
 
 /// What can go wrong while writing a report.
 #[derive(Debug, thiserror::Error)]
@@ -136,233 +62,3 @@ impl ReportError {
         }
     }
 }
-
-/// Wall time of the stages of [`write_report`], in seconds.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Timings {
-    /// The lower-bound scan (all four quantities, with bootstrap).
-    pub scan: f64,
-    /// The `alpha_0`-free fits (with bootstrap).
-    pub threshold_fits: f64,
-    pub figures: f64,
-    pub html: f64,
-    pub total: f64,
-}
-
-/// What [`write_report`] wrote and found.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ReportSummary {
-    /// `fits.json`.
-    pub fits_json: PathBuf,
-    /// `report.html`.
-    pub report_html: PathBuf,
-    /// Every figure (PNG and SVG).
-    pub figures: Vec<FigureFile>,
-    /// Samples given.
-    pub n_samples: usize,
-    /// Samples in the longitudinal fits.
-    pub n_longitudinal: usize,
-    /// Samples excluded from them.
-    pub n_excluded: usize,
-    /// The near-threshold boundary.
-    pub nt_boundary: Option<f64>,
-    /// Why it is what it is (see [`NtBoundary::reason`]).
-    pub nt_boundary_reason: String,
-    /// Fitted `alpha_0` of the threshold-free fit over all samples, if it
-    /// succeeded.
-    pub alpha_0_free: Option<f64>,
-    /// Number of scan rows that are null.
-    pub null_fits: usize,
-    /// Stage timings.
-    pub timings: Timings,
-}
-
-#[derive(Serialize)]
-struct BootstrapInfo {
-    method: &'static str,
-    interval: &'static str,
-    confidence: f64,
-    resamples: usize,
-    seed: u64,
-    generator: &'static str,
-}
-
-/// The `alpha_0`-free fit on the samples with `1/eps > lower_bound`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ThresholdFree {
-    /// Lower bound on `1/eps`.
-    pub lower_bound: f64,
-    /// The fit, or why there is none.
-    pub result: Result<ThresholdFit, FitFailure>,
-}
-
-#[derive(Serialize)]
-struct Alpha0Free<'a> {
-    lower_bound: f64,
-    law: &'static str,
-    fit: Option<&'a ThresholdFit>,
-    error: Option<String>,
-}
-
-#[derive(Serialize)]
-struct FitsJson<'a> {
-    schema: &'static str,
-    n_samples: usize,
-    n_longitudinal: usize,
-    n_excluded: usize,
-    excluded: &'a [Exclusion],
-    excluded_by_phase: std::collections::BTreeMap<&'a str, usize>,
-    options: &'a ReportOptions,
-    bootstrap: BootstrapInfo,
-    residual_stress_rule: &'static str,
-    lower_bounds: &'a [f64],
-    rows: &'a [ScanRow],
-    alpha0_free: Vec<Alpha0Free<'a>>,
-    nt_boundary: &'a NtBoundary,
-    thresholded_figure_lower_bound: f64,
-    figures: Vec<String>,
-}
-
-/// Fit, draw and write the whole report into `out_dir` (created if needed):
-/// `fits.json`, every figure as `<name>.png` and `<name>.svg`, and
-/// `report.html`.
-///
-/// Only samples with `phase == "longitudinal"` (and a finite positive
-/// `1/eps`) enter the fits; the others are listed with the reason.
-/// Degenerate fits are `null` with a message, never NaN.
-pub fn write_report(
-    samples: &[SampleRecord],
-    out_dir: &Path,
-    opts: &ReportOptions,
-) -> Result<ReportSummary, ReportError> {
-    let t0 = Instant::now();
-    std::fs::create_dir_all(out_dir).map_err(|e| ReportError::io(out_dir, e))?;
-    let (used, excluded) = partition(samples);
-    let scan = run_scan(&used, opts);
-    let nt_full = nt_boundary(&scan, opts.nt_min_points);
-    let nt = nt_full.value;
-    let t_scan = t0.elapsed().as_secs_f64();
-    let threshold_index = nt_full.index.unwrap_or(scan.lower_bounds.len() / 2);
-    let threshold_lb = scan
-        .lower_bounds
-        .get(threshold_index)
-        .copied()
-        .unwrap_or(0.0);
-    // alpha_0 free: over all samples, and over those above the thresholded
-    // figure's lower bound (nt_boundary when there is one), where the law is
-    // expected to hold near threshold.
-    let mut bounds = vec![0.0];
-    if threshold_lb > 0.0 {
-        bounds.push(threshold_lb);
-    }
-    let threshold_free: Vec<ThresholdFree> = bounds
-        .into_iter()
-        .map(|lb| {
-            let (eps, alpha): (Vec<f64>, Vec<f64>) = used
-                .iter()
-                .filter(|s| s.inv_eps > lb)
-                .filter_map(|s| Some((1.0 / s.inv_eps, s.alpha_c?)))
-                .unzip();
-            ThresholdFree {
-                lower_bound: lb,
-                result: fit_threshold_power_law(&eps, &alpha, &opts.bootstrap),
-            }
-        })
-        .collect();
-    let t_fits = t0.elapsed().as_secs_f64();
-
-    let others: Vec<&SampleRecord> = samples
-        .iter()
-        .filter(|s| s.phase != "longitudinal")
-        .collect();
-    let figs = figures::write_figures(
-        &figures::FigureInput {
-            used: &used,
-            others: &others,
-            scan: &scan,
-            threshold: &threshold_free,
-            nt_boundary: nt,
-            threshold_index,
-            alpha_0: opts.alpha_0,
-        },
-        out_dir,
-    )?;
-    let t_figs = t0.elapsed().as_secs_f64();
-
-    let json = FitsJson {
-        schema: "ribbon.report.fits/1",
-        n_samples: samples.len(),
-        n_longitudinal: used.len(),
-        n_excluded: excluded.len(),
-        excluded: &excluded,
-        excluded_by_phase: others.iter().fold(Default::default(), |mut m, s| {
-            *m.entry(s.phase.as_str()).or_insert(0) += 1;
-            m
-        }),
-        options: opts,
-        bootstrap: BootstrapInfo {
-            method: "poisson (independent Poisson(1) weight per sample and resample, shared by all quantities and lower bounds)",
-            interval: "percentile",
-            confidence: fit::CI_LEVEL,
-            resamples: opts.bootstrap.resamples,
-            seed: opts.bootstrap.seed,
-            generator: "rand_chacha::ChaCha8Rng::seed_from_u64(seed), stream = resample index",
-        },
-        residual_stress_rule: RESIDUAL_STRESS_RULE,
-        lower_bounds: &scan.lower_bounds,
-        rows: &scan.rows,
-        alpha0_free: threshold_free
-            .iter()
-            .map(|t| Alpha0Free {
-                lower_bound: t.lower_bound,
-                law: "alpha_c = alpha_0 + A eps^gamma (least squares in alpha_c, 1/eps > lower_bound)",
-                fit: t.result.as_ref().ok(),
-                error: t.result.as_ref().err().map(|e| e.to_string()),
-            })
-            .collect(),
-        nt_boundary: &nt_full,
-        thresholded_figure_lower_bound: threshold_lb,
-        figures: figs.iter().map(|f| f.name.clone()).collect(),
-    };
-    let fits_json = out_dir.join("fits.json");
-    let text = serde_json::to_string_pretty(&json)?;
-    std::fs::write(&fits_json, text).map_err(|e| ReportError::io(&fits_json, e))?;
-
-    let report_html = html::write_html(
-        &html::HtmlInput {
-            opts,
-            n_samples: samples.len(),
-            n_used: used.len(),
-            excluded: &excluded,
-            others: &others,
-            scan: &scan,
-            threshold: &threshold_free,
-            nt_boundary: &nt_full,
-            figures: &figs,
-        },
-        out_dir,
-    )?;
-    let total = t0.elapsed().as_secs_f64();
-    Ok(ReportSummary {
-        fits_json,
-        report_html,
-        n_samples: samples.len(),
-        n_longitudinal: used.len(),
-        n_excluded: excluded.len(),
-        nt_boundary: nt,
-        nt_boundary_reason: nt_full.reason.clone(),
-        alpha_0_free: threshold_free[0].result.as_ref().ok().map(|t| t.alpha_0),
-        null_fits: scan.rows.iter().filter(|r| r.exponent.is_none()).count(),
-        figures: figs,
-        timings: Timings {
-            scan: t_scan,
-            threshold_fits: t_fits - t_scan,
-            figures: t_figs - t_fits,
-            html: total - t_figs,
-            total,
-        },
-    })
-}
-
-#[cfg(test)]
-mod tests;

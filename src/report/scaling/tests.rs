@@ -591,7 +591,7 @@ fn scan_of_nothing_is_null_not_nan() {
 
 #[test]
 fn axis_ranges_and_ticks_for_few_points() {
-    use super::figures::{linear_ticks, log_ticks, range_of};
+    use crate::report::plot::{linear_ticks, log_ticks, range_of};
     // one point on a log axis: at least a factor of two, several labels
     let (lo, hi) = range_of([0.05].into_iter(), true);
     assert!(lo < 0.05 && hi > 0.05 && hi / lo >= 2.0, "{lo} {hi}");
