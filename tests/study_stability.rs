@@ -91,6 +91,23 @@ fn stability_study_records_failures_and_writes_its_files() {
         out.stderr
     );
 
+    // The runner stored each failure's class from the solver's enum.
+    let conn = rusqlite::Connection::open(dir.join("s.sqlite")).unwrap();
+    let mut classes: Vec<String> = conn
+        .prepare("SELECT failure_class FROM jobs WHERE state = 'failed' ORDER BY failure_class")
+        .unwrap()
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(classes.pop().as_deref(), Some("stalled"), "{classes:?}");
+    assert_eq!(classes.pop().as_deref(), Some("stalled"), "{classes:?}");
+    assert!(
+        matches!(classes[0].as_str(), "diverged" | "nan"),
+        "{classes:?}"
+    );
+    drop(conn);
+
     let v = json(
         dir,
         &[

@@ -22,6 +22,7 @@ use serde::Serialize;
 
 use super::{SampleRecord, StressPoint};
 use crate::experiment::params::SampleParams;
+use crate::solver::FailureClass;
 use crate::store::{self, StoreError};
 
 /// Why the samples could not be loaded.
@@ -69,6 +70,37 @@ pub(crate) fn campaign_id(
             .ok_or_else(|| LoadError::UnknownCampaign(name.to_string()))?,
         )),
     }
+}
+
+/// The classes `jobs.failure_class` can hold.
+const FAILURE_CLASSES: [FailureClass; 4] = [
+    FailureClass::Diverged,
+    FailureClass::Nan,
+    FailureClass::Stalled,
+    FailureClass::FactorizationFailed,
+];
+
+/// `jobs.failure_class` read back as the solver's enum (`NULL`: the failure
+/// was not the method's). A word the enum does not know is a corrupt store.
+fn failure_class(word: Option<String>) -> Result<Option<FailureClass>, LoadError> {
+    let Some(word) = word else {
+        return Ok(None);
+    };
+    FAILURE_CLASSES
+        .into_iter()
+        .find(|c| c.as_str() == word)
+        .map(Some)
+        .ok_or_else(|| {
+            LoadError::Store(StoreError::Corrupt(format!(
+                "jobs.failure_class `{word}` is not a failure class"
+            )))
+        })
+}
+
+/// How a failed job is counted and shown: its class word, `other` when the
+/// failure was not the method's.
+pub(crate) fn class_name(class: Option<FailureClass>) -> &'static str {
+    class.map_or("other", |c| c.as_str())
 }
 
 /// Every finished sample of `campaign` (or of the whole database), in
@@ -147,6 +179,8 @@ pub struct JobRecord {
     /// `queued`, `running`, `done` or `failed`.
     pub state: String,
     pub last_error: Option<String>,
+    /// `jobs.failure_class`: how the method failed, for a failed job.
+    pub failure_class: Option<FailureClass>,
     /// `jobs.params_json`, parsed.
     pub params: serde_json::Value,
     /// The `results` row of a done job.
@@ -156,7 +190,7 @@ pub struct JobRecord {
 const ACCURACY_QUERY: &str = "
 SELECT j.seq, j.id, j.params_json, j.state, j.last_error,
        r.alpha_c, r.alpha_c_amplitude, r.lambda_over_l_onset, r.lambda_over_l,
-       r.nodes, r.wall_s, r.phase
+       r.nodes, r.wall_s, r.phase, j.failure_class
   FROM jobs j
   LEFT JOIN results r ON r.job_id = j.id AND j.state = 'done'
  WHERE (?1 IS NULL OR j.seq IN (SELECT cj.job_seq FROM campaign_jobs cj WHERE cj.campaign_id = ?1))
@@ -193,6 +227,7 @@ pub fn accuracy_jobs(
             params: serde_json::from_str(&params_text).unwrap_or(serde_json::Value::Null),
             state: r.get(3)?,
             last_error: r.get(4)?,
+            failure_class: failure_class(r.get(12)?)?,
             result,
         });
     }
@@ -219,6 +254,8 @@ pub struct StudyJob {
     pub params: SampleParams,
     /// `jobs.last_error`.
     pub last_error: Option<String>,
+    /// `jobs.failure_class`: how the method failed, for a failed job.
+    pub failure_class: Option<FailureClass>,
     /// `results.result_json` of a done job.
     pub result: Option<serde_json::Value>,
     /// Stored steps (equilibria or sampled states, also of a failed job).
@@ -240,7 +277,8 @@ SELECT j.id, j.state, j.params_json, j.last_error,
        (SELECT max(s.newton_iterations) FROM samples s WHERE s.job_id = j.id),
        (SELECT sum(s.newton_iterations) FROM samples s WHERE s.job_id = j.id),
        (SELECT sum(s.regularized_iterations) FROM samples s WHERE s.job_id = j.id),
-       (SELECT s.min_eigenvalue FROM samples s WHERE s.job_id = j.id ORDER BY s.step LIMIT 1)
+       (SELECT s.min_eigenvalue FROM samples s WHERE s.job_id = j.id ORDER BY s.step LIMIT 1),
+       j.failure_class
   FROM jobs j
   LEFT JOIN results r ON r.job_id = j.id
  WHERE (?1 IS NULL OR j.seq IN (SELECT cj.job_seq FROM campaign_jobs cj WHERE cj.campaign_id = ?1))
@@ -270,6 +308,7 @@ pub fn stability_jobs(
             state: r.get(1)?,
             params,
             last_error: r.get(3)?,
+            failure_class: failure_class(r.get(10)?)?,
             result: result.and_then(|s| serde_json::from_str(&s).ok()),
             steps: r.get::<_, i64>(5)?.max(0) as usize,
             newton_max: u(6)?,

@@ -91,7 +91,8 @@ use crate::experiment::SampleParams;
 use crate::experiment::{run_sample_from, SampleProgress, SampleResult};
 use crate::experiment::{SampleError, StepRecord};
 use crate::queue::{self, Lease, Provenance, QueueError};
-use crate::store::{Checkpoint, ProfileRow, ResultRow, StepRow, StressPoint};
+use crate::solver::FailureClass;
+use crate::store::{self, Checkpoint, ProfileRow, ResultRow, StepRow, StressPoint};
 
 /// Default lease of a claimed job.
 pub const DEFAULT_LEASE: Duration = Duration::from_secs(60);
@@ -230,6 +231,8 @@ enum Msg {
         job_id: String,
         token: String,
         reason: String,
+        /// The method's failure class (`None`: not the method's, or a panic).
+        class: Option<FailureClass>,
     },
     Exit,
 }
@@ -681,10 +684,13 @@ impl Writer {
                 job_id,
                 token,
                 reason,
+                class,
             } => {
                 if self.holds(&job_id, &token) {
                     let r = queue::fail(&self.conn, &job_id, &token, &reason);
                     if self.fenced(&job_id, r)?.is_some() {
+                        store::record_failure_class(&self.conn, &job_id, class.map(|c| c.as_str()))
+                            .map_err(QueueError::from)?;
                         self.active.remove(&job_id);
                         self.summary.failed += 1;
                         *finished += 1;
@@ -885,18 +891,22 @@ fn run_job(
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         simulate(p, resume, &mut on_step, &mut on_checkpoint)
     }));
-    let fail = |reason: String| Msg::Fail {
+    let fail = |reason: String, class: Option<FailureClass>| Msg::Fail {
         job_id: lease.job_id.clone(),
         token: lease.token.clone(),
         reason,
+        class,
     };
     match outcome {
         Ok(Ok(res)) => {
             if res.steps.len() != restored + sent {
-                return Some(fail(format!(
-                    "the simulation reported {} steps but called back {sent} times after {restored} restored",
-                    res.steps.len()
-                )));
+                return Some(fail(
+                    format!(
+                        "the simulation reported {} steps but called back {sent} times after {restored} restored",
+                        res.steps.len()
+                    ),
+                    None,
+                ));
             }
             let (result, stress) = result_rows(&res);
             let alpha_c = res
@@ -919,9 +929,9 @@ fn run_job(
                 line,
             })
         }
-        Ok(Err(e)) => Some(fail(e.to_string())),
+        Ok(Err(e)) => Some(fail(e.to_string(), e.class())),
         Err(payload) if payload.is::<Cancelled>() => None,
-        Err(payload) => Some(fail(format!("panic: {}", panic_message(&*payload)))),
+        Err(payload) => Some(fail(format!("panic: {}", panic_message(&*payload)), None)),
     }
 }
 

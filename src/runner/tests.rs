@@ -98,6 +98,15 @@ fn panicking_and_failing_samples_are_failed_at_once_and_the_other_finishes() {
         "{failed:?}"
     );
     assert!(failed[1].0.contains("no luck at T = 0.008"), "{failed:?}");
+    // a panic and a calibration failure are not the method's: no class
+    let classes: Vec<Option<String>> = conn
+        .prepare("SELECT failure_class FROM jobs WHERE state = 'failed'")
+        .unwrap()
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    assert_eq!(classes, vec![None, None]);
     for (_, attempts, rows) in &failed {
         assert_eq!(
             (*attempts, *rows),

@@ -27,6 +27,7 @@ pub const MIGRATIONS: &[&str] = &[
     include_str!("../../migrations/0002_interrupted_and_step_columns.sql"),
     include_str!("../../migrations/0003_slurm_shards.sql"),
     include_str!("../../migrations/0004_amplitude_units.sql"),
+    include_str!("../../migrations/0005_failure_class.sql"),
 ];
 
 /// Schema version this binary writes and reads.
@@ -532,6 +533,24 @@ fn read_only_authorizer(ctx: rusqlite::hooks::AuthContext<'_>) -> rusqlite::hook
         }
         _ => Authorization::Allow,
     }
+}
+
+/// Record how a failed job's method failed, in `jobs.failure_class`: the
+/// class word of the solver's failure (`diverged`, `nan`, `stalled`,
+/// `factorization_failed`), or `None` when the failure was not the method's.
+/// The runner calls it right after `queue::fail`, so the column holds the
+/// enum's word, not one read back from the message. Only a job in state
+/// `failed` is changed; returns whether it was.
+pub fn record_failure_class(
+    conn: &Connection,
+    job_id: &str,
+    class: Option<&str>,
+) -> Result<bool, StoreError> {
+    let n = conn.execute(
+        "UPDATE jobs SET failure_class = ?2 WHERE id = ?1 AND state = 'failed'",
+        rusqlite::params![job_id, class],
+    )?;
+    Ok(n > 0)
 }
 
 /// Current time in unix seconds.

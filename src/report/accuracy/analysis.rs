@@ -5,10 +5,11 @@
 use serde::Serialize;
 
 use super::{
-    failure_class, JobRecord, JobResult, MIN_SERIES_POINTS, ORDER_RANGE, PARETO_RULE,
-    QUANTITY_RULE, REFERENCE_RULE, SAFETY_FACTOR, SCHEMA,
+    JobRecord, JobResult, MIN_SERIES_POINTS, ORDER_RANGE, PARETO_RULE, QUANTITY_RULE,
+    REFERENCE_RULE, SAFETY_FACTOR, SCHEMA,
 };
 use crate::lsa::{self, LsaSettings, StripSpec};
+use crate::report::load::class_name;
 use crate::report::plot::{fmt_num, FigureFile};
 
 // ---------------------------------------------------------------------------
@@ -576,7 +577,7 @@ pub struct JobValue {
 pub struct JobEntry {
     pub job_id: String,
     pub state: String,
-    /// First word of `last_error`, for failed jobs.
+    /// `jobs.failure_class` of a failed job (`other`: not the method's).
     pub failure_class: Option<String>,
     pub last_error: Option<String>,
     pub variant: String,
@@ -790,8 +791,7 @@ fn sample_study(
                 job_id: j.job_id.clone(),
                 state: j.state.clone(),
                 failure_class: (j.state == "failed")
-                    .then(|| j.last_error.as_deref().map(failure_class))
-                    .flatten(),
+                    .then(|| class_name(j.failure_class).to_string()),
                 last_error: j.last_error.clone(),
                 variant: variants[vi].label.clone(),
                 variant_index: vi,

@@ -163,6 +163,7 @@ fn job(seq: i64, params: serde_json::Value, result: Option<JobResult>) -> JobRec
         last_error: result
             .is_none()
             .then(|| "nan: equilibrium failed at step 0".to_string()),
+        failure_class: result.is_none().then_some(crate::solver::FailureClass::Nan),
         params,
         result,
     }

@@ -8,15 +8,13 @@ use serde::Serialize;
 use super::StudyJob;
 use crate::experiment::params::{Method, SampleParams};
 use crate::experiment::probe::ProbeResult;
-use crate::solver::FailureClass;
+use crate::report::load::class_name;
 
 impl StudyJob {
-    /// The failure class of a failed job: the first word of its error.
+    /// The failure class of a failed job (`other` when the failure was not
+    /// the method's).
     pub fn failure_class(&self) -> Option<String> {
-        if self.state != "failed" {
-            return None;
-        }
-        Some(failure_class_of(self.last_error.as_deref().unwrap_or("")))
+        (self.state == "failed").then(|| class_name(self.failure_class).to_string())
     }
 
     fn probe(&self) -> Option<ProbeResult> {
@@ -30,22 +28,6 @@ impl StudyJob {
 
     fn done(&self) -> bool {
         self.state == "done"
-    }
-}
-
-/// The class word of an error message (`other` when it names none).
-pub fn failure_class_of(error: &str) -> String {
-    let word = error.split(':').next().unwrap_or("").trim();
-    let classes = [
-        FailureClass::Diverged,
-        FailureClass::Nan,
-        FailureClass::Stalled,
-        FailureClass::FactorizationFailed,
-    ];
-    if classes.iter().any(|c| c.as_str() == word) {
-        word.to_string()
-    } else {
-        "other".to_string()
     }
 }
 

@@ -2,9 +2,9 @@
 //! a campaign such as `sweeps/stability.toml` (issue 6, item 3).
 //!
 //! Every job of the campaign is read, whatever its state: a failed job is
-//! data here, with its failure class (the first word of `jobs.last_error`:
-//! `diverged`, `nan`, `stalled`, `factorization_failed`; `other` for
-//! anything else). The jobs are sorted into five studies by their
+//! data here, with its failure class (`jobs.failure_class`, written by the
+//! runner from the solver's enum: `diverged`, `nan`, `stalled`,
+//! `factorization_failed`; `other` for a failure that is not the method's). The jobs are sorted into five studies by their
 //! parameters, a job entering every study it fits:
 //!
 //! * `explicit`: probe jobs (`probe = "explicit_step"`), the measured

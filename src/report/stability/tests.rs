@@ -1,4 +1,6 @@
 use super::*;
+use crate::experiment::params::{Method, SampleParams};
+use crate::solver::FailureClass;
 
 fn job(
     state: &str,
@@ -11,6 +13,8 @@ fn job(
         state: state.into(),
         params: p,
         last_error: err.map(str::to_string),
+        // what the runner stores beside such an error
+        failure_class: err.map(|_| FailureClass::Stalled),
         result,
         steps: 10,
         newton_max: Some(4),
@@ -27,18 +31,20 @@ fn rand_id(p: &SampleParams) -> u128 {
 }
 
 #[test]
-fn classes_are_the_first_word_of_the_error() {
-    assert_eq!(
-        failure_class_of("stalled: equilibrium failed at step 3"),
-        "stalled"
+fn a_failed_job_is_counted_by_its_stored_class() {
+    let p = SampleParams::default();
+    let mut j = job(
+        "failed",
+        p.clone(),
+        None,
+        Some("panic: index out of bounds"),
     );
-    assert_eq!(
-        failure_class_of("factorization_failed: stability"),
-        "factorization_failed"
-    );
-    assert_eq!(failure_class_of("nan: explicit time step 4"), "nan");
-    assert_eq!(failure_class_of("panic: index out of bounds"), "other");
-    assert_eq!(failure_class_of(""), "other");
+    j.failure_class = None;
+    assert_eq!(j.failure_class().as_deref(), Some("other"));
+    j.failure_class = Some(FailureClass::FactorizationFailed);
+    assert_eq!(j.failure_class().as_deref(), Some("factorization_failed"));
+    let done = job("done", p, None, None);
+    assert_eq!(done.failure_class(), None);
 }
 
 #[test]
