@@ -80,9 +80,13 @@ use serde::Serialize;
 
 mod analysis;
 mod figures;
+mod keys;
+mod reference;
 mod text;
 
 pub use analysis::*;
+pub use keys::*;
+pub use reference::*;
 pub use text::{csv_text, html_section, render_text};
 
 pub use crate::report::load::{JobRecord, JobResult};

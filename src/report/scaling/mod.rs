@@ -26,7 +26,7 @@ pub mod synthetic;
 use super::plot::FigureFile;
 use super::ReportError;
 use fit::{fit_threshold_power_law, BootstrapOptions, FitFailure, ThresholdFit};
-use scan::{nt_boundary, partition, run_scan, Exclusion, NtBoundary, ScanRow, NT_MIN_POINTS};
+use scan::{nt_boundary, partition, run_scan, Exclusion, NtBoundary, Scan, ScanRow, NT_MIN_POINTS};
 
 /// The centreline stress recorded at one chosen confinement: the
 /// simulation's type, as the store holds it (`sigma0_over_t` is
@@ -210,27 +210,7 @@ pub fn write_report(
         .get(threshold_index)
         .copied()
         .unwrap_or(0.0);
-    // alpha_0 free: over all samples, and over those above the thresholded
-    // figure's lower bound (nt_boundary when there is one), where the law is
-    // expected to hold near threshold.
-    let mut bounds = vec![0.0];
-    if threshold_lb > 0.0 {
-        bounds.push(threshold_lb);
-    }
-    let threshold_free: Vec<ThresholdFree> = bounds
-        .into_iter()
-        .map(|lb| {
-            let (eps, alpha): (Vec<f64>, Vec<f64>) = used
-                .iter()
-                .filter(|s| s.inv_eps > lb)
-                .filter_map(|s| Some((1.0 / s.inv_eps, s.alpha_c?)))
-                .unzip();
-            ThresholdFree {
-                lower_bound: lb,
-                result: fit_threshold_power_law(&eps, &alpha, &opts.bootstrap),
-            }
-        })
-        .collect();
+    let threshold_free = threshold_free_fits(&used, threshold_lb, opts);
     let t_fits = t0.elapsed().as_secs_f64();
 
     let others: Vec<&SampleRecord> = samples
@@ -251,44 +231,21 @@ pub fn write_report(
     )?;
     let t_figs = t0.elapsed().as_secs_f64();
 
-    let json = FitsJson {
-        schema: "ribbon.report.fits/1",
-        n_samples: samples.len(),
-        n_longitudinal: used.len(),
-        n_excluded: excluded.len(),
-        excluded: &excluded,
-        excluded_by_phase: others.iter().fold(Default::default(), |mut m, s| {
-            *m.entry(s.phase.as_str()).or_insert(0) += 1;
-            m
-        }),
-        options: opts,
-        bootstrap: BootstrapInfo {
-            method: "poisson (independent Poisson(1) weight per sample and resample, shared by all quantities and lower bounds)",
-            interval: "percentile",
-            confidence: fit::CI_LEVEL,
-            resamples: opts.bootstrap.resamples,
-            seed: opts.bootstrap.seed,
-            generator: "rand_chacha::ChaCha8Rng::seed_from_u64(seed), stream = resample index",
+    let fits_json = write_fits_json(
+        &Fitted {
+            n_samples: samples.len(),
+            used: &used,
+            excluded: &excluded,
+            others: &others,
+            scan: &scan,
+            nt: &nt_full,
+            threshold_lb,
+            threshold_free: &threshold_free,
         },
-        residual_stress_rule: RESIDUAL_STRESS_RULE,
-        lower_bounds: &scan.lower_bounds,
-        rows: &scan.rows,
-        alpha0_free: threshold_free
-            .iter()
-            .map(|t| Alpha0Free {
-                lower_bound: t.lower_bound,
-                law: "alpha_c = alpha_0 + A eps^gamma (least squares in alpha_c, 1/eps > lower_bound)",
-                fit: t.result.as_ref().ok(),
-                error: t.result.as_ref().err().map(|e| e.to_string()),
-            })
-            .collect(),
-        nt_boundary: &nt_full,
-        thresholded_figure_lower_bound: threshold_lb,
-        figures: figs.iter().map(|f| f.name.clone()).collect(),
-    };
-    let fits_json = out_dir.join("fits.json");
-    let text = serde_json::to_string_pretty(&json)?;
-    std::fs::write(&fits_json, text).map_err(|e| ReportError::io(&fits_json, e))?;
+        opts,
+        &figs,
+        out_dir,
+    )?;
 
     let report_html = html::write_html(
         &html::HtmlInput {
@@ -324,6 +281,95 @@ pub fn write_report(
             total,
         },
     })
+}
+
+/// The `alpha_0`-free fits: over all samples, and over those above the
+/// thresholded figure's lower bound (`nt_boundary` when there is one), where
+/// the law is expected to hold near threshold.
+fn threshold_free_fits(
+    used: &[&SampleRecord],
+    threshold_lb: f64,
+    opts: &ReportOptions,
+) -> Vec<ThresholdFree> {
+    let mut bounds = vec![0.0];
+    if threshold_lb > 0.0 {
+        bounds.push(threshold_lb);
+    }
+    bounds
+        .into_iter()
+        .map(|lb| {
+            let (eps, alpha): (Vec<f64>, Vec<f64>) = used
+                .iter()
+                .filter(|s| s.inv_eps > lb)
+                .filter_map(|s| Some((1.0 / s.inv_eps, s.alpha_c?)))
+                .unzip();
+            ThresholdFree {
+                lower_bound: lb,
+                result: fit_threshold_power_law(&eps, &alpha, &opts.bootstrap),
+            }
+        })
+        .collect()
+}
+
+/// What the fits found, as `fits.json` records it.
+struct Fitted<'a> {
+    n_samples: usize,
+    used: &'a [&'a SampleRecord],
+    excluded: &'a [Exclusion],
+    others: &'a [&'a SampleRecord],
+    scan: &'a Scan,
+    nt: &'a NtBoundary,
+    threshold_lb: f64,
+    threshold_free: &'a [ThresholdFree],
+}
+
+/// Write `fits.json` into `out_dir`.
+fn write_fits_json(
+    f: &Fitted<'_>,
+    opts: &ReportOptions,
+    figs: &[FigureFile],
+    out_dir: &Path,
+) -> Result<PathBuf, ReportError> {
+    let json = FitsJson {
+        schema: "ribbon.report.fits/1",
+        n_samples: f.n_samples,
+        n_longitudinal: f.used.len(),
+        n_excluded: f.excluded.len(),
+        excluded: f.excluded,
+        excluded_by_phase: f.others.iter().fold(Default::default(), |mut m, s| {
+            *m.entry(s.phase.as_str()).or_insert(0) += 1;
+            m
+        }),
+        options: opts,
+        bootstrap: BootstrapInfo {
+            method: "poisson (independent Poisson(1) weight per sample and resample, shared by all quantities and lower bounds)",
+            interval: "percentile",
+            confidence: fit::CI_LEVEL,
+            resamples: opts.bootstrap.resamples,
+            seed: opts.bootstrap.seed,
+            generator: "rand_chacha::ChaCha8Rng::seed_from_u64(seed), stream = resample index",
+        },
+        residual_stress_rule: RESIDUAL_STRESS_RULE,
+        lower_bounds: &f.scan.lower_bounds,
+        rows: &f.scan.rows,
+        alpha0_free: f
+            .threshold_free
+            .iter()
+            .map(|t| Alpha0Free {
+                lower_bound: t.lower_bound,
+                law: "alpha_c = alpha_0 + A eps^gamma (least squares in alpha_c, 1/eps > lower_bound)",
+                fit: t.result.as_ref().ok(),
+                error: t.result.as_ref().err().map(|e| e.to_string()),
+            })
+            .collect(),
+        nt_boundary: f.nt,
+        thresholded_figure_lower_bound: f.threshold_lb,
+        figures: figs.iter().map(|f| f.name.clone()).collect(),
+    };
+    let fits_json = out_dir.join("fits.json");
+    let text = serde_json::to_string_pretty(&json)?;
+    std::fs::write(&fits_json, text).map_err(|e| ReportError::io(&fits_json, e))?;
+    Ok(fits_json)
 }
 
 #[cfg(test)]

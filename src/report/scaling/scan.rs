@@ -18,7 +18,9 @@
 
 use serde::Serialize;
 
-use super::fit::{assemble_fit, joint_bootstrap, ols_line, BootSeries, FailureKind, FitFailure};
+use super::fit::{
+    assemble_fit, joint_bootstrap, ols_line, BootSeries, Draw, FailureKind, FitFailure,
+};
 use super::{ReportOptions, SampleRecord};
 
 /// Exponent of `alpha_c - alpha_0` predicted by near-threshold theory.
@@ -82,13 +84,57 @@ pub struct NtBoundary {
 /// Apply the rule [`nt_rule`] to a scan (`min_points`: see
 /// [`ReportOptions::nt_min_points`]).
 pub fn nt_boundary(scan: &Scan, min_points: usize) -> NtBoundary {
+    let w = walk_tail(scan, min_points);
+    let reason = nt_reason(scan, &w, min_points);
+    let best = w.best;
+    NtBoundary {
+        value: best.map(|b| scan.lower_bounds[b.0]),
+        index: best.map(|b| b.0),
+        rule: nt_rule(min_points),
+        min_points,
+        gamma_nt: NT_GAMMA,
+        delta_nt: NT_DELTA,
+        eligible: w.eligible,
+        pointwise_ok: w.pointwise_ok,
+        band_critical: best.map(|b| b.1),
+        tail_max_deviation: best.map(|b| b.2),
+        reason,
+    }
+}
+
+/// What the walk of [`nt_rule`] over the lower bounds, from the largest
+/// down, found.
+#[derive(Clone, Copy)]
+struct TailWalk {
+    /// The smallest lower bound that passes: (index, band critical value,
+    /// largest deviation).
+    best: Option<(usize, f64, f64)>,
+    /// The tail-failure of the smallest pointwise-ok bound, for the reason.
+    tail_fail: Option<(usize, f64, f64)>,
+    /// Bounds with both fits in the rule.
+    eligible: usize,
+    /// Of them, those where both intervals contain the near-threshold values.
+    pointwise_ok: usize,
+    /// Eligible bounds where gamma's (delta's) interval excludes its value.
+    miss_g: usize,
+    miss_d: usize,
+}
+
+/// The gamma and delta rows of a scan, in that order.
+fn gamma_delta_rows(scan: &Scan) -> [&[ScanRow]; 2] {
+    [
+        scan.rows_of(Quantity::AlphaC),
+        scan.rows_of(Quantity::Lambda),
+    ]
+}
+
+/// Walk the lower bounds from the largest down, growing the simultaneous
+/// band of the tail (see [`nt_rule`]).
+fn walk_tail(scan: &Scan, min_points: usize) -> TailWalk {
     use super::fit::quantile_sorted;
     const Z: f64 = 1.959_963_984_540_054;
     let m = scan.lower_bounds.len();
-    let rows = [
-        scan.rows_of(Quantity::AlphaC),
-        scan.rows_of(Quantity::Lambda),
-    ];
+    let rows = gamma_delta_rows(scan);
     let nt = [NT_GAMMA, NT_DELTA];
     let qi = [
         Quantity::ALL
@@ -120,7 +166,6 @@ pub fn nt_boundary(scan: &Scan, min_points: usize) -> NtBoundary {
     let mut dmax = 0.0f64;
     let (mut eligible, mut pointwise_ok) = (0, 0);
     let mut best: Option<(usize, f64, f64)> = None;
-    // the tail-failure of the smallest pointwise-ok bound, for the reason
     let mut tail_fail: Option<(usize, f64, f64)> = None;
     let (mut miss_g, mut miss_d) = (0, 0);
     for k in (0..m).rev() {
@@ -171,8 +216,30 @@ pub fn nt_boundary(scan: &Scan, min_points: usize) -> NtBoundary {
             tail_fail = Some((k, c, dmax));
         }
     }
+    TailWalk {
+        best,
+        tail_fail,
+        eligible,
+        pointwise_ok,
+        miss_g,
+        miss_d,
+    }
+}
+
+/// Why the walk ended where it did.
+fn nt_reason(scan: &Scan, w: &TailWalk, min_points: usize) -> String {
+    let m = scan.lower_bounds.len();
+    let rows = gamma_delta_rows(scan);
+    let TailWalk {
+        best,
+        tail_fail,
+        eligible,
+        pointwise_ok,
+        miss_g,
+        miss_d,
+    } = *w;
     let fmt_lb = |k: usize| format!("{:.4e}", scan.lower_bounds[k]);
-    let reason = match (best, tail_fail) {
+    match (best, tail_fail) {
         (Some((k, c, d)), _) => format!(
             "from (1/eps)_lb = {} (lower bound {} of {}; gamma n = {}, delta n = {}) both 95 % \
              intervals contain 1/2 and 1/4, and every gamma and delta fit at and above it lies \
@@ -198,19 +265,6 @@ pub fn nt_boundary(scan: &Scan, min_points: usize) -> NtBoundary {
              smallest, (1/eps)_lb = {}: largest deviation {d:.2} > c = {c:.2})",
             fmt_lb(k)
         ),
-    };
-    NtBoundary {
-        value: best.map(|b| scan.lower_bounds[b.0]),
-        index: best.map(|b| b.0),
-        rule: nt_rule(min_points),
-        min_points,
-        gamma_nt: NT_GAMMA,
-        delta_nt: NT_DELTA,
-        eligible,
-        pointwise_ok,
-        band_critical: best.map(|b| b.1),
-        tail_max_deviation: best.map(|b| b.2),
-        reason,
     }
 }
 
@@ -478,133 +532,22 @@ pub fn run_scan(used: &[&SampleRecord], opts: &ReportOptions) -> Scan {
         .iter()
         .map(|&lb| sorted.iter().take_while(|s| s.inv_eps > lb).count())
         .collect();
-
-    struct Counts {
-        dropped: Vec<usize>,
-        missing: Vec<usize>,
-    }
     let (series, counts): (Vec<BootSeries>, Vec<Counts>) = Quantity::ALL
         .iter()
-        .map(|&q| {
-            let mut series = BootSeries {
-                rank: Vec::new(),
-                lx: Vec::new(),
-                ly: Vec::new(),
-                ends: Vec::new(),
-            };
-            let mut dropped_at = Vec::with_capacity(sorted.len());
-            let mut missing_at = Vec::with_capacity(sorted.len());
-            let (mut dropped, mut missing) = (0, 0);
-            let mut point_end = Vec::with_capacity(sorted.len() + 1);
-            point_end.push(0);
-            for (r, s) in sorted.iter().enumerate() {
-                match q.value(s, opts.alpha_0) {
-                    None => missing += 1,
-                    Some(y) if y.is_finite() && y > 0.0 => {
-                        series.rank.push(r);
-                        series.lx.push((1.0 / s.inv_eps).ln());
-                        series.ly.push(y.ln());
-                    }
-                    Some(_) => dropped += 1,
-                }
-                dropped_at.push(dropped);
-                missing_at.push(missing);
-                point_end.push(series.lx.len());
-            }
-            series.ends = sample_ends.iter().map(|&e| point_end[e]).collect();
-            let at = |v: &Vec<usize>, e: usize| if e == 0 { 0 } else { v[e - 1] };
-            let counts = Counts {
-                dropped: sample_ends.iter().map(|&e| at(&dropped_at, e)).collect(),
-                missing: sample_ends.iter().map(|&e| at(&missing_at, e)).collect(),
-            };
-            (series, counts)
-        })
+        .map(|&q| series_of(q, &sorted, &sample_ends, opts.alpha_0))
         .unzip();
     let draws = joint_bootstrap(sorted.len(), &series, &opts.bootstrap);
 
     let mut rows = Vec::with_capacity(Quantity::ALL.len() * lbs.len());
     for (qi, &q) in Quantity::ALL.iter().enumerate() {
-        let (p, c) = (&series[qi], &counts[qi]);
         for (k, &lb) in lbs.iter().enumerate() {
-            let e = p.ends[k];
-            let (dropped, missing) = (c.dropped[k], c.missing[k]);
-            let mut notes = Vec::new();
-            if missing > 0 {
-                notes.push(format!(
-                    "{missing} sample(s) in range without this measurement"
-                ));
-            }
-            let mut row = ScanRow {
-                quantity: q.name(),
-                exponent_name: q.exponent_name(),
+            let at = Prefix {
                 lower_bound: lb,
-                exponent: None,
-                stderr: None,
-                ci95_low: None,
-                ci95_high: None,
-                prefactor: None,
-                prefactor_ci95_low: None,
-                prefactor_ci95_high: None,
-                ln_prefactor_stderr: None,
-                residual_std: None,
-                n: e,
-                dropped,
-                missing,
-                bootstrap_valid: 0,
-                note: String::new(),
+                n: series[qi].ends[k],
+                dropped: counts[qi].dropped[k],
+                missing: counts[qi].missing[k],
             };
-            let result = if e == 0 {
-                Err(FitFailure {
-                    kind: FailureKind::Empty,
-                    n: 0,
-                    dropped,
-                })
-            } else if e < opts.min_points.max(3) {
-                Err(FitFailure {
-                    kind: FailureKind::TooFewPoints {
-                        needed: opts.min_points.max(3),
-                    },
-                    n: e,
-                    dropped,
-                })
-            } else {
-                ols_line(&p.lx[..e], &p.ly[..e]).map_err(|kind| FitFailure {
-                    kind,
-                    n: e,
-                    dropped,
-                })
-            };
-            match result {
-                Err(f) => notes.insert(0, format!("no fit: {f}")),
-                Ok(line) => {
-                    let fit =
-                        assemble_fit(line, e, dropped, &draws[qi][k], opts.bootstrap.resamples);
-                    row.exponent = Some(fit.exponent);
-                    row.stderr = Some(fit.exponent_stderr);
-                    row.ci95_low = fit.exponent_ci95.map(|c| c.0);
-                    row.ci95_high = fit.exponent_ci95.map(|c| c.1);
-                    row.prefactor = Some(fit.prefactor).filter(|v| v.is_finite());
-                    row.prefactor_ci95_low = fit.prefactor_ci95.map(|c| c.0);
-                    row.prefactor_ci95_high = fit.prefactor_ci95.map(|c| c.1);
-                    row.ln_prefactor_stderr = Some(fit.ln_prefactor_stderr);
-                    row.residual_std = Some(fit.residual_std);
-                    row.bootstrap_valid = fit.bootstrap.valid;
-                    if dropped > 0 {
-                        notes.push(format!(
-                            "{dropped} sample(s) dropped: value not positive or not finite, cannot be logged"
-                        ));
-                    }
-                    if let Some(n) = fit.bootstrap.note {
-                        notes.push(n);
-                    }
-                }
-            }
-            row.note = if notes.is_empty() {
-                "ok".to_string()
-            } else {
-                notes.join("; ")
-            };
-            rows.push(row);
+            rows.push(scan_row(q, &at, &series[qi], &draws[qi][k], opts));
         }
     }
     let exponent_draws = draws
@@ -621,4 +564,157 @@ pub fn run_scan(used: &[&SampleRecord], opts: &ReportOptions) -> Scan {
         rows,
         exponent_draws,
     }
+}
+
+/// Samples of a quantity left out at each lower bound of the scan.
+struct Counts {
+    /// With a value that cannot be logged.
+    dropped: Vec<usize>,
+    /// Without the measurement.
+    missing: Vec<usize>,
+}
+
+/// One quantity's logged points over the samples sorted by decreasing
+/// `1/eps`, with the prefix end of each lower bound, and what each prefix
+/// left out.
+fn series_of(
+    q: Quantity,
+    sorted: &[&SampleRecord],
+    sample_ends: &[usize],
+    alpha_0: f64,
+) -> (BootSeries, Counts) {
+    let mut series = BootSeries {
+        rank: Vec::new(),
+        lx: Vec::new(),
+        ly: Vec::new(),
+        ends: Vec::new(),
+    };
+    let mut dropped_at = Vec::with_capacity(sorted.len());
+    let mut missing_at = Vec::with_capacity(sorted.len());
+    let (mut dropped, mut missing) = (0, 0);
+    let mut point_end = Vec::with_capacity(sorted.len() + 1);
+    point_end.push(0);
+    for (r, s) in sorted.iter().enumerate() {
+        match q.value(s, alpha_0) {
+            None => missing += 1,
+            Some(y) if y.is_finite() && y > 0.0 => {
+                series.rank.push(r);
+                series.lx.push((1.0 / s.inv_eps).ln());
+                series.ly.push(y.ln());
+            }
+            Some(_) => dropped += 1,
+        }
+        dropped_at.push(dropped);
+        missing_at.push(missing);
+        point_end.push(series.lx.len());
+    }
+    series.ends = sample_ends.iter().map(|&e| point_end[e]).collect();
+    let at = |v: &Vec<usize>, e: usize| if e == 0 { 0 } else { v[e - 1] };
+    let counts = Counts {
+        dropped: sample_ends.iter().map(|&e| at(&dropped_at, e)).collect(),
+        missing: sample_ends.iter().map(|&e| at(&missing_at, e)).collect(),
+    };
+    (series, counts)
+}
+
+/// One lower bound of one quantity: its points (a prefix) and what it left out.
+#[derive(Clone, Copy)]
+struct Prefix {
+    lower_bound: f64,
+    n: usize,
+    dropped: usize,
+    missing: usize,
+}
+
+/// The scan row of `q` at one lower bound: the fit of its prefix of `p`,
+/// with `draws` for the interval, or why there is none.
+fn scan_row(
+    q: Quantity,
+    at: &Prefix,
+    p: &BootSeries,
+    draws: &[Draw],
+    opts: &ReportOptions,
+) -> ScanRow {
+    let Prefix {
+        lower_bound: lb,
+        n: e,
+        dropped,
+        missing,
+    } = *at;
+    let mut notes = Vec::new();
+    if missing > 0 {
+        notes.push(format!(
+            "{missing} sample(s) in range without this measurement"
+        ));
+    }
+    let mut row = ScanRow {
+        quantity: q.name(),
+        exponent_name: q.exponent_name(),
+        lower_bound: lb,
+        exponent: None,
+        stderr: None,
+        ci95_low: None,
+        ci95_high: None,
+        prefactor: None,
+        prefactor_ci95_low: None,
+        prefactor_ci95_high: None,
+        ln_prefactor_stderr: None,
+        residual_std: None,
+        n: e,
+        dropped,
+        missing,
+        bootstrap_valid: 0,
+        note: String::new(),
+    };
+    let result = if e == 0 {
+        Err(FitFailure {
+            kind: FailureKind::Empty,
+            n: 0,
+            dropped,
+        })
+    } else if e < opts.min_points.max(3) {
+        Err(FitFailure {
+            kind: FailureKind::TooFewPoints {
+                needed: opts.min_points.max(3),
+            },
+            n: e,
+            dropped,
+        })
+    } else {
+        ols_line(&p.lx[..e], &p.ly[..e]).map_err(|kind| FitFailure {
+            kind,
+            n: e,
+            dropped,
+        })
+    };
+    match result {
+        Err(f) => notes.insert(0, format!("no fit: {f}")),
+        Ok(line) => {
+            let fit = assemble_fit(line, e, dropped, draws, opts.bootstrap.resamples);
+            row.exponent = Some(fit.exponent);
+            row.stderr = Some(fit.exponent_stderr);
+            row.ci95_low = fit.exponent_ci95.map(|c| c.0);
+            row.ci95_high = fit.exponent_ci95.map(|c| c.1);
+            row.prefactor = Some(fit.prefactor).filter(|v| v.is_finite());
+            row.prefactor_ci95_low = fit.prefactor_ci95.map(|c| c.0);
+            row.prefactor_ci95_high = fit.prefactor_ci95.map(|c| c.1);
+            row.ln_prefactor_stderr = Some(fit.ln_prefactor_stderr);
+            row.residual_std = Some(fit.residual_std);
+            row.bootstrap_valid = fit.bootstrap.valid;
+            if dropped > 0 {
+                notes.push(format!(
+                    "{dropped} sample(s) dropped: value not positive or not finite, cannot be logged"
+                ));
+            }
+            if let Some(n) = fit.bootstrap.note {
+                notes.push(n);
+            }
+        }
+    }
+    row.note = if notes.is_empty() {
+        "ok".to_string()
+    } else {
+        notes.join("; ")
+    };
+    row
 }

@@ -282,26 +282,47 @@ pub fn analyse(jobs: &[StudyJob]) -> StabilityStudy {
             *s.failures_by_class.entry(c).or_insert(0) += 1;
         }
     }
-    // explicit: every probe
-    let probes: Vec<&StudyJob> = jobs.iter().filter(|j| j.params.probe.is_some()).collect();
-    s.explicit = probes.iter().map(|j| row("explicit", j)).collect();
-    s.explicit.sort_by(|a, b| {
+    s.explicit = explicit_rows(jobs);
+    s.implicit = implicit_rows(jobs);
+    s.newton = newton_rows(jobs);
+    s.thin = thin_rows(jobs);
+    s.angles = angles_rows(jobs);
+    s
+}
+
+/// Every probe, by `h/W`, jitter and size.
+fn explicit_rows(jobs: &[StudyJob]) -> Vec<StudyRow> {
+    let mut rows: Vec<StudyRow> = jobs
+        .iter()
+        .filter(|j| j.params.probe.is_some())
+        .map(|j| row("explicit", j))
+        .collect();
+    rows.sort_by(|a, b| {
         (a.h_over_w, a.mesh_jitter.unwrap_or(0.0), a.nodes)
             .partial_cmp(&(b.h_over_w, b.mesh_jitter.unwrap_or(0.0), b.nodes))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
-    // implicit: against the quasi-static onset of the same mesh and ribbon
+    rows
+}
+
+/// Implicit jobs against the quasi-static onset of the same mesh and ribbon.
+fn implicit_rows(jobs: &[StudyJob]) -> Vec<StudyRow> {
+    let mut rows = Vec::new();
     for j in jobs.iter().filter(|j| j.params.method == Method::Implicit) {
         let reference = reference_onset(jobs, &base_key(&j.params));
-        s.implicit
-            .push(with_reference(row("implicit", j), reference));
+        rows.push(with_reference(row("implicit", j), reference));
     }
-    s.implicit.sort_by(|a, b| {
+    rows.sort_by(|a, b| {
         (a.nodes, a.h_over_w, a.time_step.unwrap_or(0.0))
             .partial_cmp(&(b.nodes, b.h_over_w, b.time_step.unwrap_or(0.0)))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
-    // newton: one mesh and ribbon at two or more alpha_steps
+    rows
+}
+
+/// Quasi-static jobs of one mesh and ribbon at two or more `alpha_step`s.
+fn newton_rows(jobs: &[StudyJob]) -> Vec<StudyRow> {
+    let mut rows = Vec::new();
     let mut groups: BTreeMap<String, Vec<&StudyJob>> = BTreeMap::new();
     for j in jobs.iter().filter(|j| {
         j.params.probe.is_none()
@@ -319,16 +340,21 @@ pub fn analyse(jobs: &[StudyJob]) -> StabilityStudy {
         }
         let reference = reference_onset(jobs, key);
         for j in g {
-            s.newton.push(with_reference(row("newton", j), reference));
+            rows.push(with_reference(row("newton", j), reference));
         }
     }
-    s.newton.sort_by(|a, b| {
+    rows.sort_by(|a, b| {
         (a.h_over_w, !a.line_search, a.alpha_step)
             .partial_cmp(&(b.h_over_w, !b.line_search, b.alpha_step))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
-    // thin: one mesh and alpha_step at three or more h/W, either at one
-    // tension or at one bendability 1/eps, line search on or off
+    rows
+}
+
+/// Quasi-static jobs of one mesh and `alpha_step` at three or more `h/W`, at one tension or at one bendability, with the condition estimate from the probe of the same mesh.
+fn thin_rows(jobs: &[StudyJob]) -> Vec<StudyRow> {
+    let mut rows = Vec::new();
+    let probes: Vec<&StudyJob> = jobs.iter().filter(|j| j.params.probe.is_some()).collect();
     let mut thin: BTreeMap<String, Vec<&StudyJob>> = BTreeMap::new();
     for j in jobs
         .iter()
@@ -374,15 +400,20 @@ pub fn analyse(jobs: &[StudyJob]) -> StabilityStudy {
                 (Some(a), Some(b)) if b > 0.0 => Some(a / b),
                 _ => None,
             };
-            s.thin.push(r);
+            rows.push(r);
         }
     }
-    s.thin.sort_by(|a, b| {
+    rows.sort_by(|a, b| {
         (&a.series, a.nodes)
             .cmp(&(&b.series, b.nodes))
             .then(b.h_over_w.total_cmp(&a.h_over_w))
     });
-    // angles: jittered quasi-static jobs, against the unjittered one
+    rows
+}
+
+/// Jittered quasi-static jobs against the unjittered one.
+fn angles_rows(jobs: &[StudyJob]) -> Vec<StudyRow> {
+    let mut rows = Vec::new();
     for j in jobs.iter().filter(|j| {
         is_plain_quasistatic(&j.params) && j.params.mesh_jitter.is_some() && j.params.line_search
     }) {
@@ -390,15 +421,15 @@ pub fn analyse(jobs: &[StudyJob]) -> StabilityStudy {
             mesh_jitter: None,
             ..j.params.clone()
         });
-        s.angles.push(with_reference(
+        rows.push(with_reference(
             row("angles", j),
             reference_onset(jobs, &key),
         ));
     }
-    s.angles.sort_by(|a, b| {
+    rows.sort_by(|a, b| {
         (a.nodes, a.h_over_w, a.mesh_jitter.unwrap_or(0.0))
             .partial_cmp(&(b.nodes, b.h_over_w, b.mesh_jitter.unwrap_or(0.0)))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
-    s
+    rows
 }
