@@ -14,26 +14,22 @@
 use std::path::{Path, PathBuf};
 
 pub mod accuracy;
-pub mod html;
+pub(crate) mod html;
 pub mod load;
 pub(crate) mod plot;
-pub mod scaling;
+pub(crate) mod scaling;
 pub mod stability;
-pub mod text;
+pub(crate) mod text;
 
 pub use plot::FigureFile;
-pub use scaling::fit::{
-    fit_power_law, fit_threshold_power_law, BootstrapOptions, FailureKind, FitFailure, PowerLawFit,
-    ThresholdFit,
-};
-pub use scaling::scan::{
-    nt_boundary, nt_rule, partition, run_scan, Exclusion, NtBoundary, Quantity, Scan, ScanRow,
-    NT_MIN_POINTS,
-};
-pub use scaling::synthetic::{synthetic_campaign, SyntheticLaws};
+pub(crate) use scaling::scan::partition;
 pub use scaling::{
-    write_report, ReportOptions, ReportSummary, SampleRecord, StressPoint, ThresholdFree, Timings,
-    RESIDUAL_STRESS_RULE,
+    fit::{
+        fit_power_law, fit_threshold_power_law, BootstrapOptions, FailureKind, FitFailure,
+        PowerLawFit, ThresholdFit,
+    },
+    synthetic::{synthetic_campaign, SyntheticLaws},
+    write_report, ReportOptions, ReportSummary, SampleRecord, StressPoint, Timings,
 };
 
 /// What can go wrong while writing a report.

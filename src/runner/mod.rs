@@ -28,7 +28,9 @@
 //! # Failures
 //!
 //! A simulation that returns `Err` is recorded with [`queue::fail`] and its
-//! message (which names the step, `alpha` and `eta` where Newton failed); a
+//! message (which names the step, `alpha` and `eta` where Newton failed),
+//! and its failure class from [`SampleError::class`] with
+//! [`store::record_failure_class`] (`jobs.failure_class`); a
 //! simulation that panics is caught (`catch_unwind`) and recorded the same
 //! way as `panic: MESSAGE`. Either way the job is marked `failed` at once:
 //! a sample is deterministic (same parameters, same result), so running it

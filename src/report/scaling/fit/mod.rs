@@ -40,7 +40,7 @@ use serde::{Deserialize, Serialize};
 mod threshold;
 #[cfg(test)]
 pub(crate) use threshold::{brent_min, ThresholdData};
-pub use threshold::{fit_threshold_power_law, ThresholdFit, THRESHOLD_GAMMA_BOUNDS};
+pub use threshold::{fit_threshold_power_law, ThresholdFit};
 
 /// Confidence level of every interval in the report.
 pub const CI_LEVEL: f64 = 0.95;
