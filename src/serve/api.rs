@@ -218,7 +218,8 @@ SELECT j.id, j.state, j.h_over_w, j.width, j.length, j.tension, j.inv_eps, j.nod
        j.stretch, j.attempts, j.max_attempts, j.last_error, j.updated_at, j.params_json,
        (SELECT group_concat(c.name, ',') FROM campaign_jobs cj
           JOIN campaigns c ON c.id = cj.campaign_id WHERE cj.job_seq = j.seq),
-       a.host, a.pid, a.attempt, a.started_at, j.lease_expires_at, s.step, s.alpha, s.branch
+       a.host, a.pid, a.attempt, a.started_at, j.lease_expires_at, s.step, s.alpha, s.branch,
+       j.failure_class
   FROM jobs j
   LEFT JOIN attempts a ON j.state = 'running' AND a.job_id = j.id AND a.attempt =
        (SELECT max(attempt) FROM attempts WHERE job_id = j.id AND ended_at IS NULL)
@@ -272,8 +273,12 @@ fn job_from_row(r: &rusqlite::Row<'_>, now: f64) -> rusqlite::Result<JobInfo> {
         stretch: r.get(9)?,
         attempts: r.get(10)?,
         max_attempts: r.get(11)?,
+        // The stored class (`jobs.failure_class`, migration 0005); `other`
+        // for a failure that is not the method's (a panic, a lost lease).
         failure_class: (state == "failed")
-            .then(|| crate::report::accuracy::failure_class(last_error.as_deref().unwrap_or(""))),
+            .then(|| r.get::<_, Option<String>>(24))
+            .transpose()?
+            .map(|c| c.unwrap_or_else(|| "other".into())),
         last_error,
         updated_at: r.get(13)?,
         running: running.transpose()?,

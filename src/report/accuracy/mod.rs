@@ -120,19 +120,6 @@ run, flagged; relative error = |f - f_ref| / |f_ref|.";
 pub const PARETO_RULE: &str = "Per sample and quantity, over done jobs with an error: a job is on \
 the front when no other job has wall time <= and error <=, with one of them strictly smaller.";
 
-/// The first word of a failure reason (`nan`, `diverged`, `stalled`,
-/// `factorization_failed`, ...), without its colon. Only the dashboard
-/// (`serve`) still reads a class from the text this way; the reports read
-/// `jobs.failure_class` (migration 0005 says why that rule is the right one).
-pub fn failure_class(last_error: &str) -> String {
-    last_error
-        .split_whitespace()
-        .next()
-        .unwrap_or("")
-        .trim_end_matches(':')
-        .to_string()
-}
-
 /// What [`write_study`] wrote.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AccuracyFiles {

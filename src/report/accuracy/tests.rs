@@ -305,13 +305,6 @@ fn analyse_groups_chooses_and_measures() {
 }
 
 #[test]
-fn failure_class_is_the_first_word() {
-    assert_eq!(failure_class("nan: equilibrium failed"), "nan");
-    assert_eq!(failure_class("diverged at t = 3"), "diverged");
-    assert_eq!(failure_class(""), "");
-}
-
-#[test]
 fn dynamic_lambda_falls_back_to_the_wrinkled_branch() {
     let r = JobResult {
         lambda_over_l_onset: None,
