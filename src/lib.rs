@@ -7,7 +7,7 @@
 // Numerical kernels index several arrays with one loop variable; iterators would hide the maths.
 #![allow(clippy::needless_range_loop)]
 
-pub mod cli;
+mod cli;
 pub mod experiment;
 pub mod lsa;
 pub mod mechanics;
@@ -23,3 +23,5 @@ pub mod sweep;
 pub mod units;
 pub mod validate;
 pub mod work;
+
+pub use cli::main;

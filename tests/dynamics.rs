@@ -206,7 +206,7 @@ fn sweeps_take_the_method_and_keep_quasistatic_ids() {
     let err = ribbon::sweep::parse(path, &text("damping = 0.01")).unwrap_err();
     assert!(err.to_string().contains("damping"), "{err}");
     // The plan's cost model prices a dynamic job without building its mesh.
-    let cost = ribbon::cli::plan::COST_MODEL;
+    let cost = ribbon::runner::cost::COST_MODEL;
     for m in [Method::Implicit, Method::Explicit] {
         let job = dy.jobs[0].params.clone().with_method(m);
         let s = cost.seconds(&job);

@@ -18,6 +18,7 @@ pub mod status;
 pub mod validate;
 
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
@@ -210,6 +211,37 @@ pub fn human_duration(s: f64) -> String {
         format!("{h}h {m:02}m")
     } else {
         format!("{m}m {sec:02}s")
+    }
+}
+
+/// The `ribbon` command line: parse, dispatch, map errors to exit codes
+/// (2: bad input, nothing touched; 1: runtime failure; clap's own usage
+/// errors are 2 too). The binary's `main` is this.
+pub fn main() -> ExitCode {
+    let args = parse();
+    let ok = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
+    let result = match &args.command {
+        Command::Simulate(a) => ok(simulate::run(a)),
+        Command::Validate(a) => validate::run(a),
+        Command::Onset(a) => ok(onset::run(a)),
+        Command::Bench(a) => bench::run(a),
+        Command::Plan(a) => ok(plan::run(a)),
+        Command::Enqueue(a) => ok(enqueue::run(a)),
+        Command::Run(a) => run::run(a),
+        Command::Status(a) => ok(status::run(a)),
+        Command::Sql(a) => ok(sql::run(a)),
+        Command::Report(a) => ok(report::run(a)),
+        Command::Slurm(a) => slurm::run(a),
+        Command::Campaign(a) => ok(campaigns::run(a)),
+        Command::Serve(a) => ok(serve::run(a)),
+        Command::Completions(a) => ok(completions::run(a)),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(exit_code(&e))
+        }
     }
 }
 

@@ -72,6 +72,7 @@
 //! checkpoint kept), commits and returns. The simulation threads are not
 //! waited for.
 
+pub mod cost;
 mod progress;
 
 use std::collections::HashMap;
