@@ -494,6 +494,15 @@ pub fn run(
     Ok(summary)
 }
 
+/// What one transaction of the writer hands out once it commits: the
+/// replies to claims, the lines to print, the jobs finished.
+#[derive(Default)]
+struct Handed {
+    replies: Vec<(Sender<Option<Claimed>>, Option<Claimed>)>,
+    lines: Vec<String>,
+    finished: u64,
+}
+
 struct ActiveJob {
     token: String,
     worker: usize,
@@ -559,12 +568,10 @@ impl Writer {
     /// when stopping, the give-backs. Claims are answered after the commit.
     fn apply(&mut self, batch: Vec<Msg>, beat: bool, stopping: bool) -> Result<(), RunError> {
         self.conn.execute_batch("BEGIN IMMEDIATE")?;
-        let mut replies = Vec::new();
-        let mut lines = Vec::new();
-        let mut finished = 0;
+        let mut out = Handed::default();
         let mut outcome = Ok(());
         for m in batch {
-            if let Err(e) = self.handle(m, stopping, &mut replies, &mut lines, &mut finished) {
+            if let Err(e) = self.handle(m, stopping, &mut out) {
                 outcome = Err(e);
                 break;
             }
@@ -590,53 +597,28 @@ impl Writer {
             let _ = self.conn.execute_batch("ROLLBACK");
             return Err(e.into());
         }
-        for (reply, claimed) in replies {
+        for (reply, claimed) in out.replies {
             let _ = reply.send(claimed);
         }
-        for line in lines {
+        for line in out.lines {
             self.progress.println(&line);
         }
-        self.progress.inc(finished);
+        self.progress.inc(out.finished);
         outcome
     }
 
-    fn handle(
-        &mut self,
-        m: Msg,
-        stopping: bool,
-        replies: &mut Vec<(Sender<Option<Claimed>>, Option<Claimed>)>,
-        lines: &mut Vec<String>,
-        finished: &mut u64,
-    ) -> Result<(), RunError> {
+    /// Apply one message inside the open transaction; what it hands out
+    /// (claim replies, progress lines) waits in `out` for the commit.
+    fn handle(&mut self, m: Msg, stopping: bool, out: &mut Handed) -> Result<(), RunError> {
         match m {
             Msg::Exit => {}
             Msg::Claim { worker, reply } => {
-                if stopping {
-                    replies.push((reply, None));
-                    return Ok(());
-                }
-                let claimed =
-                    match queue::claim(&self.conn, Some(&self.campaign), &self.prov, self.lease)? {
-                        None => None,
-                        Some(lease) => {
-                            let resume = self.resume_of(&lease, lines)?;
-                            let cancel = Arc::new(AtomicBool::new(false));
-                            self.active.insert(
-                                lease.job_id.clone(),
-                                ActiveJob {
-                                    token: lease.token.clone(),
-                                    worker,
-                                    cancel: cancel.clone(),
-                                },
-                            );
-                            Some(Claimed {
-                                lease,
-                                cancel,
-                                resume,
-                            })
-                        }
-                    };
-                replies.push((reply, claimed));
+                let claimed = if stopping {
+                    None
+                } else {
+                    self.claim(worker, &mut out.lines)?
+                };
+                out.replies.push((reply, claimed));
             }
             Msg::Step {
                 job_id,
@@ -679,8 +661,8 @@ impl Writer {
                     if self.fenced(&job_id, r)?.is_some() {
                         self.active.remove(&job_id);
                         self.summary.done += 1;
-                        *finished += 1;
-                        lines.push(line);
+                        out.finished += 1;
+                        out.lines.push(line);
                     }
                 }
             }
@@ -691,17 +673,58 @@ impl Writer {
                 class,
             } => {
                 if self.holds(&job_id, &token) {
-                    let r = queue::fail(&self.conn, &job_id, &token, &reason);
-                    if self.fenced(&job_id, r)?.is_some() {
-                        store::record_failure_class(&self.conn, &job_id, class.map(|c| c.as_str()))
-                            .map_err(QueueError::from)?;
-                        self.active.remove(&job_id);
-                        self.summary.failed += 1;
-                        *finished += 1;
-                        lines.push(format!("failed {}: {reason}", short_id(&job_id)));
-                    }
+                    self.fail(&job_id, &token, &reason, class, out)?;
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// Claim the next job for `worker`, with its checkpoint if it has one.
+    fn claim(
+        &mut self,
+        worker: usize,
+        lines: &mut Vec<String>,
+    ) -> Result<Option<Claimed>, RunError> {
+        let Some(lease) = queue::claim(&self.conn, Some(&self.campaign), &self.prov, self.lease)?
+        else {
+            return Ok(None);
+        };
+        let resume = self.resume_of(&lease, lines)?;
+        let cancel = Arc::new(AtomicBool::new(false));
+        self.active.insert(
+            lease.job_id.clone(),
+            ActiveJob {
+                token: lease.token.clone(),
+                worker,
+                cancel: cancel.clone(),
+            },
+        );
+        Ok(Some(Claimed {
+            lease,
+            cancel,
+            resume,
+        }))
+    }
+
+    /// Record a failed job (fenced by its lease) with its failure class.
+    fn fail(
+        &mut self,
+        job_id: &str,
+        token: &str,
+        reason: &str,
+        class: Option<FailureClass>,
+        out: &mut Handed,
+    ) -> Result<(), RunError> {
+        let r = queue::fail(&self.conn, job_id, token, reason);
+        if self.fenced(job_id, r)?.is_some() {
+            store::record_failure_class(&self.conn, job_id, class.map(|c| c.as_str()))
+                .map_err(QueueError::from)?;
+            self.active.remove(job_id);
+            self.summary.failed += 1;
+            out.finished += 1;
+            out.lines
+                .push(format!("failed {}: {reason}", short_id(job_id)));
         }
         Ok(())
     }
