@@ -5,6 +5,7 @@
 use serde::Serialize;
 
 use super::JobResult;
+use crate::experiment::params::Param;
 use crate::report::plot::fmt_num;
 
 /// The physical parameters of a sample.
@@ -24,11 +25,13 @@ fn num_param(p: &serde_json::Value, key: &str) -> Result<f64, String> {
         .ok_or_else(|| format!("params_json has no number `{key}`"))
 }
 
-fn str_param(p: &serde_json::Value, key: &str, default: &str) -> String {
-    p.get(key)
-        .and_then(serde_json::Value::as_str)
-        .unwrap_or(default)
-        .to_string()
+/// A word-valued parameter of a stored job, the parameter table's default
+/// where the job leaves it out.
+fn word_param(p: &serde_json::Value, key: &str) -> String {
+    Param::named(key)
+        .map(|param| param.json_or_default(p))
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
 }
 
 impl SampleKey {
@@ -86,7 +89,7 @@ pub struct VariantKey {
 
 impl VariantKey {
     pub fn from_params(p: &serde_json::Value) -> Self {
-        let method = str_param(p, "method", "quasistatic");
+        let method = word_param(p, "method");
         let dynamic = method != "quasistatic";
         let opt = |k: &str| {
             if dynamic {
@@ -96,8 +99,8 @@ impl VariantKey {
             }
         };
         VariantKey {
-            mesh: str_param(p, "mesh", "random"),
-            stretch: str_param(p, "stretch", "springs"),
+            mesh: word_param(p, "mesh"),
+            stretch: word_param(p, "stretch"),
             time_step: opt("time_step"),
             twist_rate: opt("twist_rate"),
             method,
@@ -205,5 +208,50 @@ impl StudyQuantity {
             StudyQuantity::AlphaC => 0,
             StudyQuantity::Lambda => 1,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::params::{self, Group};
+
+    /// The keys group jobs by the parameter table's groups: a parameter
+    /// added to the table's sample or variant group must be added here.
+    #[test]
+    fn keys_cover_the_parameter_tables_groups() {
+        let sample: Vec<&str> = params::group(Group::Sample).map(|p| p.name).collect();
+        assert_eq!(
+            sample,
+            [
+                "h_over_w",
+                "width",
+                "length",
+                "tension",
+                "youngs_modulus",
+                "poisson"
+            ]
+        );
+        let variant: Vec<&str> = params::group(Group::Variant).map(|p| p.name).collect();
+        // `target_error` enters as `auto` (the node count chosen for it).
+        assert_eq!(
+            variant,
+            [
+                "mesh",
+                "stretch",
+                "method",
+                "time_step",
+                "twist_rate",
+                "target_error"
+            ]
+        );
+    }
+
+    /// A job that leaves a word-valued parameter out gets the table's default.
+    #[test]
+    fn left_out_words_are_the_tables_defaults() {
+        let v = VariantKey::from_params(&serde_json::json!({}));
+        assert_eq!((v.mesh.as_str(), v.stretch.as_str()), ("random", "springs"));
+        assert!(v.is_quasistatic());
     }
 }
