@@ -538,12 +538,12 @@ fn search_direction(
         }
         let t = Instant::now();
         rel = newton_step(pattern, settings, ws);
+        if let Some(sym) = &ws.symmetry {
+            sym.symmetrize(&mut ws.step);
+        }
         tally.timings.solve += t.elapsed().as_secs_f64();
     }
     tally.max_residual = tally.max_residual.max(rel);
-    if let Some(sym) = &ws.symmetry {
-        sym.symmetrize(&mut ws.step);
-    }
     true
 }
 
