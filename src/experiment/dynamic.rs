@@ -405,26 +405,31 @@ struct Watch<'p> {
 
 impl<'p> Watch<'p> {
     fn new(p: &'p SampleParams, amplitude: f64) -> Self {
-        let schedule = sampling_grid(p);
-        let next_record = schedule
-            .iter()
-            .copied()
-            .find(|&a| a > 1e-12)
-            .unwrap_or(p.alpha_max);
-        Watch {
+        let mut watch = Watch {
             p,
-            schedule,
+            schedule: sampling_grid(p),
             alpha: 0.0,
             last: (0.0, amplitude),
             alpha_end: p.alpha_max,
-            next_record,
+            next_record: p.alpha_max,
             step_after: f64::INFINITY,
             stress: Vec::new(),
             onset: None,
             reading: None,
             last_reading: None,
             integration_s: 0.0,
-        }
+        };
+        watch.next_record = watch.next_on_schedule(0.0);
+        watch
+    }
+
+    /// The first point of the sampling grid past `alpha` (else the end).
+    fn next_on_schedule(&self, alpha: f64) -> f64 {
+        self.schedule
+            .iter()
+            .copied()
+            .find(|&a| a > alpha + 1e-12)
+            .unwrap_or(self.alpha_end)
     }
 
     /// Turn the rods to the end: advance in amplitude checks, record at the
@@ -506,12 +511,7 @@ impl<'p> Watch<'p> {
                 .fold(self.alpha_end, f64::min);
             self.next_record = (alpha + self.step_after).min(stop);
         } else {
-            self.next_record = self
-                .schedule
-                .iter()
-                .copied()
-                .find(|&a| a > alpha + 1e-12)
-                .unwrap_or(self.alpha_end);
+            self.next_record = self.next_on_schedule(alpha);
         }
         false
     }
