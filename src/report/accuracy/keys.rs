@@ -216,22 +216,19 @@ mod tests {
     use super::*;
     use crate::experiment::params::{self, Group};
 
-    /// The keys group jobs by the parameter table's groups: a parameter
-    /// added to the table's sample or variant group must be added here.
+    /// The keys group jobs by the parameter table's groups: the sample key
+    /// needs every parameter of the table's sample group (a job without one
+    /// is refused, naming it), and the variant key reads the variant group.
     #[test]
     fn keys_cover_the_parameter_tables_groups() {
-        let sample: Vec<&str> = params::group(Group::Sample).map(|p| p.name).collect();
-        assert_eq!(
-            sample,
-            [
-                "h_over_w",
-                "width",
-                "length",
-                "tension",
-                "youngs_modulus",
-                "poisson"
-            ]
-        );
+        let full = serde_json::to_value(crate::experiment::SampleParams::default()).unwrap();
+        assert!(SampleKey::from_params(&full).is_ok());
+        for param in params::group(Group::Sample) {
+            let mut partial = full.clone();
+            partial.as_object_mut().unwrap().remove(param.name);
+            let err = SampleKey::from_params(&partial).unwrap_err();
+            assert!(err.contains(param.name), "{}: {err}", param.name);
+        }
         let variant: Vec<&str> = params::group(Group::Variant).map(|p| p.name).collect();
         // `target_error` enters as `auto` (the node count chosen for it).
         assert_eq!(
