@@ -31,9 +31,17 @@ one_run() {
     if [ "$mode" = serve ]; then
         "$ribbon" serve --db "$db" --bind 127.0.0.1:0 >"$work/serve.log" 2>&1 &
         serve_pid=$!
-        for _ in $(seq 1 100); do grep -q '^serving' "$work/serve.log" && break; sleep 0.1; done
-        local addr
-        addr="$(sed -n 's|^serving http://\([^/]*\)/.*|\1|p' "$work/serve.log")"
+        local addr=""
+        for _ in $(seq 1 300); do
+            addr="$(sed -n 's|^serving http://\([^/]*\)/.*|\1|p' "$work/serve.log")"
+            [ -n "$addr" ] && break
+            sleep 0.1
+        done
+        if [ -z "$addr" ]; then
+            echo "ribbon serve did not start within 30 s:" >&2
+            cat "$work/serve.log" >&2
+            exit 1
+        fi
         (
             while :; do
                 for path in / /api/campaigns "/api/status?campaign=$campaign" /api/jobs?state=running \
