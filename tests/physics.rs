@@ -1,6 +1,6 @@
 //! Physics checks on small meshes (seconds each): PHYSICS.md checks 1-4.
 
-use ribbon::experiment::calibration::{measure_bending, measure_stretch};
+use ribbon::experiment::calibration::measure_stretch;
 use ribbon::experiment::twist::run_twist;
 use ribbon::experiment::SampleParams;
 use ribbon::mechanics::StretchModel;
@@ -46,14 +46,31 @@ fn cst_is_exact_and_calibrated_springs_recover_the_modulus() {
 }
 
 #[test]
-fn hinge_calibration_gives_the_cylinder_energy() {
+fn bending_energies_of_cylinders_and_a_twist_match_the_plate() {
+    // Against the plate (analytic): B/2 kappa^2 in cylinders, (1 - nu) B tau^2
+    // in a twist, every triangle with three interior edges by its own area.
     let report = validate::bend::run(2000).unwrap();
     assert!(report.pass, "{}", report.figures);
-    // On the triangular lattice c is near the equilateral value 1/2 of PHYSICS.md.
-    let mesh = validate::reference_mesh(2000, MeshKind::Structured, 1).unwrap();
-    let cal = measure_bending(&mesh);
-    let mean = 0.5 * (cal.c_curvature_x + cal.c_curvature_y);
-    assert!((mean - 0.5).abs() < 0.03, "structured mean c = {mean}");
+    let nu = SampleParams::default().poisson;
+    for kind in ["random", "structured"] {
+        let f = &report.figures[kind];
+        let shell = &f["shell"];
+        for shape in ["cylinder_0", "cylinder_45", "cylinder_90", "twist"] {
+            let r = shell["energy_over_plate"][shape].as_f64().unwrap();
+            assert!((r - 1.0).abs() < 1e-2, "{kind} shell {shape}: {r}");
+        }
+        let nu_b = shell["nu_b"].as_f64().unwrap();
+        assert!((nu_b - nu).abs() < 0.02 * nu, "{kind} shell nu_b {nu_b}");
+        // The hinge's bending Poisson ratio is that of a lattice, near -1/3
+        // (-0.43 to -0.36 on these meshes from 2 000 to 25 000 nodes), not nu.
+        let hinge_nu_b = f["hinge"]["nu_b"].as_f64().unwrap();
+        assert!(hinge_nu_b < -0.25, "{kind} hinge nu_b {hinge_nu_b}");
+    }
+    // The unbiased constant of the wrinkle direction is the equilateral 1/2.
+    let c_y = report.figures["structured"]["hinge_constant"]["unbiased_c_curvature_y"]
+        .as_f64()
+        .unwrap();
+    assert!((c_y - 0.5).abs() < 0.0025, "structured c_y = {c_y}");
 }
 
 #[test]

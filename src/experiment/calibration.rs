@@ -19,7 +19,7 @@ use nalgebra::Vector3;
 
 use crate::mechanics::ribbon::{build, Elasticity, Grip};
 
-use crate::mechanics::{hinge, StretchModel};
+use crate::mechanics::{hinge, BendModel, StretchModel};
 use crate::mesh::Mesh;
 use crate::solver::newton::{minimize, NewtonSettings, NewtonWorkspace};
 
@@ -47,6 +47,7 @@ pub fn measure_stretch(
         bending_modulus: 0.0,
         spring_scale,
         hinge_calibration: 0.0,
+        bending: BendModel::Hinge,
     };
     // Small enough that the response is linear to ~1e-4, large enough that the
     // gradient tolerance sits well above round-off.

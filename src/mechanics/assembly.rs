@@ -12,6 +12,7 @@ use rayon::prelude::*;
 
 use super::cst::{self, PlaneStress, TriangleRest};
 use super::kernel::LocalDerivatives;
+use super::shell::{self, ShellRest};
 use super::{hinge, spring};
 
 /// How one coordinate of one node is determined.
@@ -57,6 +58,17 @@ pub struct HingeElement {
     pub nodes: [usize; 4],
     /// Stiffness `k` of `k theta^2`.
     pub k: f64,
+}
+
+/// A shell bending element (see `shell`): the triangle, then
+/// each edge's far neighbour node (the triangle's own opposite corner
+/// where the edge has none, which the kernel then leaves out).
+#[derive(Debug, Clone, Copy)]
+pub struct ShellElement {
+    /// Stencil nodes `[v0, v1, v2, o0, o1, o2]`.
+    pub nodes: [usize; 6],
+    /// Rest data.
+    pub rest: ShellRest,
 }
 
 /// The parts of the total energy.
@@ -165,14 +177,17 @@ pub struct Model {
     pub triangles: Vec<CstElement>,
     /// Material of the triangles.
     pub material: PlaneStress,
-    /// Bending hinges.
+    /// Bending hinges (empty with shell bending).
     pub hinges: Vec<HingeElement>,
+    /// Shell bending elements (empty with hinge bending).
+    pub shells: Vec<ShellElement>,
     /// Generalised forces on unknowns: the load potential is `-sum f q`.
     pub loads: Vec<(usize, f64)>,
     pattern: Pattern,
     spring_scatter: Vec<Scatter>,
     triangle_scatter: Vec<Scatter>,
     hinge_scatter: Vec<Scatter>,
+    shell_scatter: Vec<Scatter>,
 }
 
 /// How the nodes' coordinates follow the unknowns.
@@ -195,8 +210,10 @@ pub struct Elements {
     pub triangles: Vec<CstElement>,
     /// Material of the triangles.
     pub material: PlaneStress,
-    /// Bending hinges.
+    /// Bending hinges (empty with shell bending).
     pub hinges: Vec<HingeElement>,
+    /// Shell bending elements (empty with hinge bending).
+    pub shells: Vec<ShellElement>,
 }
 
 impl Model {
@@ -213,6 +230,7 @@ impl Model {
             triangles,
             material,
             hinges,
+            shells,
         } = elements;
         let local = |nodes: &[usize]| -> Vec<(u32, f64)> {
             let mut out = Vec::with_capacity(3 * nodes.len());
@@ -230,10 +248,12 @@ impl Model {
         let spring_dofs: Vec<_> = springs.iter().map(|e| local(&e.nodes)).collect();
         let triangle_dofs: Vec<_> = triangles.iter().map(|e| local(&e.nodes)).collect();
         let hinge_dofs: Vec<_> = hinges.iter().map(|e| local(&e.nodes)).collect();
+        let shell_dofs: Vec<_> = shells.iter().map(|e| local(&e.nodes)).collect();
 
         // Pattern: every (row >= col) pair coupled by some element, plus the diagonal.
         let mut columns: Vec<Vec<usize>> = (0..n_unknowns).map(|i| vec![i]).collect();
-        for d in spring_dofs.iter().chain(&triangle_dofs).chain(&hinge_dofs) {
+        let all = spring_dofs.iter().chain(&triangle_dofs);
+        for d in all.chain(&hinge_dofs).chain(&shell_dofs) {
             for &(r, _) in d {
                 for &(c, _) in d {
                     if r != NONE && c != NONE && r >= c {
@@ -275,6 +295,7 @@ impl Model {
         let spring_scatter = spring_dofs.into_iter().map(scatter).collect();
         let triangle_scatter = triangle_dofs.into_iter().map(scatter).collect();
         let hinge_scatter = hinge_dofs.into_iter().map(scatter).collect();
+        let shell_scatter = shell_dofs.into_iter().map(scatter).collect();
         Model {
             dofs,
             n_unknowns,
@@ -283,11 +304,13 @@ impl Model {
             triangles,
             material,
             hinges,
+            shells,
             loads,
             pattern,
             spring_scatter,
             triangle_scatter,
             hinge_scatter,
+            shell_scatter,
         }
     }
 
@@ -353,6 +376,8 @@ impl Model {
                 ],
                 e.k,
             )
+        }) + ordered_sum(&self.shells, |e| {
+            shell::energy(e.nodes.map(|n| &x[n]), &e.rest)
         });
         EnergyParts {
             stretch,
@@ -404,6 +429,9 @@ impl Model {
                 project,
             )
         });
+        parts.bend += assemble_kind(&self.shells, &self.shell_scatter, grad, hess, |e| {
+            shell::derivatives(e.nodes.map(|n| &x[n]), &e.rest, project)
+        });
         parts
     }
 
@@ -448,6 +476,9 @@ impl Model {
                 ],
                 e.k,
             )
+        });
+        parts.bend += gradient_kind(&self.shells, &self.shell_scatter, grad, |e| {
+            shell::gradient(e.nodes.map(|n| &x[n]), &e.rest)
         });
         parts
     }

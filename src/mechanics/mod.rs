@@ -46,3 +46,38 @@ impl std::str::FromStr for StretchModel {
         }
     }
 }
+
+/// Bending model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BendModel {
+    /// Dihedral hinges `k theta^2` on interior edges, with a measured
+    /// calibration constant (bending Poisson ratio -1/3 on a lattice,
+    /// whatever the material's).
+    Hinge,
+    /// Shell elements on triangles (`shell`, a shape operator fitted to three dihedral angles): the plate's energy
+    /// with the material's Poisson ratio, no calibration.
+    Shell,
+}
+
+impl std::fmt::Display for BendModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            BendModel::Hinge => "hinge",
+            BendModel::Shell => "shell",
+        })
+    }
+}
+
+impl std::str::FromStr for BendModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "hinge" => Ok(BendModel::Hinge),
+            "shell" => Ok(BendModel::Shell),
+            _ => Err(format!(
+                "unknown bending model `{s}` (expected `hinge` or `shell`)"
+            )),
+        }
+    }
+}

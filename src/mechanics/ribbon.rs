@@ -10,10 +10,13 @@
 
 use nalgebra::Vector3;
 
-use super::assembly::{CstElement, Dof, Elements, HingeElement, Kinematics, Model, SpringElement};
+use super::assembly::{
+    CstElement, Dof, Elements, HingeElement, Kinematics, Model, ShellElement, SpringElement,
+};
 use super::cst::{PlaneStress, TriangleRest};
+use super::shell::ShellRest;
 use super::symmetry::Reflection;
-use super::{hinge, spring, StretchModel};
+use super::{hinge, spring, BendModel, StretchModel};
 use crate::mesh::Mesh;
 
 /// Constants of the elastic model in scaled units.
@@ -27,6 +30,8 @@ pub struct Elasticity {
     pub spring_scale: f64,
     /// Hinge calibration constant `c` in `k = c B |e|^2 / (A_1 + A_2)`.
     pub hinge_calibration: f64,
+    /// Hinges or shell elements.
+    pub bending: BendModel,
 }
 
 /// Which ends are gripped and how.
@@ -58,7 +63,14 @@ pub fn build(
             StretchModel::Springs => Vec::new(),
         },
         material: PlaneStress::new(1.0, el.poisson),
-        hinges: hinge_elements(mesh, el),
+        hinges: match el.bending {
+            BendModel::Hinge => hinge_elements(mesh, el),
+            BendModel::Shell => Vec::new(),
+        },
+        shells: match el.bending {
+            BendModel::Shell => shell_elements(mesh, el),
+            BendModel::Hinge => Vec::new(),
+        },
     };
     Model::new(kinematics, elements, vec![(rod, tension)])
 }
@@ -177,7 +189,7 @@ fn cst_elements(mesh: &Mesh) -> Vec<CstElement> {
 
 /// One hinge per interior edge; stiffness from the rest edge length and
 /// the two adjacent triangle areas.
-fn hinge_elements(mesh: &Mesh, el: &Elasticity) -> Vec<HingeElement> {
+pub(crate) fn hinge_elements(mesh: &Mesh, el: &Elasticity) -> Vec<HingeElement> {
     let tri_area = |a: usize, b: usize, c: usize| {
         let (p, q, r) = (mesh.nodes[a], mesh.nodes[b], mesh.nodes[c]);
         0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1])).abs()
@@ -199,6 +211,43 @@ fn hinge_elements(mesh: &Mesh, el: &Elasticity) -> Vec<HingeElement> {
             }
         })
         .collect()
+}
+
+/// One shell element per triangle, with the far node of the
+/// neighbour across each edge (the triangle's own opposite corner where
+/// the edge is on the boundary).
+pub(crate) fn shell_elements(mesh: &Mesh, el: &Elasticity) -> Vec<ShellElement> {
+    mesh.triangles
+        .iter()
+        .enumerate()
+        .map(|(t, &v)| {
+            let mut nodes = [v[0], v[1], v[2], v[0], v[1], v[2]];
+            let mut far = [None; 3];
+            for i in 0..3 {
+                let (a, b) = (v[(i + 1) % 3], v[(i + 2) % 3]);
+                if let Some(o) = far_node(mesh, t, a, b) {
+                    nodes[3 + i] = o;
+                    far[i] = Some(mesh.nodes[o]);
+                }
+            }
+            let corners = v.map(|n| mesh.nodes[n]);
+            ShellElement {
+                nodes,
+                rest: ShellRest::new(corners, far, el.bending_modulus, el.poisson),
+            }
+        })
+        .collect()
+}
+
+/// The node opposite edge `a b` in the other triangle holding it, if any.
+fn far_node(mesh: &Mesh, t: usize, a: usize, b: usize) -> Option<usize> {
+    let key = [a.min(b), a.max(b)];
+    let e = mesh.edges.binary_search(&key).ok()?;
+    let other = mesh.edge_triangles[e].iter().flatten().find(|&&o| o != t)?;
+    mesh.triangles[*other]
+        .iter()
+        .copied()
+        .find(|&n| n != a && n != b)
 }
 
 /// Free length between the rods: from the innermost gripped node of the

@@ -1,7 +1,7 @@
-//! Mid-edge shell bending: one element per triangle, a discrete second
-//! fundamental form from the dihedral angles of its three edges, and the
-//! plate's energy `B/2 [nu (tr S)^2 + (1 - nu) tr S^2]` per unit area, so
-//! the bending Poisson ratio is the material's (a hinge lattice's is -1/3).
+//! Shell bending: one element per triangle, a discrete shape operator
+//! fitted to the dihedral angles of its three edges, and the plate's energy
+//! `B/2 [nu (tr K)^2 + (1 - nu) tr K^2]` per unit area, so the bending
+//! Poisson ratio is the material's (a hinge lattice's is -1/3).
 //!
 //! Stencil `[v0, v1, v2, o0, o1, o2]`: the triangle, counter-clockwise in
 //! the flat reference, and across each edge `i` (the one opposite `v_i`)
@@ -9,33 +9,33 @@
 //! the hinge angle of `[v_{i+1}, v_{i+2}, v_i, o_i]` (`hinge::angle`, this
 //! triangle first, so one bending sense gives one sign on all three edges).
 //!
-//! The mid-edge normal of edge `i` is tilted from the face normal by
-//! `theta_i / 2` across the edge (the average of the two face normals, as
-//! in libshell's `MidedgeAverageFormulation` and Grinspun et al. 2006,
-//! "Computing discrete shape operators on general meshes"). With `m_i` the
-//! edge midpoints, `m_j - m_0 = -e_j / 2` for the edge vectors
-//! `e_j = v_j - v_0`, so the second fundamental form is
-//! `b_jk = 2 (n_j - n_0) . e_k` (`j, k = 1, 2`) and the shape operator
-//! `S = a^-1 b` with the reference metric `a_jk = e_j . e_k`. Taking the
-//! tilts in the reference plane makes `b` linear in the angles, and the
-//! energy is `1/2 theta^T Q theta` with a constant `Q` per triangle; its
-//! derivatives follow from those of the hinge angles (already checked
-//! against finite differences):
+//! The shape operator `K` (constant on the triangle, in the reference
+//! plane) is the one whose surface `z = 1/2 r^T K r`, interpolated
+//! linearly on the triangle and each neighbour, has exactly the three
+//! angles: the angle across an edge is the jump of the interpolated slope
+//! across it, `theta_i = nu_i . (grad z_neighbour - grad z_triangle)`, linear
+//! in `K`, a 3 x 3 system `theta = F k` from the reference geometry alone.
+//! So the element is exact (to first order in the angles) for every
+//! quadratic surface on every mesh, irregular ones included. On a lattice of
+//! congruent triangles (each neighbour the point reflection through the
+//! shared edge's midpoint) it is the mid-edge-average shape operator of
+//! libshell's `MidedgeAverageFormulation` and Grinspun et al. 2006
+//! ("Computing discrete shape operators on general meshes"), which on
+//! irregular meshes is biased (its mid-edge normal sits off the midpoint:
+//! +13 to +16 % stiffer on our random meshes, measured before this fit).
+//!
+//! With `k = F^-1 theta` the energy is `1/2 theta^T Q theta`, a constant
+//! `Q` per triangle; its derivatives follow from those of the hinge angles
+//! (already checked against finite differences):
 //! `grad E = sum_i (Q theta)_i grad theta_i`,
 //! `hess E = sum_ij Q_ij grad theta_i grad theta_j^T + sum_i (Q theta)_i hess theta_i`.
 //!
-//! The form is exact for a normal field linear in the reference plane when
-//! each neighbour is the point reflection of the triangle through the
-//! shared edge's midpoint (every lattice of congruent triangles); on
-//! irregular meshes the average normal sits off the midpoint, an error
-//! `validate bend` measures.
-//!
-//! A free edge has no neighbour: its tilt is whatever makes the triangle's
+//! A free edge has no neighbour: its angle is whatever makes the triangle's
 //! energy least (the bending moment across a free edge vanishes), which
 //! condenses `Q` onto the edges that have one (a Schur complement). A
 //! triangle with no neighbour at all bends freely.
 
-use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use super::hinge;
 use super::kernel::LocalDerivatives;
@@ -57,49 +57,68 @@ pub struct ShellRest {
 impl ShellRest {
     /// Rest data of the flat triangle `corners` (counter-clockwise) with
     /// bending modulus `bending_modulus` and Poisson ratio `poisson`;
-    /// `edges[i]` says whether edge `i` (opposite corner `i`) has a neighbour.
+    /// `far[i]` is the reference position of the neighbour's far node across
+    /// edge `i` (opposite corner `i`), `None` on the boundary.
     pub fn new(
         corners: [[f64; 2]; 3],
+        far: [Option<[f64; 2]>; 3],
         bending_modulus: f64,
         poisson: f64,
-        edges: [bool; 3],
     ) -> Self {
+        let edges = far.map(|f| f.is_some());
         let v = corners.map(|c| Vector2::new(c[0], c[1]));
-        let e = [v[1] - v[0], v[2] - v[0]];
-        let metric = Matrix2::new(
-            e[0].dot(&e[0]),
-            e[0].dot(&e[1]),
-            e[1].dot(&e[0]),
-            e[1].dot(&e[1]),
+        let origin = (v[0] + v[1] + v[2]) / 3.0;
+        let local = |p: Vector2<f64>| p - origin;
+        let slope_t = slope_map([local(v[0]), local(v[1]), local(v[2])]);
+        // Row i: the angle across edge i per unit curvature component.
+        let mut fit = Matrix3::zeros();
+        for i in 0..3 {
+            let (a, b) = (v[(i + 1) % 3], v[(i + 2) % 3]);
+            let t = b - a;
+            let outward = Vector2::new(t.y, -t.x) / t.norm();
+            // Without a neighbour any non-degenerate row will do: the
+            // condensation below minimises over that edge's angle.
+            let o = far[i].map_or(a + b - v[i], |f| Vector2::new(f[0], f[1]));
+            let slope_n = slope_map([local(b), local(a), local(o)]);
+            let row = outward.transpose() * (slope_n - slope_t);
+            fit.set_row(i, &row);
+        }
+        let area = 0.5 * ((v[1] - v[0]).perp(&(v[2] - v[0])));
+        let plate = Matrix3::new(
+            1.0,
+            0.0,
+            poisson,
+            0.0,
+            2.0 * (1.0 - poisson),
+            0.0,
+            poisson,
+            0.0,
+            1.0,
         );
-        let area = 0.5 * (e[0].x * e[1].y - e[0].y * e[1].x);
-        let inverse = metric.try_inverse().unwrap_or_else(Matrix2::zeros);
-        // Tilt of edge i's mid-edge normal per unit angle: half the outward
-        // unit normal of the edge.
-        let tilt: [Vector2<f64>; 3] = std::array::from_fn(|i| {
-            let t = v[(i + 2) % 3] - v[(i + 1) % 3];
-            Vector2::new(t.y, -t.x) / (2.0 * t.norm())
-        });
-        let shape: [Matrix2<f64>; 3] = std::array::from_fn(|m| {
-            let n = |j: usize| {
-                let own = if m == j { tilt[j] } else { Vector2::zeros() };
-                let first = if m == 0 { tilt[0] } else { Vector2::zeros() };
-                own - first
-            };
-            let b = Matrix2::from_fn(|j, k| 2.0 * n(j + 1).dot(&e[k]));
-            inverse * (b + b.transpose()) * 0.5
-        });
-        let q = Matrix3::from_fn(|m, n| {
-            let (sm, sn) = (&shape[m], &shape[n]);
-            bending_modulus
-                * area
-                * (poisson * sm.trace() * sn.trace() + (1.0 - poisson) * (sm * sn).trace())
-        });
+        let q = match fit.try_inverse() {
+            Some(inv) => inv.transpose() * plate * inv * (bending_modulus * area),
+            None => Matrix3::zeros(),
+        };
         ShellRest {
             q: condense(q, edges),
             edges,
         }
     }
+}
+
+/// The slope `grad z` of the linear interpolant on the triangle `v` of
+/// `z = 1/2 r^T K r`, as a linear map of `(K_xx, K_xy, K_yy)`.
+fn slope_map(v: [Vector2<f64>; 3]) -> nalgebra::Matrix2x3<f64> {
+    let twice_area = (v[1] - v[0]).perp(&(v[2] - v[0]));
+    let mut out = nalgebra::Matrix2x3::zeros();
+    for a in 0..3 {
+        let (b, c) = (v[(a + 1) % 3], v[(a + 2) % 3]);
+        let grad = Vector2::new(b.y - c.y, c.x - b.x) / twice_area;
+        let p = v[a];
+        let z = nalgebra::RowVector3::new(0.5 * p.x * p.x, p.x * p.y, 0.5 * p.y * p.y);
+        out += grad * z;
+    }
+    out
 }
 
 /// The least energy over the angles of the edges without a neighbour, as a
@@ -288,8 +307,9 @@ mod tests {
         })
     }
 
-    fn corners(flat: &[[f64; 2]; 6]) -> [[f64; 2]; 3] {
-        [flat[0], flat[1], flat[2]]
+    fn rest_of(flat: &[[f64; 2]; 6], edges: [bool; 3], b: f64, nu: f64) -> ShellRest {
+        let far = std::array::from_fn(|i| edges[i].then_some(flat[3 + i]));
+        ShellRest::new([flat[0], flat[1], flat[2]], far, b, nu)
     }
 
     #[test]
@@ -298,7 +318,7 @@ mod tests {
         for trial in 0..60 {
             let flat = flat_stencil(&mut rng);
             let edges = [trial % 4 != 1, trial % 4 != 2, trial % 5 != 3];
-            let rest = ShellRest::new(corners(&flat), rng.random_range(0.1..2.0), 0.3, edges);
+            let rest = rest_of(&flat, edges, rng.random_range(0.1..2.0), 0.3);
             let x = bent(&flat, &mut rng);
             let (eg, eh) = fd::check(
                 &x,
@@ -326,7 +346,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(13);
         for _ in 0..20 {
             let flat = flat_stencil(&mut rng);
-            let rest = ShellRest::new(corners(&flat), 1.0, 0.3, [true, true, true]);
+            let rest = rest_of(&flat, [true; 3], 1.0, 0.3);
             let x = bent(&flat, &mut rng);
             let h = derivatives(refs(&nodes(&x)), &rest, true).hessian;
             let min = h.symmetric_eigenvalues().min();
@@ -338,7 +358,7 @@ mod tests {
     fn rigid_motions_cost_nothing() {
         let mut rng = ChaCha8Rng::seed_from_u64(17);
         let flat = flat_stencil(&mut rng);
-        let rest = ShellRest::new(corners(&flat), 1.0, 0.3, [true, true, true]);
+        let rest = rest_of(&flat, [true; 3], 1.0, 0.3);
         let x = bent(&flat, &mut rng);
         let d = derivatives(refs(&nodes(&x)), &rest, false);
         for axis in 0..3 {
@@ -348,49 +368,58 @@ mod tests {
         }
     }
 
-    /// A patch of congruent triangles (each neighbour the point reflection
-    /// through the shared edge's midpoint) mapped onto the surface `z =
-    /// f(x, y)` of constant curvature tensor `k`.
-    fn curved_patch_energy(k: Matrix2<f64>, nu: f64) -> (f64, f64) {
-        let v = [[0.0, 0.0], [0.011, 0.002], [0.004, 0.009]];
-        let mut flat = [[0.0; 2]; 6];
-        flat[..3].copy_from_slice(&v);
-        for i in 0..3 {
-            let (a, b, c) = (v[(i + 1) % 3], v[(i + 2) % 3], v[i]);
-            flat[3 + i] = [a[0] + b[0] - c[0], a[1] + b[1] - c[1]];
-        }
-        let rest = ShellRest::new(corners(&flat), 1.0, nu, [true, true, true]);
+    /// The stencil `flat` mapped onto `z = 1/2 r^T k r` (constant
+    /// curvature tensor `k`): the element's energy, and the plate's.
+    fn curved_energy(flat: &[[f64; 2]; 6], k: nalgebra::Matrix2<f64>, nu: f64) -> (f64, f64) {
+        let rest = rest_of(flat, [true; 3], 1.0, nu);
         let lift = |p: [f64; 2]| {
             let r = Vector2::new(p[0], p[1]);
             Vector3::new(p[0], p[1], 0.5 * r.dot(&(k * r)))
         };
         let x: [Vector3<f64>; 6] = flat.map(lift);
-        let area = 0.5
-            * ((v[1][0] - v[0][0]) * (v[2][1] - v[0][1])
-                - (v[2][0] - v[0][0]) * (v[1][1] - v[0][1]));
-        (energy(refs(&x), &rest), area)
+        let (a, b, c) = (flat[0], flat[1], flat[2]);
+        let area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]));
+        let plate = 0.5 * (nu * k.trace().powi(2) + (1.0 - nu) * (k * k).trace()) * area;
+        (energy(refs(&x), &rest), plate)
     }
 
     #[test]
-    fn cylinders_and_twist_give_the_plate_energy_with_the_materials_poisson_ratio() {
-        // B/2 kappa^2 per area for a cylinder in any direction; (1 - nu) B tau^2
-        // for a pure twist: the bending Poisson ratio is nu.
+    fn quadratic_surfaces_give_the_plate_energy_on_irregular_stencils() {
+        // Cylinders in any direction, a pure twist and a saddle, on random
+        // (irregular) stencils: the plate's energy with the material's
+        // Poisson ratio, to the second order of the angles (1e-3 here).
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
         let nu = 0.3;
-        let small = 1e-3;
-        for deg in [0.0f64, 30.0, 45.0, 90.0, 133.0] {
+        let small = 1e-2;
+        for _ in 0..40 {
+            let unit = flat_stencil(&mut rng);
+            let flat = unit.map(|p| [0.01 * p[0], 0.01 * p[1]]);
+            let deg: f64 = rng.random_range(0.0..180.0);
             let d = Vector2::new(deg.to_radians().cos(), deg.to_radians().sin());
-            let (e, a) = curved_patch_energy(d * d.transpose() * small, nu);
-            let exact = 0.5 * small * small * a;
-            assert!(
-                (e / exact - 1.0).abs() < 1e-3,
-                "cylinder at {deg} deg: {}",
-                e / exact
-            );
+            let shapes = [
+                d * d.transpose() * small,
+                nalgebra::Matrix2::new(0.0, small, small, 0.0),
+                nalgebra::Matrix2::new(small, 0.3 * small, 0.3 * small, -0.6 * small),
+            ];
+            for k in shapes {
+                let (e, plate) = curved_energy(&flat, k, nu);
+                assert!((e / plate - 1.0).abs() < 1e-3, "{k}: {}", e / plate);
+            }
         }
-        let twist = Matrix2::new(0.0, small, small, 0.0);
-        let (e, a) = curved_patch_energy(twist, nu);
-        let exact = (1.0 - nu) * small * small * a;
-        assert!((e / exact - 1.0).abs() < 1e-3, "twist: {}", e / exact);
+    }
+
+    #[test]
+    fn a_twist_costs_one_minus_nu_not_the_hinges_four_thirds() {
+        let mut rng = ChaCha8Rng::seed_from_u64(29);
+        let flat = flat_stencil(&mut rng).map(|p| [0.01 * p[0], 0.01 * p[1]]);
+        for nu in [0.0, 1.0 / 3.0, 0.45] {
+            let tau = 1e-2;
+            let (e, _) = curved_energy(&flat, nalgebra::Matrix2::new(0.0, tau, tau, 0.0), nu);
+            let (a, b, c) = (flat[0], flat[1], flat[2]);
+            let area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]));
+            let exact = (1.0 - nu) * tau * tau * area;
+            assert!((e / exact - 1.0).abs() < 1e-3, "nu {nu}: {}", e / exact);
+        }
     }
 
     #[test]
@@ -407,8 +436,8 @@ mod tests {
             [-0.7, 0.8],
             [0.7, -0.8],
         ];
-        let full = ShellRest::new(corners(&flat), 1.0, 0.3, [true, true, true]);
-        let free = ShellRest::new(corners(&flat), 1.0, 0.3, [false, true, true]);
+        let full = rest_of(&flat, [true; 3], 1.0, 0.3);
+        let free = rest_of(&flat, [false, true, true], 1.0, 0.3);
         assert!(free.q.row(0).abs().max() == 0.0 && free.q.column(0).abs().max() == 0.0);
         let mut rng = ChaCha8Rng::seed_from_u64(19);
         for _ in 0..20 {

@@ -327,6 +327,7 @@ mod tests {
                 triangles: Vec::new(),
                 material: PlaneStress::new(1.0, 0.3),
                 hinges: Vec::new(),
+                shells: Vec::new(),
             },
             Vec::new(),
         );

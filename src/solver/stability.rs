@@ -307,6 +307,7 @@ mod tests {
                 triangles: vec![],
                 material: PlaneStress::new(1.0, 0.3),
                 hinges: vec![],
+                shells: Vec::new(),
             },
             vec![],
         )

@@ -13,7 +13,7 @@ use crate::experiment::SampleParams;
 use crate::mechanics::cst::{self, PlaneStress, TriangleRest};
 use crate::mechanics::kernel::fd;
 use crate::mechanics::ribbon::{Elasticity, Ribbon};
-use crate::mechanics::{hinge, spring, StretchModel};
+use crate::mechanics::{hinge, spring, BendModel, StretchModel};
 use crate::mesh::MeshKind;
 
 const TOL: f64 = 1e-5;
@@ -150,6 +150,7 @@ pub fn perturbed_ribbon(
         bending_modulus: 1e-2,
         spring_scale: 1.0,
         hinge_calibration: 1.0,
+        bending: BendModel::Hinge,
     };
     let mut ribbon = Ribbon::new(mesh, stretch, el, p.tension);
     ribbon.set_twist(1.5);
