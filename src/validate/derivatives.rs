@@ -141,6 +141,7 @@ pub fn assembled_errors(
 pub fn perturbed_ribbon(
     nodes: usize,
     stretch: StretchModel,
+    bending: BendModel,
     seed: u64,
 ) -> Result<(Ribbon, Vec<f64>), String> {
     let p = SampleParams::default();
@@ -150,7 +151,7 @@ pub fn perturbed_ribbon(
         bending_modulus: 1e-2,
         spring_scale: 1.0,
         hinge_calibration: 1.0,
-        bending: BendModel::Hinge,
+        bending,
     };
     let mut ribbon = Ribbon::new(mesh, stretch, el, p.tension);
     ribbon.set_twist(1.5);
@@ -171,11 +172,17 @@ pub fn run(nodes: usize) -> Result<CheckReport, String> {
     let (es, ec, eh) = kernels(&mut rng);
     let mut assembled = serde_json::Map::new();
     let mut worst = es.max(ec).max(eh);
-    for stretch in [StretchModel::Springs, StretchModel::Cst] {
-        let (ribbon, q) = perturbed_ribbon(nodes, stretch, 5)?;
+    let models = [
+        (StretchModel::Springs, BendModel::Hinge),
+        (StretchModel::Cst, BendModel::Hinge),
+        (StretchModel::Springs, BendModel::Shell),
+    ];
+    for (stretch, bending) in models {
+        let (ribbon, q) = perturbed_ribbon(nodes, stretch, bending, 5)?;
         let (g, h) = assembled_errors(&ribbon, &q, &mut rng, 4);
         worst = worst.max(g).max(h);
-        assembled.insert(stretch.to_string(), json!({ "gradient_rel_error": g, "hessian_rel_error": h, "unknowns": ribbon.model.n_unknowns }));
+        let name = format!("{stretch}+{bending}");
+        assembled.insert(name, json!({ "gradient_rel_error": g, "hessian_rel_error": h, "unknowns": ribbon.model.n_unknowns }));
     }
     Ok(CheckReport {
         name: "derivatives".into(),
