@@ -75,7 +75,7 @@ fn main() -> anyhow::Result<()> {
     let encode = t.elapsed().as_secs_f64() / f64::from(reps);
     let t = Instant::now();
     for _ in 0..reps {
-        checkpoint::decode(&bytes, &p)?;
+        checkpoint::decode::<SampleProgress>(&bytes, &p)?;
     }
     let decode = t.elapsed().as_secs_f64() / f64::from(reps);
 

@@ -5,10 +5,10 @@
 use std::path::Path;
 use std::time::Duration;
 
-use ribbon::experiment::run_sample;
+use ribbon::experiment::{run_sample, SampleParams};
 use ribbon::queue::{self, EnqueueOptions, Provenance};
 use ribbon::report::load::load_samples_from;
-use ribbon::store::{self, ResultRow};
+use ribbon::store::{self, ResultRow, StressRow};
 use ribbon::sweep;
 
 mod common;
@@ -69,7 +69,16 @@ fn run_all(db: &Path) -> usize {
             wall_s: r.wall_s,
             result_json: serde_json::to_string(&r).unwrap(),
         };
-        queue::complete(&conn, &lease.job_id, &lease.token, &row, &r.stress).unwrap();
+        let stress: Vec<StressRow> = r
+            .stress
+            .iter()
+            .map(|s| StressRow {
+                alpha: s.alpha,
+                sigma0_over_t: s.sigma0_over_t,
+                buckled: s.buckled,
+            })
+            .collect();
+        queue::complete(&conn, &lease.job_id, &lease.token, &row, &stress).unwrap();
         done += 1;
     }
     done
@@ -132,10 +141,11 @@ fn report_on_a_small_real_campaign() {
     assert_eq!(loaded.len(), 5);
     for (s, f) in loaded.iter().zip(&finished) {
         assert_eq!(s.job_id, f.job_id);
-        assert_eq!(s.h_over_w, f.params.h_over_w);
-        assert_eq!(s.width, f.params.width);
-        assert_eq!(s.length, f.params.length);
-        assert_eq!(s.tension, f.params.tension);
+        let params: SampleParams = f.params().unwrap();
+        assert_eq!(s.h_over_w, params.h_over_w);
+        assert_eq!(s.width, params.width);
+        assert_eq!(s.length, params.length);
+        assert_eq!(s.tension, params.tension);
         assert_eq!(s.inv_eps, f.result.inv_eps);
         assert_eq!(s.alpha_c, f.result.alpha_c);
         assert_eq!(s.lambda_over_l, f.result.lambda_over_l);

@@ -63,7 +63,7 @@ fn a_stopped_sample_resumes_from_its_last_checkpoint_to_the_uninterrupted_result
     let n = reference.steps.len();
     let decoded: Vec<SampleProgress> = checkpoints
         .iter()
-        .map(|b| checkpoint::decode(b, &p).unwrap())
+        .map(|b| checkpoint::decode::<SampleProgress>(b, &p).unwrap())
         .collect();
     // One checkpoint every CHECKPOINT_EVERY_STEPS steps, in every stage.
     let at: Vec<usize> = decoded.iter().map(|c| c.steps().len()).collect();
@@ -100,7 +100,10 @@ fn a_stopped_sample_resumes_from_its_last_checkpoint_to_the_uninterrupted_result
     }));
     assert!(stopped.is_err());
     let bytes = last.expect("a checkpoint before the stop");
-    let from = checkpoint::decode(&bytes, &p).unwrap().steps().len();
+    let from = checkpoint::decode::<SampleProgress>(&bytes, &p)
+        .unwrap()
+        .steps()
+        .len();
     assert!(
         from <= stop_at && from + CHECKPOINT_EVERY_STEPS > stop_at,
         "{from}"
@@ -146,16 +149,16 @@ fn checkpoints_of_another_job_or_format_are_refused() {
     .unwrap();
     let bytes = first.unwrap();
     assert!(bytes.starts_with(CHECKPOINT_MAGIC));
-    assert!(checkpoint::decode(&bytes, &short).is_ok());
+    assert!(checkpoint::decode::<SampleProgress>(&bytes, &short).is_ok());
     // Another job: other parameters.
     assert_eq!(
-        checkpoint::decode(&bytes, &p).unwrap_err(),
+        checkpoint::decode::<SampleProgress>(&bytes, &p).unwrap_err(),
         CheckpointError::OtherJob
     );
     // Another format version.
     let mut other = bytes.clone();
     other[8..12].copy_from_slice(&(CHECKPOINT_FORMAT + 1).to_le_bytes());
-    let e = checkpoint::decode(&other, &short).unwrap_err();
+    let e = checkpoint::decode::<SampleProgress>(&other, &short).unwrap_err();
     assert_eq!(
         e,
         CheckpointError::Format {
@@ -166,11 +169,11 @@ fn checkpoints_of_another_job_or_format_are_refused() {
     assert!(e.to_string().contains("format"), "{e}");
     // Not a checkpoint at all, or cut short.
     assert_eq!(
-        checkpoint::decode(b"{\"json\": true}", &short).unwrap_err(),
+        checkpoint::decode::<SampleProgress>(b"{\"json\": true}", &short).unwrap_err(),
         CheckpointError::NotACheckpoint
     );
     assert!(matches!(
-        checkpoint::decode(&bytes[..bytes.len() / 2], &short).unwrap_err(),
+        checkpoint::decode::<SampleProgress>(&bytes[..bytes.len() / 2], &short).unwrap_err(),
         CheckpointError::Corrupt(_)
     ));
 }

@@ -231,25 +231,4 @@ impl SampleProgress {
             }
         }
     }
-
-    /// How many `f64`s the state vectors hold (to size the encoding buffer).
-    pub(crate) fn vector_values(&self) -> usize {
-        let stage = match &self.stage {
-            Stage::Helicoid(h) => [&h.last, &h.lower]
-                .iter()
-                .map(|b| b.as_ref().map_or(0, |b| b.q.len()))
-                .sum(),
-            Stage::Onset(o) => {
-                o.q_lo.as_ref().map_or(0, Vec::len)
-                    + 3 * o.hi.q.len()
-                    + o.lo.as_ref().map_or(0, |e| 3 * e.q.len())
-            }
-            Stage::Wrinkled(w) => {
-                w.q_w.len()
-                    + w.previous.as_ref().map_or(0, |(_, q)| q.len())
-                    + w.tangent.as_ref().map_or(0, Vec::len)
-            }
-        };
-        stage + self.mode.as_ref().map_or(0, Vec::len)
-    }
 }

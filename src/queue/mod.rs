@@ -571,7 +571,7 @@ pub fn complete(
     job_id: &str,
     token: &str,
     result: &ResultRow,
-    stress_points: &[store::StressPoint],
+    stress_points: &[store::StressRow],
 ) -> Result<(), QueueError> {
     fenced(conn, job_id, token, |c| {
         let now = store::now();

@@ -3,7 +3,7 @@ use std::sync::{Arc, Barrier};
 use std::thread;
 
 use super::*;
-use crate::store::{self, JobState, StressPoint};
+use crate::store::{self, JobState, StressRow};
 use crate::sweep;
 
 const LONG: Duration = Duration::from_secs(600);
@@ -94,7 +94,7 @@ fn enqueue_is_idempotent() {
     let ids: Vec<&str> = jobs.iter().map(|j| j.id.as_str()).collect();
     let expected: Vec<&str> = s.jobs.iter().map(|j| j.id.as_str()).collect();
     assert_eq!(ids, expected);
-    assert_eq!(jobs[1].params, s.jobs[1].params);
+    assert_eq!(jobs[1].params::<SampleParams>().unwrap(), s.jobs[1].params);
     // Typed columns match the parameters.
     let inv: f64 = conn
         .query_row(
@@ -274,7 +274,7 @@ fn expired_lease_is_reclaimed_and_stale_writes_fenced() {
         id,
         &fresh.token,
         &result(10.0),
-        &[StressPoint {
+        &[StressRow {
             alpha: 30.0,
             sigma0_over_t: -0.5,
             buckled: false,
@@ -517,7 +517,7 @@ fn steps_are_idempotent_and_resume_truncates() {
     assert!(store::read_checkpoint(&conn, id).unwrap().is_none());
     let done = store::read_results(&conn, Some("a")).unwrap();
     assert_eq!(done.len(), 1);
-    assert_eq!(done[0].params, s.jobs[0].params);
+    assert_eq!(done[0].params::<SampleParams>().unwrap(), s.jobs[0].params);
 }
 
 #[test]

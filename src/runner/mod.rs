@@ -96,7 +96,7 @@ use crate::experiment::{SampleError, StepRecord};
 use crate::queue::{self, Lease, Provenance, QueueError};
 use crate::solver::FailureClass;
 use crate::store::checkpoint;
-use crate::store::{self, Checkpoint, ProfileRow, ResultRow, StepRow, StressPoint};
+use crate::store::{self, Checkpoint, ProfileRow, ResultRow, StepRow, StressRow};
 
 /// Default lease of a claimed job.
 pub const DEFAULT_LEASE: Duration = Duration::from_secs(60);
@@ -228,7 +228,7 @@ enum Msg {
         job_id: String,
         token: String,
         result: Box<ResultRow>,
-        stress: Vec<StressPoint>,
+        stress: Vec<StressRow>,
         line: String,
     },
     Fail {
@@ -301,7 +301,7 @@ pub fn step_rows(p: &SampleParams, rec: &StepRecord) -> (StepRow, Vec<ProfileRow
 /// Map a finished sample onto its result row and stress points.
 /// `result_json` is the whole [`SampleResult`] without its steps (they are
 /// in `samples`), plus `step_count`, the number of steps stored.
-pub fn result_rows(res: &SampleResult) -> (ResultRow, Vec<StressPoint>) {
+pub fn result_rows(res: &SampleResult) -> (ResultRow, Vec<StressRow>) {
     let mut json = serde_json::to_value(res).unwrap_or(serde_json::Value::Null);
     if let Some(obj) = json.as_object_mut() {
         obj.remove("steps");
@@ -321,7 +321,16 @@ pub fn result_rows(res: &SampleResult) -> (ResultRow, Vec<StressPoint>) {
         wall_s: res.wall_s,
         result_json: json.to_string(),
     };
-    (row, res.stress.clone())
+    let stress = res
+        .stress
+        .iter()
+        .map(|s| StressRow {
+            alpha: s.alpha,
+            sigma0_over_t: s.sigma0_over_t,
+            buckled: s.buckled,
+        })
+        .collect();
+    (row, stress)
 }
 
 /// Why a stopped run gives its running jobs back (the attempt's `error`).
@@ -742,7 +751,7 @@ impl Writer {
         let Some(cp) = queue::prepare_resume(&self.conn, &lease.job_id, &lease.token)? else {
             return Ok(None);
         };
-        let refused = match checkpoint::decode(&cp.state, &lease.params) {
+        let refused = match checkpoint::decode::<SampleProgress>(&cp.state, &lease.params) {
             Ok(progress) if progress.last_step() == Some(cp.step as usize) => {
                 let restored = progress.steps().len();
                 self.summary.resumed += 1;

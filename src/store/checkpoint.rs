@@ -1,5 +1,7 @@
-//! Checkpoint bytes: a sample's resumable state ([`SampleProgress`],
-//! which `experiment::progress` defines) as stored in `checkpoints.state`.
+//! Checkpoint bytes: a sample's resumable state (the experiment's
+//! `SampleProgress`, opaque here: any `Serialize` value) as stored in
+//! `checkpoints.state`, tied to the job it belongs to by the job's
+//! parameters (any `Serialize` value, compared as JSON).
 //!
 //! # Encoding
 //!
@@ -16,15 +18,14 @@
 //! the envelope lets it refuse one of another `ribbon` version (whose
 //! solver may take other steps) or of another job (other parameters).
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
-
-use crate::experiment::{SampleParams, SampleProgress};
 
 /// First bytes of every checkpoint.
 pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RIBBONCK";
 
-/// Version of the checkpoint layout. Bump it whenever [`SampleProgress`] or
-/// anything inside it changes shape: older checkpoints are then refused
+/// Version of the checkpoint layout. Bump it whenever the progress encoded
+/// (the experiment's `SampleProgress`) or anything inside it changes shape: older checkpoints are then refused
 /// (the job restarts from zero) instead of misread.
 pub const CHECKPOINT_FORMAT: u32 = 3;
 
@@ -59,42 +60,43 @@ pub enum CheckpointError {
 }
 
 #[derive(Serialize)]
-struct EnvelopeRef<'a> {
+struct EnvelopeRef<'a, T> {
     ribbon: &'a str,
     params_json: String,
-    progress: &'a SampleProgress,
+    progress: &'a T,
 }
 
 #[derive(Deserialize)]
-struct Envelope {
+struct Envelope<T> {
     ribbon: String,
     params_json: String,
-    progress: SampleProgress,
+    progress: T,
 }
 
-fn params_value(p: &SampleParams) -> serde_json::Value {
+fn params_value(p: &impl Serialize) -> serde_json::Value {
     serde_json::to_value(p).unwrap_or(serde_json::Value::Null)
 }
 
 /// The checkpoint bytes of this progress for the job with parameters `p`.
-pub fn encode(progress: &SampleProgress, p: &SampleParams) -> Vec<u8> {
+pub fn encode<T: Serialize>(progress: &T, p: &impl Serialize) -> Vec<u8> {
     let envelope = EnvelopeRef {
         ribbon: env!("CARGO_PKG_VERSION"),
         params_json: params_value(p).to_string(),
         progress,
     };
-    let mut out = Vec::with_capacity(64 + 8 * progress.vector_values());
+    // Serialising plain data into a Vec cannot fail.
+    let body = postcard::to_stdvec(&envelope).expect("postcard encodes plain data");
+    let mut out = Vec::with_capacity(CHECKPOINT_MAGIC.len() + 4 + body.len());
     out.extend_from_slice(CHECKPOINT_MAGIC);
     out.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
-    // Serialising plain data into a Vec cannot fail.
-    out.extend(postcard::to_stdvec(&envelope).expect("postcard encodes plain data"));
+    out.extend(body);
     out
 }
 
 /// Decode checkpoint bytes written by [`encode`] for the
 /// job with parameters `p`; refuse those of another format, another
 /// `ribbon` version or another job.
-pub fn decode(bytes: &[u8], p: &SampleParams) -> Result<SampleProgress, CheckpointError> {
+pub fn decode<T: DeserializeOwned>(bytes: &[u8], p: &impl Serialize) -> Result<T, CheckpointError> {
     let rest = bytes
         .strip_prefix(CHECKPOINT_MAGIC.as_slice())
         .ok_or(CheckpointError::NotACheckpoint)?;
@@ -108,7 +110,7 @@ pub fn decode(bytes: &[u8], p: &SampleParams) -> Result<SampleProgress, Checkpoi
             supported: CHECKPOINT_FORMAT,
         });
     }
-    let envelope: Envelope =
+    let envelope: Envelope<T> =
         postcard::from_bytes(body).map_err(|e| CheckpointError::Corrupt(e.to_string()))?;
     if envelope.ribbon != env!("CARGO_PKG_VERSION") {
         return Err(CheckpointError::Version {

@@ -1,10 +1,10 @@
 //! Typed rows of the store, their (crate-internal) writes and their reads.
 
 use rusqlite::{params, Connection, OptionalExtension, Row};
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use super::StoreError;
-use crate::experiment::SampleParams;
 
 /// State of a job in the queue.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -126,9 +126,16 @@ pub struct ResultRow {
     pub result_json: String,
 }
 
-/// Centreline stress at one chosen confinement (`stress_points` table): the
-/// simulation's own type, stored as it is (no mapping to keep in step).
-pub use crate::experiment::StressPoint;
+/// Centreline stress at one chosen confinement (`stress_points` table).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StressRow {
+    /// Confinement.
+    pub alpha: f64,
+    /// `<sigma_yy(0)>_y / T`.
+    pub sigma0_over_t: f64,
+    /// Whether the ribbon had wrinkled (`alpha > alpha_c`).
+    pub buckled: bool,
+}
 
 /// One bin of a stress profile across the width (`profiles` table).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -159,8 +166,8 @@ pub struct Checkpoint {
 pub struct JobRow {
     /// Canonical job id.
     pub id: String,
-    /// Its parameters.
-    pub params: SampleParams,
+    /// Its parameters, as stored (`jobs.params_json`; see [`JobRow::params`]).
+    pub params_json: String,
     /// Queue state.
     pub state: JobState,
     /// Attempts spent since the job was last (re)queued by a user.
@@ -207,14 +214,32 @@ pub struct AttemptRow {
 pub struct FinishedSample {
     /// Canonical job id.
     pub job_id: String,
-    /// Its parameters.
-    pub params: SampleParams,
+    /// Its parameters, as stored (`jobs.params_json`; see
+    /// [`FinishedSample::params`]).
+    pub params_json: String,
     /// Its result row.
     pub result: ResultRow,
 }
 
-fn parse_params(json: &str) -> Result<SampleParams, StoreError> {
+/// The stored parameters read as `P` (the store keeps them as JSON and
+/// does not interpret them).
+fn parse_params<P: DeserializeOwned>(json: &str) -> Result<P, StoreError> {
     serde_json::from_str(json).map_err(|e| StoreError::Corrupt(format!("params_json: {e}")))
+}
+
+impl JobRow {
+    /// Its parameters read as `P` (the experiment's `SampleParams`);
+    /// [`StoreError::Corrupt`] if they do not parse as one.
+    pub fn params<P: DeserializeOwned>(&self) -> Result<P, StoreError> {
+        parse_params(&self.params_json)
+    }
+}
+
+impl FinishedSample {
+    /// Its parameters read as `P`, as [`JobRow::params`].
+    pub fn params<P: DeserializeOwned>(&self) -> Result<P, StoreError> {
+        parse_params(&self.params_json)
+    }
 }
 
 const JOB_COLUMNS: &str = "id, params_json, state, attempts, max_attempts, last_error, \
@@ -248,9 +273,9 @@ struct JobRowRaw {
 }
 
 impl JobRowRaw {
-    fn finish(self, params_json: &str) -> Result<JobRow, StoreError> {
+    fn finish(self, params_json: String) -> Result<JobRow, StoreError> {
         Ok(JobRow {
-            params: parse_params(params_json)?,
+            params_json,
             state: self.state.parse()?,
             id: self.id,
             attempts: self.attempts,
@@ -272,7 +297,7 @@ pub fn read_job(conn: &Connection, id: &str) -> Result<Option<JobRow>, StoreErro
             job_from_row,
         )
         .optional()?;
-    raw.map(|(r, json)| r.finish(&json)).transpose()
+    raw.map(|(r, json)| r.finish(json)).transpose()
 }
 
 /// The jobs of a campaign (or all jobs), in enqueue order.
@@ -287,7 +312,7 @@ pub fn read_jobs(conn: &Connection, campaign: Option<&str>) -> Result<Vec<JobRow
     let mut out = Vec::new();
     for r in rows {
         let (raw, json) = r?;
-        out.push(raw.finish(&json)?);
+        out.push(raw.finish(json)?);
     }
     Ok(out)
 }
@@ -381,7 +406,7 @@ pub fn read_results(
         let (job_id, json, result) = row?;
         out.push(FinishedSample {
             job_id,
-            params: parse_params(&json)?,
+            params_json: json,
             result,
         });
     }
@@ -389,12 +414,12 @@ pub fn read_results(
 }
 
 /// The stress points of a job, by confinement.
-pub fn read_stress_points(conn: &Connection, job_id: &str) -> Result<Vec<StressPoint>, StoreError> {
+pub fn read_stress_points(conn: &Connection, job_id: &str) -> Result<Vec<StressRow>, StoreError> {
     let mut stmt = conn.prepare(
         "SELECT alpha, sigma0_over_t, buckled FROM stress_points WHERE job_id = ?1 ORDER BY alpha",
     )?;
     let rows = stmt.query_map([job_id], |r| {
-        Ok(StressPoint {
+        Ok(StressRow {
             alpha: r.get(0)?,
             sigma0_over_t: r.get(1)?,
             buckled: r.get(2)?,
@@ -544,7 +569,7 @@ pub(crate) fn insert_result(
     conn: &Connection,
     job_id: &str,
     r: &ResultRow,
-    stress: &[StressPoint],
+    stress: &[StressRow],
 ) -> Result<(), StoreError> {
     conn.execute(
         "INSERT OR REPLACE INTO results (job_id, inv_eps, alpha_c, alpha_c_amplitude,
