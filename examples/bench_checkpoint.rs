@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use ribbon::experiment::{run_sample_from, SampleProgress, CHECKPOINT_EVERY_STEPS};
+use ribbon::experiment::{SampleObserver, StepRecord};
 use ribbon::queue::{self, EnqueueOptions, Provenance};
 use ribbon::store::{self, checkpoint, Checkpoint};
 use ribbon::sweep;
@@ -39,19 +40,27 @@ fn main() -> anyhow::Result<()> {
     let p = sw.jobs[0].params.clone();
 
     let start = Instant::now();
-    let mut walls = Vec::new();
-    let mut first: Option<SampleProgress> = None;
+    /// Keeps the steps' wall times and stops the sample at its first
+    /// checkpoint, keeping it.
+    #[derive(Default)]
+    struct UntilCheckpoint {
+        walls: Vec<f64>,
+        first: Option<SampleProgress>,
+    }
+    impl SampleObserver for UntilCheckpoint {
+        fn step(&mut self, rec: &StepRecord) {
+            self.walls.push(rec.wall_s);
+        }
+        fn checkpoint(&mut self, pr: &SampleProgress) {
+            self.first = Some(pr.clone());
+            std::panic::resume_unwind(Box::new(Stop));
+        }
+    }
+    let mut observer = UntilCheckpoint::default();
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        run_sample_from(
-            &p,
-            None,
-            |rec| walls.push(rec.wall_s),
-            |pr| {
-                first = Some(pr.clone());
-                std::panic::resume_unwind(Box::new(Stop));
-            },
-        )
+        run_sample_from(&p, None, &mut observer)
     }));
+    let UntilCheckpoint { walls, first } = observer;
     if !matches!(&outcome, Err(payload) if payload.is::<Stop>()) {
         anyhow::bail!("the sample ended before its first checkpoint");
     }

@@ -5,9 +5,21 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use ribbon::experiment::SampleParams;
 use ribbon::experiment::{run_sample_from, SampleProgress, SampleResult, CHECKPOINT_EVERY_STEPS};
+use ribbon::experiment::{OnStep, SampleObserver, SampleParams, StepRecord};
 use ribbon::store::checkpoint::{self, CheckpointError, CHECKPOINT_FORMAT, CHECKPOINT_MAGIC};
+
+/// An observer of two closures: one for the steps, one for the checkpoints.
+struct Calls<S, C>(S, C);
+
+impl<S: FnMut(&StepRecord), C: FnMut(&SampleProgress)> SampleObserver for Calls<S, C> {
+    fn step(&mut self, record: &StepRecord) {
+        (self.0)(record)
+    }
+    fn checkpoint(&mut self, progress: &SampleProgress) {
+        (self.1)(progress)
+    }
+}
 
 /// Goes through all the stages, with checkpoints in each: 9 helicoid
 /// steps (the stress confinements to 40, the first unstable), the onset
@@ -44,7 +56,8 @@ fn physics(r: &SampleResult) -> serde_json::Value {
 fn resume(p: &SampleParams, bytes: &[u8]) -> (SampleResult, Vec<usize>) {
     let progress = checkpoint::decode(bytes, p).unwrap();
     let mut reported = Vec::new();
-    let res = run_sample_from(p, Some(progress), |rec| reported.push(rec.step), |_| {}).unwrap();
+    let mut on_step = OnStep(|rec: &StepRecord| reported.push(rec.step));
+    let res = run_sample_from(p, Some(progress), &mut on_step).unwrap();
     (res, reported)
 }
 
@@ -55,8 +68,10 @@ fn a_stopped_sample_resumes_from_its_last_checkpoint_to_the_uninterrupted_result
     let reference = run_sample_from(
         &p,
         None,
-        |_| {},
-        |cp| checkpoints.push(checkpoint::encode(cp, &p)),
+        &mut Calls(
+            |_: &StepRecord| {},
+            |cp: &SampleProgress| checkpoints.push(checkpoint::encode(cp, &p)),
+        ),
     )
     .unwrap();
     assert!(reference.alpha_c.is_some(), "the sample wrinkles");
@@ -89,13 +104,15 @@ fn a_stopped_sample_resumes_from_its_last_checkpoint_to_the_uninterrupted_result
         run_sample_from(
             &p,
             None,
-            |rec| {
-                stopped_walls.push(rec.wall_s);
-                if rec.step == stop_at {
-                    panic!("stopped at step {stop_at}");
-                }
-            },
-            |cp| last = Some(checkpoint::encode(cp, &p)),
+            &mut Calls(
+                |rec: &StepRecord| {
+                    stopped_walls.push(rec.wall_s);
+                    if rec.step == stop_at {
+                        panic!("stopped at step {stop_at}");
+                    }
+                },
+                |cp: &SampleProgress| last = Some(checkpoint::encode(cp, &p)),
+            ),
         )
     }));
     assert!(stopped.is_err());
@@ -141,10 +158,12 @@ fn checkpoints_of_another_job_or_format_are_refused() {
     run_sample_from(
         &short,
         None,
-        |_| {},
-        |cp| {
-            first.get_or_insert_with(|| checkpoint::encode(cp, &short));
-        },
+        &mut Calls(
+            |_: &StepRecord| {},
+            |cp: &SampleProgress| {
+                first.get_or_insert_with(|| checkpoint::encode(cp, &short));
+            },
+        ),
     )
     .unwrap();
     let bytes = first.unwrap();

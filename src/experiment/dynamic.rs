@@ -68,6 +68,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::error::SampleError;
+use super::observer::SampleObserver;
 use super::params::{Method, Observe, SampleParams, DEFAULT_IMPLICIT_STEP, EXPLICIT_SAFETY};
 use super::progress::{Reading, SampleProgress};
 use super::result::{DynamicSummary, SampleResult, StepRecord, StressPoint};
@@ -301,13 +302,14 @@ pub fn time_step_for(p: &SampleParams, estimate: f64) -> f64 {
     })
 }
 
-/// Run a dynamic sample (`p.method` implicit or explicit), calling
-/// `on_step` after every sampled state. A `resume` is refused: dynamic
-/// samples offer no checkpoints.
+/// Run a dynamic sample (`p.method` implicit or explicit), telling
+/// `observer` of every sampled state. A `resume` is refused: dynamic
+/// samples offer no checkpoints (yet: the observer is the quasi-static
+/// samples' one, checkpoint event included).
 pub fn run_dynamic(
     p: &SampleParams,
     resume: Option<SampleProgress>,
-    mut on_step: impl FnMut(&StepRecord),
+    observer: &mut dyn SampleObserver,
 ) -> Result<SampleResult, SampleError> {
     if resume.is_some() {
         return Err(SampleError::Resume(
@@ -323,12 +325,12 @@ pub fn run_dynamic(
     let helicoid = r.ribbon.helicoid();
     let (q0, report) = r.solve(0.0, &helicoid)?;
     let rec = r.record(0.0, &q0, &report, Stability::default(), "dynamic", t0);
-    on_step(&rec);
+    observer.step(&rec);
     let mut run = Run::at_rest(&mut r, p, time_step_for(p, estimate), q0);
 
     // 2-3. Turn the rods, sample, watch the amplitude.
     let mut watch = Watch::new(p, rec.amplitude);
-    watch.twist(&mut run, &mut on_step)?;
+    watch.twist(&mut run, observer)?;
     check_state(&run.state).map_err(|f| run.failure(f, run.state.t, 0.0))?;
     let summary = DynamicSummary {
         method: p.method,
@@ -437,7 +439,7 @@ impl<'p> Watch<'p> {
     fn twist(
         &mut self,
         run: &mut Run,
-        on_step: &mut impl FnMut(&StepRecord),
+        observer: &mut dyn SampleObserver,
     ) -> Result<(), SampleError> {
         let p = self.p;
         let monitor_step = p.alpha_step / MONITOR_PER_STEP;
@@ -463,7 +465,7 @@ impl<'p> Watch<'p> {
             }
             let rec = run.record(target, t_rec);
             t_rec = Instant::now();
-            on_step(&rec);
+            observer.step(&rec);
             if self.sampled(run, &rec, amp, crossed) {
                 break;
             }
@@ -736,6 +738,7 @@ pub(crate) fn sampling_grid(p: &SampleParams) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::experiment::OnStep;
 
     fn coarse() -> SampleParams {
         SampleParams {
@@ -756,7 +759,7 @@ mod tests {
         }
         .with_method(Method::Implicit);
         let mut seen = 0;
-        let res = run_dynamic(&p, None, |_| seen += 1).unwrap();
+        let res = run_dynamic(&p, None, &mut OnStep(|_: &StepRecord| seen += 1)).unwrap();
         assert_eq!(seen, res.steps.len());
         let alphas: Vec<f64> = res.steps.iter().map(|s| s.alpha).collect();
         assert_eq!(alphas.len(), 3, "{alphas:?}");

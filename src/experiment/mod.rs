@@ -6,7 +6,8 @@
 //! imports one before it): this dispatcher; the methods, `quasistatic`
 //! (with its `onset` refinement), `probe` (which times explicit steps of
 //! `dynamic`), `twist` and `dynamic`; `onset`; `stepper` (equilibria,
-//! stability, records); `progress` (the resumable state); `result` (what a
+//! stability, records); `observer` (what a running sample tells its
+//! caller); `progress` (the resumable state); `result` (what a
 //! sample records: result, step, stress point, dynamic and probe
 //! summaries); `setup` (mesh, calibration); `error`; `resolution` (the
 //! continuum onset and mesh choice); and the leaves `params`,
@@ -16,6 +17,7 @@ pub mod calibration;
 pub mod dynamic;
 pub mod error;
 pub mod observables;
+pub mod observer;
 mod onset;
 pub mod params;
 pub mod probe;
@@ -31,6 +33,7 @@ pub mod wrinkles;
 use std::time::Instant;
 
 pub use error::SampleError;
+pub use observer::{OnStep, SampleObserver, Unobserved};
 pub use params::{Method, Observe, SampleParams};
 pub use progress::SampleProgress;
 pub use result::{SampleResult, SampleTimings, StepRecord, StressPoint};
@@ -41,28 +44,28 @@ pub fn run_sample(
     p: &SampleParams,
     on_step: impl FnMut(&StepRecord),
 ) -> Result<SampleResult, SampleError> {
-    run_sample_from(p, None, on_step, |_| {})
+    run_sample_from(p, None, &mut OnStep(on_step))
 }
 
-/// Run the sample from `resume` (or from the start), calling `on_step`
-/// after every new equilibrium and `on_checkpoint` at step boundaries
-/// (quasi-static samples; see `quasistatic`, "Resume"). A resumed run
-/// reports only the steps after the progress's through `on_step`; its
-/// result has all of them.
+/// Run the sample from `resume` (or from the start), telling `observer`
+/// of every new equilibrium ([`SampleObserver::step`]) and offering it
+/// checkpoints at step boundaries ([`SampleObserver::checkpoint`];
+/// quasi-static samples, see `quasistatic`, "Resume"). A resumed run
+/// reports only the steps after the progress's; its result has all of
+/// them.
 ///
 /// `resume` must come from this job (`store::checkpoint::decode` checks that);
 /// one whose state vectors do not fit this sample's mesh is an error.
 pub fn run_sample_from(
     p: &SampleParams,
     resume: Option<SampleProgress>,
-    mut on_step: impl FnMut(&StepRecord),
-    mut on_checkpoint: impl FnMut(&SampleProgress),
+    observer: &mut dyn SampleObserver,
 ) -> Result<SampleResult, SampleError> {
     if p.probe.is_some() {
         return probe::run_probe(p, resume);
     }
     if !p.method.is_quasistatic() {
-        return dynamic::run_dynamic(p, resume, on_step);
+        return dynamic::run_dynamic(p, resume, observer);
     }
     let start = Instant::now();
     let (mut r, calibration) = stepper::Stepper::new(p)?;
@@ -76,8 +79,10 @@ pub fn run_sample_from(
         Some(pr) => pr.elapsed_s,
         None => 0.0,
     };
+    let observer = observer::Shared::new(observer);
+    let mut on_step = |rec: &StepRecord| observer.step(rec);
     let mut cp = stepper::Checkpoints {
-        on_checkpoint: &mut on_checkpoint,
+        observer: &observer,
         steps: resume.as_ref().map_or(0, |pr| pr.steps().len()),
         at: Instant::now(),
         before_s,

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 
 use super::error::SampleError;
 use super::observables::{bins_for, centreline_stress_of, stress_profile_of, triangle_stresses};
+use super::observer::Shared;
 use super::params::SampleParams;
 use super::progress::{Reading, SampleProgress, Stage};
 use super::result::{Branch, SampleResult, SampleTimings, StepRecord, StressPoint};
@@ -635,9 +636,9 @@ impl<'a> Stepper<'a> {
     }
 }
 
-/// When to offer a checkpoint, and to whom.
-pub(crate) struct Checkpoints<'c> {
-    pub(crate) on_checkpoint: &'c mut dyn FnMut(&SampleProgress),
+/// When to offer a checkpoint, and to whom (the sample's observer).
+pub(crate) struct Checkpoints<'c, 'o> {
+    pub(crate) observer: &'c Shared<'o>,
     /// Steps recorded at the last checkpoint (or at the start).
     pub(crate) steps: usize,
     pub(crate) at: Instant,
@@ -646,13 +647,13 @@ pub(crate) struct Checkpoints<'c> {
     pub(crate) start: Instant,
 }
 
-impl Checkpoints<'_> {
+impl Checkpoints<'_, '_> {
     /// Wall time of the sample over all its runs.
     pub(crate) fn elapsed_s(&self) -> f64 {
         self.before_s + self.start.elapsed().as_secs_f64()
     }
 
-    /// At a step boundary: hand `on_checkpoint` the progress (built by
+    /// At a step boundary: hand the observer the progress (built by
     /// `stage` only then) if enough steps or time have passed.
     pub(crate) fn offer(&mut self, r: &Stepper, stage: impl FnOnce() -> Stage) {
         let new = r.steps.len().saturating_sub(self.steps);
@@ -660,7 +661,7 @@ impl Checkpoints<'_> {
             || (new > 0 && self.at.elapsed() >= Duration::from_secs_f64(CHECKPOINT_EVERY_S));
         if due {
             let progress = r.snapshot(stage(), self.elapsed_s());
-            (self.on_checkpoint)(&progress);
+            self.observer.checkpoint(&progress);
             self.steps = r.steps.len();
             self.at = Instant::now();
         }

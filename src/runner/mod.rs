@@ -40,7 +40,8 @@
 //!
 //! # Resume
 //!
-//! The simulation hands out a checkpoint (a [`SampleProgress`]) at a step
+//! The simulation hands its observer (the worker's `JobObserver`, a
+//! [`SampleObserver`]) a checkpoint (a [`SampleProgress`]) at a step
 //! boundary every 5 stored steps, or after 60 s
 //! ([`CHECKPOINT_EVERY_STEPS`], [`CHECKPOINT_EVERY_S`]). The worker encodes
 //! it ([`checkpoint::encode`]) and sends it to the writer behind the
@@ -92,7 +93,7 @@ pub use progress::{
 
 use crate::experiment::SampleParams;
 use crate::experiment::{run_sample_from, SampleProgress, SampleResult};
-use crate::experiment::{SampleError, StepRecord};
+use crate::experiment::{SampleError, SampleObserver, StepRecord};
 use crate::queue::{self, Lease, Provenance, QueueError};
 use crate::solver::FailureClass;
 use crate::store::checkpoint;
@@ -106,23 +107,21 @@ pub const MAX_BATCH: usize = 1024;
 
 /// The simulation a worker runs: [`run_sample_from`] in production; tests
 /// may put a function that panics here. Its arguments: the parameters, the
-/// progress to resume from (if any), the step callback, the checkpoint
-/// callback.
+/// progress to resume from (if any), the observer of its steps and
+/// checkpoints.
 pub type Simulate = fn(
     &SampleParams,
     Option<SampleProgress>,
-    &mut dyn FnMut(&StepRecord),
-    &mut dyn FnMut(&SampleProgress),
+    &mut dyn SampleObserver,
 ) -> Result<SampleResult, SampleError>;
 
 /// [`run_sample_from`] as a [`Simulate`].
 pub fn simulate_sample(
     p: &SampleParams,
     resume: Option<SampleProgress>,
-    on_step: &mut dyn FnMut(&StepRecord),
-    on_checkpoint: &mut dyn FnMut(&SampleProgress),
+    observer: &mut dyn SampleObserver,
 ) -> Result<SampleResult, SampleError> {
-    run_sample_from(p, resume, on_step, on_checkpoint)
+    run_sample_from(p, resume, observer)
 }
 
 /// How to run.
@@ -879,6 +878,54 @@ fn worker(
     let _ = tx.send(Msg::Exit);
 }
 
+/// A worker's observer of its job: each step goes to the writer as rows
+/// (and to the progress bar), each checkpoint as bytes; a cancel or a stop
+/// unwinds out of the sample at its next step.
+struct JobObserver<'a> {
+    claimed: &'a Claimed,
+    tx: &'a Sender<Msg>,
+    stop: &'a AtomicBool,
+    bar: &'a progress::WorkerBar,
+    short: &'a str,
+    /// Steps sent so far.
+    sent: usize,
+}
+
+impl SampleObserver for JobObserver<'_> {
+    fn step(&mut self, rec: &StepRecord) {
+        if self.claimed.cancel.load(Ordering::SeqCst) || self.stop.load(Ordering::SeqCst) {
+            resume_unwind(Box::new(Cancelled));
+        }
+        let lease = &self.claimed.lease;
+        let (step, profile) = step_rows(&lease.params, rec);
+        let _ = self.tx.send(Msg::Step {
+            job_id: lease.job_id.clone(),
+            token: lease.token.clone(),
+            step,
+            profile,
+        });
+        self.sent += 1;
+        self.bar.step(self.short, rec.step, rec.alpha, rec.branch);
+    }
+
+    /// Encoded here, on the worker's thread: the writer only stores bytes.
+    fn checkpoint(&mut self, pr: &SampleProgress) {
+        let Some(step) = pr.last_step() else {
+            return;
+        };
+        let lease = &self.claimed.lease;
+        let _ = self.tx.send(Msg::Checkpoint {
+            job_id: lease.job_id.clone(),
+            token: lease.token.clone(),
+            checkpoint: Checkpoint {
+                step: step as u32,
+                alpha: pr.alpha(),
+                state: checkpoint::encode(pr, &lease.params),
+            },
+        });
+    }
+}
+
 /// Run one claimed job; the message that ends it (none when cancelled).
 fn run_job(
     claimed: &Claimed,
@@ -893,40 +940,17 @@ fn run_job(
     let started = Instant::now();
     let restored = claimed.resume.as_ref().map_or(0, |pr| pr.steps().len());
     bar.start(short, p, restored);
-    let mut sent = 0usize;
-    let mut on_step = |rec: &StepRecord| {
-        if claimed.cancel.load(Ordering::SeqCst) || stop.load(Ordering::SeqCst) {
-            resume_unwind(Box::new(Cancelled));
-        }
-        let (step, profile) = step_rows(p, rec);
-        let _ = tx.send(Msg::Step {
-            job_id: lease.job_id.clone(),
-            token: lease.token.clone(),
-            step,
-            profile,
-        });
-        sent += 1;
-        bar.step(short, rec.step, rec.alpha, rec.branch);
-    };
-    // Encoded here, on the worker's thread: the writer only stores bytes.
-    let mut on_checkpoint = |pr: &SampleProgress| {
-        let Some(step) = pr.last_step() else {
-            return;
-        };
-        let _ = tx.send(Msg::Checkpoint {
-            job_id: lease.job_id.clone(),
-            token: lease.token.clone(),
-            checkpoint: Checkpoint {
-                step: step as u32,
-                alpha: pr.alpha(),
-                state: checkpoint::encode(pr, p),
-            },
-        });
+    let mut observer = JobObserver {
+        claimed,
+        tx,
+        stop,
+        bar,
+        short,
+        sent: 0,
     };
     let resume = claimed.resume.clone();
-    let outcome = catch_unwind(AssertUnwindSafe(|| {
-        simulate(p, resume, &mut on_step, &mut on_checkpoint)
-    }));
+    let outcome = catch_unwind(AssertUnwindSafe(|| simulate(p, resume, &mut observer)));
+    let sent = observer.sent;
     let fail = |reason: String, class: Option<FailureClass>| Msg::Fail {
         job_id: lease.job_id.clone(),
         token: lease.token.clone(),

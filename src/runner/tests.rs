@@ -49,8 +49,7 @@ fn options(simulate: Simulate) -> RunOptions {
 fn faulty(
     p: &SampleParams,
     resume: Option<SampleProgress>,
-    on_step: &mut dyn FnMut(&StepRecord),
-    on_checkpoint: &mut dyn FnMut(&SampleProgress),
+    observer: &mut dyn SampleObserver,
 ) -> Result<SampleResult, SampleError> {
     if p.tension == 0.004 {
         panic!("boom at T = {}", p.tension);
@@ -61,7 +60,7 @@ fn faulty(
             p.tension
         )));
     }
-    simulate_sample(p, resume, on_step, on_checkpoint)
+    simulate_sample(p, resume, observer)
 }
 
 #[test]
@@ -144,19 +143,25 @@ fn a_stop_before_the_start_claims_nothing() {
 fn wordy(
     p: &SampleParams,
     resume: Option<SampleProgress>,
-    on_step: &mut dyn FnMut(&StepRecord),
-    on_checkpoint: &mut dyn FnMut(&SampleProgress),
+    observer: &mut dyn SampleObserver,
 ) -> Result<SampleResult, SampleError> {
-    let mut repeat = |r: &StepRecord| {
-        on_step(r);
-        for k in 1..=100 {
-            on_step(&StepRecord {
-                step: r.step + 1_000_000 * k,
-                ..r.clone()
-            });
+    /// Passes every step on a hundred and one times, checkpoints once.
+    struct Repeat<'a>(&'a mut dyn SampleObserver);
+    impl SampleObserver for Repeat<'_> {
+        fn step(&mut self, r: &StepRecord) {
+            self.0.step(r);
+            for k in 1..=100 {
+                self.0.step(&StepRecord {
+                    step: r.step + 1_000_000 * k,
+                    ..r.clone()
+                });
+            }
         }
-    };
-    simulate_sample(p, resume, &mut repeat, on_checkpoint)
+        fn checkpoint(&mut self, progress: &SampleProgress) {
+            self.0.checkpoint(progress)
+        }
+    }
+    simulate_sample(p, resume, &mut Repeat(observer))
 }
 
 #[test]
