@@ -87,6 +87,37 @@ struct Point {
     origin: Origin,
 }
 
+impl Point {
+    fn at(value: f64, key: String, span: Range<usize>) -> Point {
+        Point {
+            value,
+            origin: Origin { key, span },
+        }
+    }
+}
+
+/// The top-level keys of a sweep file, as given.
+#[derive(Default)]
+struct TopLevel<'n, 'i> {
+    campaign: Option<&'n Node<'i>>,
+    description: Option<String>,
+    fixed: Option<&'n Node<'i>>,
+    grid: Option<&'n Node<'i>>,
+    ribbons: Option<&'n Node<'i>>,
+}
+
+/// `[fixed]`: its settings, the seeds, and the parameters every job
+/// starts from (the defaults with the settings applied).
+struct Fixed {
+    settings: Settings,
+    /// The first replica's seed.
+    seed: u64,
+    replicas: u64,
+    base: SampleParams,
+    /// Whether the settings ask for `nodes = "auto"`.
+    auto: bool,
+}
+
 /// The node counts `nodes = "auto"` chose so far in one sweep, by the
 /// parameters they depend on (one continuum prediction per ribbon).
 #[derive(Default)]
@@ -182,6 +213,28 @@ fn type_name(v: &DeValue<'_>) -> &'static str {
 /// the last bits of `powf` and print as written.
 fn round12(x: f64) -> f64 {
     format!("{x:.11e}").parse().unwrap_or(x)
+}
+
+/// `n` points from `a` to `b`, evenly spaced (`linear`) or in geometric
+/// progression, the inner ones rounded to 12 significant digits and the
+/// ends exactly `a` and `b`.
+fn spaced(linear: bool, a: f64, b: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| {
+            if i == 0 {
+                a
+            } else if i == n - 1 {
+                b
+            } else {
+                let f = i as f64 / (n - 1) as f64;
+                round12(if linear {
+                    a + (b - a) * f
+                } else {
+                    a * (b / a).powf(f)
+                })
+            }
+        })
+        .collect()
 }
 
 /// What makes two values of a list the same: the text of a string or a
@@ -311,21 +364,33 @@ impl<'a> Parser<'a> {
             let msg = e.message().trim().to_string();
             self.err("", e.span().as_ref(), format!("invalid TOML: {msg}"))
         })?;
-        let doc = doc.get_ref();
+        let top = self.top_level(doc.get_ref())?;
+        let campaign = self.campaign(top.campaign)?;
+        let fixed = self.fixed(top.fixed)?;
+        let blocks = self.blocks(top.grid, top.ribbons)?;
+        let total = self.job_count(&blocks, fixed.replicas)?;
+        let jobs = self.expand(&blocks, &fixed, total)?;
+        Ok(Sweep {
+            path: self.file.to_path_buf(),
+            campaign,
+            description: top.description,
+            source: self.text.to_string(),
+            jobs,
+        })
+    }
 
-        let mut campaign = None;
-        let mut description = None;
-        let mut fixed = None;
-        let mut grid = None;
-        let mut ribbons = None;
+    /// The top-level keys, each where it is; `description` checked at once
+    /// (in file order with the unknown keys).
+    fn top_level<'n, 'i>(&self, doc: &'n DeTable<'i>) -> Result<TopLevel<'n, 'i>, SweepError> {
+        let mut top = TopLevel::default();
         for (k, v) in doc.iter() {
             let name = k.get_ref().as_ref();
             match name {
-                "campaign" => campaign = Some(v),
-                "description" => description = Some(self.string("description", v)?),
-                "fixed" => fixed = Some(v),
-                "grid" => grid = Some(v),
-                "ribbon" => ribbons = Some(v),
+                "campaign" => top.campaign = Some(v),
+                "description" => top.description = Some(self.string("description", v)?),
+                "fixed" => top.fixed = Some(v),
+                "grid" => top.grid = Some(v),
+                "ribbon" => top.ribbons = Some(v),
                 _ => {
                     return Err(self.err(
                         name,
@@ -335,58 +400,46 @@ impl<'a> Parser<'a> {
                 }
             }
         }
+        Ok(top)
+    }
 
-        let campaign = match campaign {
-            None => {
-                return Err(self.err(
-                    "campaign",
-                    None,
-                    "missing; expected a campaign name, e.g. `campaign = \"demo\"`",
-                ))
-            }
-            Some(v) => self.campaign_name(v)?,
+    /// The campaign name, which a sweep must give.
+    fn campaign(&self, v: Option<&Node<'_>>) -> Result<String, SweepError> {
+        match v {
+            None => Err(self.err(
+                "campaign",
+                None,
+                "missing; expected a campaign name, e.g. `campaign = \"demo\"`",
+            )),
+            Some(v) => self.campaign_name(v),
+        }
+    }
+
+    /// `[fixed]` (absent: no settings, one replica of the default seed),
+    /// and the parameters every job starts from.
+    fn fixed(&self, v: Option<&Node<'_>>) -> Result<Fixed, SweepError> {
+        let mut fixed = Fixed {
+            settings: Settings::default(),
+            seed: SampleParams::default().seed,
+            replicas: 1,
+            base: SampleParams::default(),
+            auto: false,
         };
-
-        let mut base = SampleParams::default();
-        let mut fixed_settings = Settings::default();
-        let (mut seed, mut replicas) = (base.seed, 1u64);
         let mut seed_origin = None;
-        if let Some(v) = fixed {
+        if let Some(v) = v {
             let t = self.table("fixed", v)?;
             for (k, v) in t.iter() {
                 let name = k.get_ref().as_ref();
                 let key = format!("fixed.{name}");
                 match name {
                     "seed" => {
-                        let s = self.integer(&key, v, "a non-negative integer")?;
-                        if s < 0 {
-                            return Err(self.err(
-                                &key,
-                                Some(&v.span()),
-                                format!("expected a non-negative integer, got {s}"),
-                            ));
-                        }
-                        seed = s as u64;
+                        fixed.seed = self.seed(&key, v)?;
                         seed_origin = Some(Origin {
                             key: key.clone(),
                             span: v.span(),
                         });
                     }
-                    "replicas" => {
-                        let r = self.integer(
-                            &key,
-                            v,
-                            &format!("an integer in 1..={MAX_REPLICAS}"),
-                        )?;
-                        if r < 1 || r as u64 > MAX_REPLICAS {
-                            return Err(self.err(
-                                &key,
-                                Some(&v.span()),
-                                format!("expected an integer in 1..={MAX_REPLICAS}, got {r}"),
-                            ));
-                        }
-                        replicas = r as u64;
-                    }
+                    "replicas" => fixed.replicas = self.replicas(&key, v)?,
                     _ if is_axis(name) => {
                         return Err(self.err(
                             &key,
@@ -396,54 +449,74 @@ impl<'a> Parser<'a> {
                             ),
                         ))
                     }
-                    _ => self.setting(&mut fixed_settings, &key, name, k, v, true)?,
+                    _ => self.setting(&mut fixed.settings, &key, name, k, v, true)?,
                 }
             }
         }
+        self.check_seeds(&fixed, seed_origin.as_ref())?;
+        fixed.settings.apply(&mut fixed.base, &mut fixed.auto);
+        fixed.base.seed = fixed.seed;
+        Ok(fixed)
+    }
+
+    /// `fixed.seed`: a non-negative integer.
+    fn seed(&self, key: &str, v: &Node<'_>) -> Result<u64, SweepError> {
+        let s = self.integer(key, v, "a non-negative integer")?;
+        if s < 0 {
+            return Err(self.err(
+                key,
+                Some(&v.span()),
+                format!("expected a non-negative integer, got {s}"),
+            ));
+        }
+        Ok(s as u64)
+    }
+
+    /// `fixed.replicas`: an integer in `1..=MAX_REPLICAS`.
+    fn replicas(&self, key: &str, v: &Node<'_>) -> Result<u64, SweepError> {
+        let r = self.integer(key, v, &format!("an integer in 1..={MAX_REPLICAS}"))?;
+        if r < 1 || r as u64 > MAX_REPLICAS {
+            return Err(self.err(
+                key,
+                Some(&v.span()),
+                format!("expected an integer in 1..={MAX_REPLICAS}, got {r}"),
+            ));
+        }
+        Ok(r as u64)
+    }
+
+    /// The replicas' seeds `seed .. seed + replicas` fit the store's
+    /// signed 64-bit integers.
+    fn check_seeds(&self, fixed: &Fixed, origin: Option<&Origin>) -> Result<(), SweepError> {
+        let (seed, replicas) = (fixed.seed, fixed.replicas);
         if seed
             .checked_add(replicas - 1)
             .is_none_or(|last| last > i64::MAX as u64)
         {
             return Err(self.err(
-                seed_origin.as_ref().map_or("fixed.seed", |o| o.key.as_str()),
-                seed_origin.as_ref().map(|o| &o.span),
+                origin.map_or("fixed.seed", |o| o.key.as_str()),
+                origin.map(|o| &o.span),
                 format!(
                     "expected seeds that fit in a signed 64-bit integer, got seed {seed} with {replicas} replicas"
                 ),
             ));
         }
-        let mut fixed_auto = false;
-        fixed_settings.apply(&mut base, &mut fixed_auto);
-        base.seed = seed;
-        let mut sizing = AutoSizing::default();
+        Ok(())
+    }
 
+    /// The `[grid]` and the `[[ribbon]]` blocks, in that order; at least one.
+    fn blocks<'n, 'i>(
+        &self,
+        grid: Option<&'n Node<'i>>,
+        ribbons: Option<&'n Node<'i>>,
+    ) -> Result<Vec<Block<'n, 'i>>, SweepError> {
         let mut blocks = Vec::new();
         if let Some(v) = grid {
             let t = self.table("grid", v)?;
             blocks.push(self.block("grid".to_string(), v.span(), t)?);
         }
         if let Some(v) = ribbons {
-            let items = match v.get_ref() {
-                DeValue::Array(a) => a,
-                other => {
-                    return Err(self.err(
-                        "ribbon",
-                        Some(&v.span()),
-                        format!(
-                            "expected an array of tables ([[ribbon]] sections), got {}",
-                            type_name(other)
-                        ),
-                    ))
-                }
-            };
-            if items.is_empty() {
-                return Err(self.err(
-                    "ribbon",
-                    Some(&v.span()),
-                    "expected at least one [[ribbon]] table, got an empty array",
-                ));
-            }
-            for (i, item) in items.iter().enumerate() {
+            for (i, item) in self.ribbon_items(v)?.iter().enumerate() {
                 let name = format!("ribbon[{i}]");
                 let t = self.table(&name, item)?;
                 blocks.push(self.block(name, item.span(), t)?);
@@ -456,9 +529,38 @@ impl<'a> Parser<'a> {
                 "missing; expected a [grid] table or at least one [[ribbon]] table",
             ));
         }
+        Ok(blocks)
+    }
 
-        // Count before expanding: a product of many axes and lists is
-        // refused at once, without building any of it.
+    /// `ribbon`: a non-empty array (of tables, checked one by one).
+    fn ribbon_items<'n, 'i>(&self, v: &'n Node<'i>) -> Result<&'n [Node<'i>], SweepError> {
+        let items = match v.get_ref() {
+            DeValue::Array(a) => a,
+            other => {
+                return Err(self.err(
+                    "ribbon",
+                    Some(&v.span()),
+                    format!(
+                        "expected an array of tables ([[ribbon]] sections), got {}",
+                        type_name(other)
+                    ),
+                ))
+            }
+        };
+        if items.is_empty() {
+            return Err(self.err(
+                "ribbon",
+                Some(&v.span()),
+                "expected at least one [[ribbon]] table, got an empty array",
+            ));
+        }
+        Ok(items)
+    }
+
+    /// The number of jobs the blocks expand to, counted before expanding:
+    /// a product of many axes and lists is refused at once, without
+    /// building any of it (the error names the largest block).
+    fn job_count(&self, blocks: &[Block<'_, '_>], replicas: u64) -> Result<usize, SweepError> {
         let counts: Vec<(u128, String)> = blocks.iter().map(|b| b.count(replicas)).collect();
         let total = counts.iter().fold(0u128, |t, (n, _)| t.saturating_add(*n));
         if total > MAX_JOBS as u128 {
@@ -482,49 +584,30 @@ impl<'a> Parser<'a> {
                 ),
             ));
         }
-        let total = total as usize;
+        Ok(total as usize)
+    }
 
+    /// Every job of the blocks, in order (block, then `h_over_w`, `width`,
+    /// `tension`, variant and replica, the last fastest); no two alike.
+    fn expand(
+        &self,
+        blocks: &[Block<'_, '_>],
+        fixed: &Fixed,
+        total: usize,
+    ) -> Result<Vec<Job>, SweepError> {
+        let mut sizing = AutoSizing::default();
         let mut jobs = Vec::with_capacity(total);
         let mut seen: HashMap<String, String> = HashMap::with_capacity(total);
-        for b in &blocks {
+        for b in blocks {
             let variants = self.variants(b)?;
             for h in &b.axes[0] {
                 for w in &b.axes[1] {
                     for t in &b.axes[2] {
                         for variant in &variants {
-                            for r in 0..replicas {
-                                let mut p = base.clone();
-                                let mut auto = fixed_auto;
-                                variant.apply(&mut p, &mut auto);
-                                for (axis, point) in axes().iter().zip([h, w, t]) {
-                                    (axis.set)(&mut p, &Value::Real(point.value));
-                                }
-                                p.seed = seed + r;
-                                let axis_origins = [&h.origin, &w.origin, &t.origin];
-                                self.resolve_nodes(
-                                    &mut p,
-                                    auto,
-                                    (variant, &fixed_settings, fixed_auto),
-                                    &mut sizing,
-                                )?;
-                                self.check_job(&p, variant, &fixed_settings, axis_origins)?;
-                                // A dynamic job carries its dynamic defaults in its id.
-                                if !p.method.is_quasistatic() {
-                                    let method = p.method;
-                                    p = p.with_method(method);
-                                }
+                            for r in 0..fixed.replicas {
+                                let p = self.job(fixed, variant, [h, w, t], r, &mut sizing)?;
                                 let id = job_id(&p);
-                                let here = format!("{} ({})", b.name, describe(&p));
-                                if let Some(first) = seen.get(&id) {
-                                    return Err(self.err(
-                                    &b.name,
-                                    Some(&b.span),
-                                    format!(
-                                        "duplicate point: {here} has the same parameters as {first}; expected every job to be distinct"
-                                    ),
-                                ));
-                                }
-                                seen.insert(id.clone(), here);
+                                self.distinct(&mut seen, b, &id, &p)?;
                                 jobs.push(Job { id, params: p });
                             }
                         }
@@ -532,14 +615,59 @@ impl<'a> Parser<'a> {
                 }
             }
         }
+        Ok(jobs)
+    }
 
-        Ok(Sweep {
-            path: self.file.to_path_buf(),
-            campaign,
-            description,
-            source: self.text.to_string(),
-            jobs,
-        })
+    /// One job: the fixed parameters, a block's variant, one point of its
+    /// axes and replica `r`; its node count resolved, checked, and (a
+    /// dynamic job) with its dynamic defaults written out, which its id
+    /// carries.
+    fn job(
+        &self,
+        fixed: &Fixed,
+        variant: &Settings,
+        point: [&Point; 3],
+        r: u64,
+        sizing: &mut AutoSizing,
+    ) -> Result<SampleParams, SweepError> {
+        let mut p = fixed.base.clone();
+        let mut auto = fixed.auto;
+        variant.apply(&mut p, &mut auto);
+        for (axis, point) in axes().iter().zip(point) {
+            (axis.set)(&mut p, &Value::Real(point.value));
+        }
+        p.seed = fixed.seed + r;
+        let axis_origins = point.map(|pt| &pt.origin);
+        self.resolve_nodes(&mut p, auto, (variant, &fixed.settings, fixed.auto), sizing)?;
+        self.check_job(&p, variant, &fixed.settings, axis_origins)?;
+        if !p.method.is_quasistatic() {
+            let method = p.method;
+            p = p.with_method(method);
+        }
+        Ok(p)
+    }
+
+    /// Refuse a job whose id an earlier one of the sweep has (`seen`: id
+    /// to where that one was); remember this one.
+    fn distinct(
+        &self,
+        seen: &mut HashMap<String, String>,
+        b: &Block<'_, '_>,
+        id: &str,
+        p: &SampleParams,
+    ) -> Result<(), SweepError> {
+        let here = format!("{} ({})", b.name, describe(p));
+        if let Some(first) = seen.get(id) {
+            return Err(self.err(
+                &b.name,
+                Some(&b.span),
+                format!(
+                    "duplicate point: {here} has the same parameters as {first}; expected every job to be distinct"
+                ),
+            ));
+        }
+        seen.insert(id.to_string(), here);
+        Ok(())
     }
 
     fn campaign_name(&self, v: &Node<'_>) -> Result<String, SweepError> {
@@ -668,127 +796,146 @@ impl<'a> Parser<'a> {
         Ok(variants)
     }
 
+    /// An axis of a block: one number, a list, or a one-key table
+    /// (`values`, `linspace`, `logspace`).
     fn axis(&self, key: &str, axis: &Param, v: &Node<'_>) -> Result<Vec<Point>, SweepError> {
-        let what = axis.spec.what;
-        let real = |key: &str, v: &Node<'_>| match self.param_value(key, axis, v)? {
-            Value::Real(x) => Ok(x),
-            other => unreachable!("an axis holds numbers, got {other:?}"),
-        };
-        let point = |value: f64, k: String, span: Range<usize>| Point {
-            value,
-            origin: Origin { key: k, span },
-        };
-        let list = |items: &[Node<'_>], key: &str| -> Result<Vec<Point>, SweepError> {
-            if items.is_empty() {
-                return Err(self.err(
-                    key,
-                    Some(&v.span()),
-                    "expected a non-empty list of values, got an empty one",
-                ));
-            }
-            items
-                .iter()
-                .enumerate()
-                .map(|(i, item)| {
-                    let ik = format!("{key}[{i}]");
-                    let x = real(&ik, item)?;
-                    Ok(point(x, ik, item.span()))
-                })
-                .collect()
-        };
         match v.get_ref() {
             DeValue::Integer(_) | DeValue::Float(_) => {
-                let x = real(key, v)?;
-                Ok(vec![point(x, key.to_string(), v.span())])
+                let x = self.axis_value(key, axis, v)?;
+                Ok(vec![Point::at(x, key.to_string(), v.span())])
             }
-            DeValue::Array(items) => list(items, key),
-            DeValue::Table(t) => {
-                let mut entries = t.iter();
-                let (Some((k, spec)), None) = (entries.next(), entries.next()) else {
-                    return Err(self.err(
-                        key,
-                        Some(&v.span()),
-                        "expected exactly one of `values`, `linspace`, `logspace`",
-                    ));
-                };
-                let form = k.get_ref().as_ref();
-                let fk = format!("{key}.{form}");
-                match form {
-                    "values" => list(self.array(&fk, spec)?, &fk),
-                    "linspace" | "logspace" => {
-                        let items = self.array(&fk, spec)?;
-                        if items.len() != 3 {
-                            return Err(self.err(
-                                &fk,
-                                Some(&spec.span()),
-                                format!("expected [first, last, count], got {} items", items.len()),
-                            ));
-                        }
-                        let a = real(&format!("{fk}[0]"), &items[0])?;
-                        let b = real(&format!("{fk}[1]"), &items[1])?;
-                        let nk = format!("{fk}[2]");
-                        let n = self.integer(&nk, &items[2], "a point count (integer >= 1)")?;
-                        if n < 1 || n as usize > MAX_JOBS {
-                            return Err(self.err(
-                                &nk,
-                                Some(&items[2].span()),
-                                format!("expected a point count in 1..={MAX_JOBS}, got {n}"),
-                            ));
-                        }
-                        let n = n as usize;
-                        if n == 1 && a != b {
-                            return Err(self.err(
-                                &nk,
-                                Some(&items[2].span()),
-                                format!(
-                                    "a count of 1 needs first == last, got {a} and {b}; use `values = [{a}]` for one point"
-                                ),
-                            ));
-                        }
-                        if n > 1 && a == b {
-                            return Err(self.err(
-                                &fk,
-                                Some(&spec.span()),
-                                format!("expected first != last for {n} points, got {a} twice"),
-                            ));
-                        }
-                        let values: Vec<f64> = (0..n)
-                            .map(|i| {
-                                if i == 0 {
-                                    a
-                                } else if i == n - 1 {
-                                    b
-                                } else {
-                                    let f = i as f64 / (n - 1) as f64;
-                                    round12(if form == "linspace" {
-                                        a + (b - a) * f
-                                    } else {
-                                        a * (b / a).powf(f)
-                                    })
-                                }
-                            })
-                            .collect();
-                        Ok(values
-                            .into_iter()
-                            .map(|x| point(x, fk.clone(), spec.span()))
-                            .collect())
-                    }
-                    _ => Err(self.err(
-                        &fk,
-                        Some(&k.span()),
-                        "unknown key; expected one of values, linspace, logspace",
-                    )),
-                }
-            }
+            DeValue::Array(items) => self.axis_list(key, axis, items, v),
+            DeValue::Table(t) => self.axis_table(key, axis, t, v),
             other => Err(self.err(
                 key,
                 Some(&v.span()),
                 format!(
-                    "expected {what}, a list, or a table {{ values = [...] }}, {{ linspace = [first, last, count] }} or {{ logspace = [first, last, count] }}, got {}",
+                    "expected {}, a list, or a table {{ values = [...] }}, {{ linspace = [first, last, count] }} or {{ logspace = [first, last, count] }}, got {}",
+                    axis.spec.what,
                     type_name(other)
                 ),
             )),
         }
+    }
+
+    /// One value of an axis, in its domain.
+    fn axis_value(&self, key: &str, axis: &Param, v: &Node<'_>) -> Result<f64, SweepError> {
+        match self.param_value(key, axis, v)? {
+            Value::Real(x) => Ok(x),
+            other => unreachable!("an axis holds numbers, got {other:?}"),
+        }
+    }
+
+    /// A list of axis values under `key` (`outer`: the axis's value, whose
+    /// span an empty list is reported at).
+    fn axis_list(
+        &self,
+        key: &str,
+        axis: &Param,
+        items: &[Node<'_>],
+        outer: &Node<'_>,
+    ) -> Result<Vec<Point>, SweepError> {
+        if items.is_empty() {
+            return Err(self.err(
+                key,
+                Some(&outer.span()),
+                "expected a non-empty list of values, got an empty one",
+            ));
+        }
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, item)| {
+                let ik = format!("{key}[{i}]");
+                let x = self.axis_value(&ik, axis, item)?;
+                Ok(Point::at(x, ik, item.span()))
+            })
+            .collect()
+    }
+
+    /// An axis written as a table of exactly one of `values`, `linspace`,
+    /// `logspace`.
+    fn axis_table(
+        &self,
+        key: &str,
+        axis: &Param,
+        t: &DeTable<'_>,
+        v: &Node<'_>,
+    ) -> Result<Vec<Point>, SweepError> {
+        let mut entries = t.iter();
+        let (Some((k, spec)), None) = (entries.next(), entries.next()) else {
+            return Err(self.err(
+                key,
+                Some(&v.span()),
+                "expected exactly one of `values`, `linspace`, `logspace`",
+            ));
+        };
+        let form = k.get_ref().as_ref();
+        let fk = format!("{key}.{form}");
+        match form {
+            "values" => self.axis_list(&fk, axis, self.array(&fk, spec)?, v),
+            "linspace" | "logspace" => {
+                let (a, b, n) = self.axis_range(&fk, axis, spec)?;
+                let values = spaced(form == "linspace", a, b, n);
+                Ok(values
+                    .into_iter()
+                    .map(|x| Point::at(x, fk.clone(), spec.span()))
+                    .collect())
+            }
+            _ => Err(self.err(
+                &fk,
+                Some(&k.span()),
+                "unknown key; expected one of values, linspace, logspace",
+            )),
+        }
+    }
+
+    /// `[first, last, count]` of a `linspace` or `logspace` under `fk`:
+    /// values in the axis's domain, a count in `1..=MAX_JOBS`, and first
+    /// and last equal exactly when the count is 1.
+    fn axis_range(
+        &self,
+        fk: &str,
+        axis: &Param,
+        spec: &Node<'_>,
+    ) -> Result<(f64, f64, usize), SweepError> {
+        let items = self.array(fk, spec)?;
+        if items.len() != 3 {
+            return Err(self.err(
+                fk,
+                Some(&spec.span()),
+                format!("expected [first, last, count], got {} items", items.len()),
+            ));
+        }
+        let a = self.axis_value(&format!("{fk}[0]"), axis, &items[0])?;
+        let b = self.axis_value(&format!("{fk}[1]"), axis, &items[1])?;
+        let nk = format!("{fk}[2]");
+        let n = self.integer(&nk, &items[2], "a point count (integer >= 1)")?;
+        if n < 1 || n as usize > MAX_JOBS {
+            return Err(self.err(
+                &nk,
+                Some(&items[2].span()),
+                format!("expected a point count in 1..={MAX_JOBS}, got {n}"),
+            ));
+        }
+        let n = n as usize;
+        if n == 1 && a != b {
+            return Err(self.err(
+                &nk,
+                Some(&items[2].span()),
+                format!(
+                    "a count of 1 needs first == last, got {a} and {b}; use `values = [{a}]` for one point"
+                ),
+            ));
+        }
+        if n > 1 && a == b {
+            return Err(self.err(
+                fk,
+                Some(&spec.span()),
+                format!("expected first != last for {n} points, got {a} twice"),
+            ));
+        }
+        Ok((a, b, n))
     }
 
     /// Choose the node count of a `nodes = "auto"` job (and refuse a
