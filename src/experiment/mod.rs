@@ -33,7 +33,7 @@ pub mod wrinkles;
 use std::time::Instant;
 
 pub use error::SampleError;
-pub use observer::{OnStep, SampleObserver, Unobserved};
+pub use observer::{OnStep, SampleObserver};
 pub use params::{Method, Observe, SampleParams};
 pub use progress::SampleProgress;
 pub use result::{SampleResult, SampleTimings, StepRecord, StressPoint};

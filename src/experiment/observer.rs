@@ -24,12 +24,6 @@ pub trait SampleObserver {
     fn checkpoint(&mut self, _progress: &SampleProgress) {}
 }
 
-/// Observes nothing.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Unobserved;
-
-impl SampleObserver for Unobserved {}
-
 /// Observes the steps only, with a closure (what `run_sample` takes).
 #[derive(Debug, Clone, Copy)]
 pub struct OnStep<F>(pub F);
