@@ -8,11 +8,13 @@
 //! canonical [`id::job_id`]. Every problem is a [`SweepError`] naming the file,
 //! the dotted key, the line and column, and what was expected.
 
+mod axis;
 pub mod error;
+mod expand;
 pub mod id;
 mod settings;
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -22,8 +24,6 @@ use toml::Spanned;
 pub use error::SweepError;
 pub use id::{job_id, params_json};
 
-use crate::experiment::params::{Param, ParamError, Value};
-use crate::experiment::resolution;
 use crate::experiment::SampleParams;
 use settings::{array_valued, axes, is_axis, Settings};
 
@@ -118,32 +118,6 @@ struct Fixed {
     auto: bool,
 }
 
-/// The node counts `nodes = "auto"` chose so far in one sweep, by the
-/// parameters they depend on (one continuum prediction per ribbon).
-#[derive(Default)]
-struct AutoSizing {
-    chosen: HashMap<[u64; 6], usize>,
-}
-
-impl AutoSizing {
-    fn nodes(&mut self, p: &SampleParams, target: f64) -> Result<usize, String> {
-        let key = [
-            p.h_over_w.to_bits(),
-            p.tension.to_bits(),
-            p.poisson.to_bits(),
-            (p.length / p.width).to_bits(),
-            target.to_bits(),
-            (p.mesh as u64) << 8 | p.stretch as u64,
-        ];
-        if let Some(&n) = self.chosen.get(&key) {
-            return Ok(n);
-        }
-        let n = resolution::auto_nodes(p, target)?.nodes;
-        self.chosen.insert(key, n);
-        Ok(n)
-    }
-}
-
 /// A `[grid]` or one `[[ribbon]]`: three axes and overrides.
 struct Block<'n, 'i> {
     name: String,
@@ -209,34 +183,6 @@ fn type_name(v: &DeValue<'_>) -> &'static str {
     }
 }
 
-/// Round to 12 significant digits, so computed grid points do not depend on
-/// the last bits of `powf` and print as written.
-fn round12(x: f64) -> f64 {
-    format!("{x:.11e}").parse().unwrap_or(x)
-}
-
-/// `n` points from `a` to `b`, evenly spaced (`linear`) or in geometric
-/// progression, the inner ones rounded to 12 significant digits and the
-/// ends exactly `a` and `b`.
-fn spaced(linear: bool, a: f64, b: f64, n: usize) -> Vec<f64> {
-    (0..n)
-        .map(|i| {
-            if i == 0 {
-                a
-            } else if i == n - 1 {
-                b
-            } else {
-                let f = i as f64 / (n - 1) as f64;
-                round12(if linear {
-                    a + (b - a) * f
-                } else {
-                    a * (b / a).powf(f)
-                })
-            }
-        })
-        .collect()
-}
-
 /// What makes two values of a list the same: the text of a string or a
 /// boolean, the value of a number (`3000` and `3000.0` are the same).
 fn value_key(v: &Node<'_>) -> String {
@@ -258,13 +204,6 @@ fn as_number(v: &DeValue<'_>) -> Option<f64> {
         DeValue::Float(f) => f.as_str().parse::<f64>().ok(),
         _ => None,
     }
-}
-
-fn describe(p: &SampleParams) -> String {
-    format!(
-        "h_over_w = {}, width = {}, tension = {}, seed = {}",
-        p.h_over_w, p.width, p.tension, p.seed
-    )
 }
 
 impl<'a> Parser<'a> {
@@ -557,119 +496,6 @@ impl<'a> Parser<'a> {
         Ok(items)
     }
 
-    /// The number of jobs the blocks expand to, counted before expanding:
-    /// a product of many axes and lists is refused at once, without
-    /// building any of it (the error names the largest block).
-    fn job_count(&self, blocks: &[Block<'_, '_>], replicas: u64) -> Result<usize, SweepError> {
-        let counts: Vec<(u128, String)> = blocks.iter().map(|b| b.count(replicas)).collect();
-        let total = counts.iter().fold(0u128, |t, (n, _)| t.saturating_add(*n));
-        if total > MAX_JOBS as u128 {
-            let (i, (n, factors)) = counts
-                .iter()
-                .enumerate()
-                .max_by_key(|(i, (n, _))| (*n, std::cmp::Reverse(*i)))
-                .expect("at least one block");
-            let b = &blocks[i];
-            let alone = if *n == total {
-                String::new()
-            } else {
-                format!(" ({n} from `{}` alone)", b.name)
-            };
-            return Err(self.err(
-                &b.name,
-                Some(&b.span),
-                format!(
-                    "expected at most {MAX_JOBS} jobs in one sweep, this sweep expands to {total}{alone}: `{}` multiplies {factors}",
-                    b.name
-                ),
-            ));
-        }
-        Ok(total as usize)
-    }
-
-    /// Every job of the blocks, in order (block, then `h_over_w`, `width`,
-    /// `tension`, variant and replica, the last fastest); no two alike.
-    fn expand(
-        &self,
-        blocks: &[Block<'_, '_>],
-        fixed: &Fixed,
-        total: usize,
-    ) -> Result<Vec<Job>, SweepError> {
-        let mut sizing = AutoSizing::default();
-        let mut jobs = Vec::with_capacity(total);
-        let mut seen: HashMap<String, String> = HashMap::with_capacity(total);
-        for b in blocks {
-            let variants = self.variants(b)?;
-            for h in &b.axes[0] {
-                for w in &b.axes[1] {
-                    for t in &b.axes[2] {
-                        for variant in &variants {
-                            for r in 0..fixed.replicas {
-                                let p = self.job(fixed, variant, [h, w, t], r, &mut sizing)?;
-                                let id = job_id(&p);
-                                self.distinct(&mut seen, b, &id, &p)?;
-                                jobs.push(Job { id, params: p });
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        Ok(jobs)
-    }
-
-    /// One job: the fixed parameters, a block's variant, one point of its
-    /// axes and replica `r`; its node count resolved, checked, and (a
-    /// dynamic job) with its dynamic defaults written out, which its id
-    /// carries.
-    fn job(
-        &self,
-        fixed: &Fixed,
-        variant: &Settings,
-        point: [&Point; 3],
-        r: u64,
-        sizing: &mut AutoSizing,
-    ) -> Result<SampleParams, SweepError> {
-        let mut p = fixed.base.clone();
-        let mut auto = fixed.auto;
-        variant.apply(&mut p, &mut auto);
-        for (axis, point) in axes().iter().zip(point) {
-            (axis.set)(&mut p, &Value::Real(point.value));
-        }
-        p.seed = fixed.seed + r;
-        let axis_origins = point.map(|pt| &pt.origin);
-        self.resolve_nodes(&mut p, auto, (variant, &fixed.settings, fixed.auto), sizing)?;
-        self.check_job(&p, variant, &fixed.settings, axis_origins)?;
-        if !p.method.is_quasistatic() {
-            let method = p.method;
-            p = p.with_method(method);
-        }
-        Ok(p)
-    }
-
-    /// Refuse a job whose id an earlier one of the sweep has (`seen`: id
-    /// to where that one was); remember this one.
-    fn distinct(
-        &self,
-        seen: &mut HashMap<String, String>,
-        b: &Block<'_, '_>,
-        id: &str,
-        p: &SampleParams,
-    ) -> Result<(), SweepError> {
-        let here = format!("{} ({})", b.name, describe(p));
-        if let Some(first) = seen.get(id) {
-            return Err(self.err(
-                &b.name,
-                Some(&b.span),
-                format!(
-                    "duplicate point: {here} has the same parameters as {first}; expected every job to be distinct"
-                ),
-            ));
-        }
-        seen.insert(id.to_string(), here);
-        Ok(())
-    }
-
     fn campaign_name(&self, v: &Node<'_>) -> Result<String, SweepError> {
         let s = self.string("campaign", v)?;
         let ok = !s.is_empty()
@@ -794,237 +620,6 @@ impl<'a> Parser<'a> {
             variants = next;
         }
         Ok(variants)
-    }
-
-    /// An axis of a block: one number, a list, or a one-key table
-    /// (`values`, `linspace`, `logspace`).
-    fn axis(&self, key: &str, axis: &Param, v: &Node<'_>) -> Result<Vec<Point>, SweepError> {
-        match v.get_ref() {
-            DeValue::Integer(_) | DeValue::Float(_) => {
-                let x = self.axis_value(key, axis, v)?;
-                Ok(vec![Point::at(x, key.to_string(), v.span())])
-            }
-            DeValue::Array(items) => self.axis_list(key, axis, items, v),
-            DeValue::Table(t) => self.axis_table(key, axis, t, v),
-            other => Err(self.err(
-                key,
-                Some(&v.span()),
-                format!(
-                    "expected {}, a list, or a table {{ values = [...] }}, {{ linspace = [first, last, count] }} or {{ logspace = [first, last, count] }}, got {}",
-                    axis.spec.what,
-                    type_name(other)
-                ),
-            )),
-        }
-    }
-
-    /// One value of an axis, in its domain.
-    fn axis_value(&self, key: &str, axis: &Param, v: &Node<'_>) -> Result<f64, SweepError> {
-        match self.param_value(key, axis, v)? {
-            Value::Real(x) => Ok(x),
-            other => unreachable!("an axis holds numbers, got {other:?}"),
-        }
-    }
-
-    /// A list of axis values under `key` (`outer`: the axis's value, whose
-    /// span an empty list is reported at).
-    fn axis_list(
-        &self,
-        key: &str,
-        axis: &Param,
-        items: &[Node<'_>],
-        outer: &Node<'_>,
-    ) -> Result<Vec<Point>, SweepError> {
-        if items.is_empty() {
-            return Err(self.err(
-                key,
-                Some(&outer.span()),
-                "expected a non-empty list of values, got an empty one",
-            ));
-        }
-        items
-            .iter()
-            .enumerate()
-            .map(|(i, item)| {
-                let ik = format!("{key}[{i}]");
-                let x = self.axis_value(&ik, axis, item)?;
-                Ok(Point::at(x, ik, item.span()))
-            })
-            .collect()
-    }
-
-    /// An axis written as a table of exactly one of `values`, `linspace`,
-    /// `logspace`.
-    fn axis_table(
-        &self,
-        key: &str,
-        axis: &Param,
-        t: &DeTable<'_>,
-        v: &Node<'_>,
-    ) -> Result<Vec<Point>, SweepError> {
-        let mut entries = t.iter();
-        let (Some((k, spec)), None) = (entries.next(), entries.next()) else {
-            return Err(self.err(
-                key,
-                Some(&v.span()),
-                "expected exactly one of `values`, `linspace`, `logspace`",
-            ));
-        };
-        let form = k.get_ref().as_ref();
-        let fk = format!("{key}.{form}");
-        match form {
-            "values" => self.axis_list(&fk, axis, self.array(&fk, spec)?, v),
-            "linspace" | "logspace" => {
-                let (a, b, n) = self.axis_range(&fk, axis, spec)?;
-                let values = spaced(form == "linspace", a, b, n);
-                Ok(values
-                    .into_iter()
-                    .map(|x| Point::at(x, fk.clone(), spec.span()))
-                    .collect())
-            }
-            _ => Err(self.err(
-                &fk,
-                Some(&k.span()),
-                "unknown key; expected one of values, linspace, logspace",
-            )),
-        }
-    }
-
-    /// `[first, last, count]` of a `linspace` or `logspace` under `fk`:
-    /// values in the axis's domain, a count in `1..=MAX_JOBS`, and first
-    /// and last equal exactly when the count is 1.
-    fn axis_range(
-        &self,
-        fk: &str,
-        axis: &Param,
-        spec: &Node<'_>,
-    ) -> Result<(f64, f64, usize), SweepError> {
-        let items = self.array(fk, spec)?;
-        if items.len() != 3 {
-            return Err(self.err(
-                fk,
-                Some(&spec.span()),
-                format!("expected [first, last, count], got {} items", items.len()),
-            ));
-        }
-        let a = self.axis_value(&format!("{fk}[0]"), axis, &items[0])?;
-        let b = self.axis_value(&format!("{fk}[1]"), axis, &items[1])?;
-        let nk = format!("{fk}[2]");
-        let n = self.integer(&nk, &items[2], "a point count (integer >= 1)")?;
-        if n < 1 || n as usize > MAX_JOBS {
-            return Err(self.err(
-                &nk,
-                Some(&items[2].span()),
-                format!("expected a point count in 1..={MAX_JOBS}, got {n}"),
-            ));
-        }
-        let n = n as usize;
-        if n == 1 && a != b {
-            return Err(self.err(
-                &nk,
-                Some(&items[2].span()),
-                format!(
-                    "a count of 1 needs first == last, got {a} and {b}; use `values = [{a}]` for one point"
-                ),
-            ));
-        }
-        if n > 1 && a == b {
-            return Err(self.err(
-                fk,
-                Some(&spec.span()),
-                format!("expected first != last for {n} points, got {a} twice"),
-            ));
-        }
-        Ok((a, b, n))
-    }
-
-    /// Choose the node count of a `nodes = "auto"` job (and refuse a
-    /// `target_error` that sizes nothing).
-    fn resolve_nodes(
-        &self,
-        p: &mut SampleParams,
-        auto: bool,
-        (block, fixed, fixed_auto): (&Settings, &Settings, bool),
-        sizing: &mut AutoSizing,
-    ) -> Result<(), SweepError> {
-        let origin = |name: &str| {
-            block
-                .origins
-                .get(name)
-                .or_else(|| fixed.origins.get(name))
-                .map(|o| (o.key.clone(), Some(o.span.clone())))
-                .unwrap_or((format!("fixed.{name}"), None))
-        };
-        if !auto {
-            if p.target_error.is_none() {
-                return Ok(());
-            }
-            // A [fixed] target meant for automatic meshes does not apply to
-            // a block that gives its node count; anywhere else it is a mistake.
-            if !block.has("target_error") && fixed_auto {
-                p.target_error = None;
-                return Ok(());
-            }
-            let (key, span) = origin("target_error");
-            return Err(self.err(
-                &key,
-                span.as_ref(),
-                "target_error sizes automatic meshes only: set nodes = \"auto\" with it, or drop it",
-            ));
-        }
-        let target = p.target_error.unwrap_or(resolution::DEFAULT_TARGET_ERROR);
-        p.target_error = Some(target);
-        let (key, span) = origin("nodes");
-        p.nodes = sizing
-            .nodes(p, target)
-            .map_err(|e| self.err(&key, span.as_ref(), format!("{e}, for {}", describe(p))))?;
-        Ok(())
-    }
-
-    /// Whole-job checks: `SampleParams::validate` and cross-field rules, with
-    /// the error placed on the key that set the offending value.
-    fn check_job(
-        &self,
-        p: &SampleParams,
-        overrides: &Settings,
-        fixed: &Settings,
-        axis_origins: [&Origin; 3],
-    ) -> Result<(), SweepError> {
-        let place = |name: &str| -> (String, Option<Range<usize>>) {
-            if let Some(i) = axes().iter().position(|a| a.name == name) {
-                let o = axis_origins[i];
-                return (o.key.clone(), Some(o.span.clone()));
-            }
-            if let Some(o) = overrides.origins.get(name) {
-                return (o.key.clone(), Some(o.span.clone()));
-            }
-            if let Some(o) = fixed.origins.get(name) {
-                return (o.key.clone(), Some(o.span.clone()));
-            }
-            (format!("fixed.{name}"), None)
-        };
-        let located = |e: ParamError| {
-            let (key, span) = place(e.name);
-            let default = if span.is_none() { " (the default)" } else { "" };
-            self.err(
-                &key,
-                span.as_ref(),
-                format!("{}{default}, for {}", e.message, describe(p)),
-            )
-        };
-        p.validate().map_err(located)?;
-        if let Some(&a) = p.stress_alphas.iter().find(|&&a| a > p.alpha_max) {
-            let (key, span) = place("stress_alphas");
-            return Err(self.err(
-                &key,
-                span.as_ref(),
-                format!(
-                    "expected confinements up to alpha_max = {}, got {a}: the twist protocol never reaches it",
-                    p.alpha_max
-                ),
-            ));
-        }
-        Ok(())
     }
 }
 
