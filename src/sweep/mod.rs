@@ -24,6 +24,7 @@ use toml::Spanned;
 pub use error::SweepError;
 pub use id::{job_id, params_json};
 
+use crate::experiment::params::Param;
 use crate::experiment::SampleParams;
 use settings::{array_valued, axes, is_axis, Settings};
 
@@ -512,6 +513,10 @@ impl<'a> Parser<'a> {
         Ok(s)
     }
 
+    /// A `[grid]` or `[[ribbon]]` table. Checked in this order: its keys
+    /// in file order (an axis's points, distinct; a single-valued
+    /// override), then its list-valued keys in file order (each value on
+    /// its own), then that it gives all three axes.
     fn block<'n, 'i>(
         &self,
         name: String,
@@ -525,23 +530,7 @@ impl<'a> Parser<'a> {
             let kname = k.get_ref().as_ref();
             let key = format!("{name}.{kname}");
             match axes().iter().position(|a| a.name == kname) {
-                Some(i) => {
-                    let points = self.axis(&key, axes()[i], v)?;
-                    let mut seen = HashSet::with_capacity(points.len());
-                    for pt in &points {
-                        if !seen.insert(pt.value.to_bits()) {
-                            return Err(self.err(
-                                &pt.origin.key,
-                                Some(&pt.origin.span),
-                                format!(
-                                    "duplicate point: {} appears twice; expected distinct values",
-                                    pt.value
-                                ),
-                            ));
-                        }
-                    }
-                    given[i] = Some(points);
-                }
+                Some(i) => given[i] = Some(self.distinct_points(&key, axes()[i], v)?),
                 None => match v.get_ref() {
                     DeValue::Array(items) if !array_valued(kname) => lists.push(ListKey {
                         key,
@@ -558,26 +547,74 @@ impl<'a> Parser<'a> {
         // are checked here one by one, and combined in `variants`.
         lists.sort_by_key(|l| l.span.start);
         for l in &lists {
-            if l.items.is_empty() {
+            self.check_list(l)?;
+        }
+        let axes = self.required_axes(&name, &span, given)?;
+        Ok(Block {
+            name,
+            span,
+            axes,
+            overrides,
+            lists,
+        })
+    }
+
+    /// The points of an axis, none twice.
+    fn distinct_points(
+        &self,
+        key: &str,
+        axis: &Param,
+        v: &Node<'_>,
+    ) -> Result<Vec<Point>, SweepError> {
+        let points = self.axis(key, axis, v)?;
+        let mut seen = HashSet::with_capacity(points.len());
+        for pt in &points {
+            if !seen.insert(pt.value.to_bits()) {
                 return Err(self.err(
-                    &l.key,
-                    Some(&l.span),
-                    "expected a non-empty list of values, got an empty one",
+                    &pt.origin.key,
+                    Some(&pt.origin.span),
+                    format!(
+                        "duplicate point: {} appears twice; expected distinct values",
+                        pt.value
+                    ),
                 ));
             }
-            let mut seen = HashSet::with_capacity(l.items.len());
-            for (i, item) in l.items.iter().enumerate() {
-                let ik = format!("{}[{i}]", l.key);
-                if !seen.insert(value_key(item)) {
-                    return Err(self.err(
-                        &ik,
-                        Some(&item.span()),
-                        "duplicate value: it appears earlier in the list; expected distinct values",
-                    ));
-                }
-                self.setting(&mut Settings::default(), &ik, l.name, l.k, item, false)?;
-            }
         }
+        Ok(points)
+    }
+
+    /// A list-valued key: not empty, no value twice, each value a valid
+    /// setting on its own.
+    fn check_list(&self, l: &ListKey<'_, '_>) -> Result<(), SweepError> {
+        if l.items.is_empty() {
+            return Err(self.err(
+                &l.key,
+                Some(&l.span),
+                "expected a non-empty list of values, got an empty one",
+            ));
+        }
+        let mut seen = HashSet::with_capacity(l.items.len());
+        for (i, item) in l.items.iter().enumerate() {
+            let ik = format!("{}[{i}]", l.key);
+            if !seen.insert(value_key(item)) {
+                return Err(self.err(
+                    &ik,
+                    Some(&item.span()),
+                    "duplicate value: it appears earlier in the list; expected distinct values",
+                ));
+            }
+            self.setting(&mut Settings::default(), &ik, l.name, l.k, item, false)?;
+        }
+        Ok(())
+    }
+
+    /// The three axes of block `name`, each of which it must give.
+    fn required_axes(
+        &self,
+        name: &str,
+        span: &Range<usize>,
+        given: [Option<Vec<Point>>; 3],
+    ) -> Result<[Vec<Point>; 3], SweepError> {
         let mut out: [Vec<Point>; 3] = Default::default();
         for (i, a) in given.into_iter().enumerate() {
             match a {
@@ -585,7 +622,7 @@ impl<'a> Parser<'a> {
                 None => {
                     return Err(self.err(
                         &format!("{name}.{}", axes()[i].name),
-                        Some(&span),
+                        Some(span),
                         format!(
                             "missing; expected `{}` in `{name}` (a number, a list, or {{ values | linspace | logspace = ... }})",
                             axes()[i].name
@@ -594,13 +631,7 @@ impl<'a> Parser<'a> {
                 }
             }
         }
-        Ok(Block {
-            name,
-            span,
-            axes: out,
-            overrides,
-            lists,
-        })
+        Ok(out)
     }
 
     /// Every combination of a block's list values over its overrides, the
