@@ -8,11 +8,13 @@
 //! canonical [`id::job_id`]. Every problem is a [`SweepError`] naming the file,
 //! the dotted key, the line and column, and what was expected.
 
+mod axis;
 pub mod error;
+mod expand;
 pub mod id;
 mod settings;
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -22,8 +24,7 @@ use toml::Spanned;
 pub use error::SweepError;
 pub use id::{job_id, params_json};
 
-use crate::experiment::params::{Param, ParamError, Value};
-use crate::experiment::resolution;
+use crate::experiment::params::Param;
 use crate::experiment::SampleParams;
 use settings::{array_valued, axes, is_axis, Settings};
 
@@ -87,30 +88,35 @@ struct Point {
     origin: Origin,
 }
 
-/// The node counts `nodes = "auto"` chose so far in one sweep, by the
-/// parameters they depend on (one continuum prediction per ribbon).
-#[derive(Default)]
-struct AutoSizing {
-    chosen: HashMap<[u64; 6], usize>,
+impl Point {
+    fn at(value: f64, key: String, span: Range<usize>) -> Point {
+        Point {
+            value,
+            origin: Origin { key, span },
+        }
+    }
 }
 
-impl AutoSizing {
-    fn nodes(&mut self, p: &SampleParams, target: f64) -> Result<usize, String> {
-        let key = [
-            p.h_over_w.to_bits(),
-            p.tension.to_bits(),
-            p.poisson.to_bits(),
-            (p.length / p.width).to_bits(),
-            target.to_bits(),
-            (p.mesh as u64) << 8 | p.stretch as u64,
-        ];
-        if let Some(&n) = self.chosen.get(&key) {
-            return Ok(n);
-        }
-        let n = resolution::auto_nodes(p, target)?.nodes;
-        self.chosen.insert(key, n);
-        Ok(n)
-    }
+/// The top-level keys of a sweep file, as given.
+#[derive(Default)]
+struct TopLevel<'n, 'i> {
+    campaign: Option<&'n Node<'i>>,
+    description: Option<String>,
+    fixed: Option<&'n Node<'i>>,
+    grid: Option<&'n Node<'i>>,
+    ribbons: Option<&'n Node<'i>>,
+}
+
+/// `[fixed]`: its settings, the seeds, and the parameters every job
+/// starts from (the defaults with the settings applied).
+struct Fixed {
+    settings: Settings,
+    /// The first replica's seed.
+    seed: u64,
+    replicas: u64,
+    base: SampleParams,
+    /// Whether the settings ask for `nodes = "auto"`.
+    auto: bool,
 }
 
 /// A `[grid]` or one `[[ribbon]]`: three axes and overrides.
@@ -178,12 +184,6 @@ fn type_name(v: &DeValue<'_>) -> &'static str {
     }
 }
 
-/// Round to 12 significant digits, so computed grid points do not depend on
-/// the last bits of `powf` and print as written.
-fn round12(x: f64) -> f64 {
-    format!("{x:.11e}").parse().unwrap_or(x)
-}
-
 /// What makes two values of a list the same: the text of a string or a
 /// boolean, the value of a number (`3000` and `3000.0` are the same).
 fn value_key(v: &Node<'_>) -> String {
@@ -205,13 +205,6 @@ fn as_number(v: &DeValue<'_>) -> Option<f64> {
         DeValue::Float(f) => f.as_str().parse::<f64>().ok(),
         _ => None,
     }
-}
-
-fn describe(p: &SampleParams) -> String {
-    format!(
-        "h_over_w = {}, width = {}, tension = {}, seed = {}",
-        p.h_over_w, p.width, p.tension, p.seed
-    )
 }
 
 impl<'a> Parser<'a> {
@@ -311,21 +304,33 @@ impl<'a> Parser<'a> {
             let msg = e.message().trim().to_string();
             self.err("", e.span().as_ref(), format!("invalid TOML: {msg}"))
         })?;
-        let doc = doc.get_ref();
+        let top = self.top_level(doc.get_ref())?;
+        let campaign = self.campaign(top.campaign)?;
+        let fixed = self.fixed(top.fixed)?;
+        let blocks = self.blocks(top.grid, top.ribbons)?;
+        let total = self.job_count(&blocks, fixed.replicas)?;
+        let jobs = self.expand(&blocks, &fixed, total)?;
+        Ok(Sweep {
+            path: self.file.to_path_buf(),
+            campaign,
+            description: top.description,
+            source: self.text.to_string(),
+            jobs,
+        })
+    }
 
-        let mut campaign = None;
-        let mut description = None;
-        let mut fixed = None;
-        let mut grid = None;
-        let mut ribbons = None;
+    /// The top-level keys, each where it is; `description` checked at once
+    /// (in file order with the unknown keys).
+    fn top_level<'n, 'i>(&self, doc: &'n DeTable<'i>) -> Result<TopLevel<'n, 'i>, SweepError> {
+        let mut top = TopLevel::default();
         for (k, v) in doc.iter() {
             let name = k.get_ref().as_ref();
             match name {
-                "campaign" => campaign = Some(v),
-                "description" => description = Some(self.string("description", v)?),
-                "fixed" => fixed = Some(v),
-                "grid" => grid = Some(v),
-                "ribbon" => ribbons = Some(v),
+                "campaign" => top.campaign = Some(v),
+                "description" => top.description = Some(self.string("description", v)?),
+                "fixed" => top.fixed = Some(v),
+                "grid" => top.grid = Some(v),
+                "ribbon" => top.ribbons = Some(v),
                 _ => {
                     return Err(self.err(
                         name,
@@ -335,58 +340,46 @@ impl<'a> Parser<'a> {
                 }
             }
         }
+        Ok(top)
+    }
 
-        let campaign = match campaign {
-            None => {
-                return Err(self.err(
-                    "campaign",
-                    None,
-                    "missing; expected a campaign name, e.g. `campaign = \"demo\"`",
-                ))
-            }
-            Some(v) => self.campaign_name(v)?,
+    /// The campaign name, which a sweep must give.
+    fn campaign(&self, v: Option<&Node<'_>>) -> Result<String, SweepError> {
+        match v {
+            None => Err(self.err(
+                "campaign",
+                None,
+                "missing; expected a campaign name, e.g. `campaign = \"demo\"`",
+            )),
+            Some(v) => self.campaign_name(v),
+        }
+    }
+
+    /// `[fixed]` (absent: no settings, one replica of the default seed),
+    /// and the parameters every job starts from.
+    fn fixed(&self, v: Option<&Node<'_>>) -> Result<Fixed, SweepError> {
+        let mut fixed = Fixed {
+            settings: Settings::default(),
+            seed: SampleParams::default().seed,
+            replicas: 1,
+            base: SampleParams::default(),
+            auto: false,
         };
-
-        let mut base = SampleParams::default();
-        let mut fixed_settings = Settings::default();
-        let (mut seed, mut replicas) = (base.seed, 1u64);
         let mut seed_origin = None;
-        if let Some(v) = fixed {
+        if let Some(v) = v {
             let t = self.table("fixed", v)?;
             for (k, v) in t.iter() {
                 let name = k.get_ref().as_ref();
                 let key = format!("fixed.{name}");
                 match name {
                     "seed" => {
-                        let s = self.integer(&key, v, "a non-negative integer")?;
-                        if s < 0 {
-                            return Err(self.err(
-                                &key,
-                                Some(&v.span()),
-                                format!("expected a non-negative integer, got {s}"),
-                            ));
-                        }
-                        seed = s as u64;
+                        fixed.seed = self.seed(&key, v)?;
                         seed_origin = Some(Origin {
                             key: key.clone(),
                             span: v.span(),
                         });
                     }
-                    "replicas" => {
-                        let r = self.integer(
-                            &key,
-                            v,
-                            &format!("an integer in 1..={MAX_REPLICAS}"),
-                        )?;
-                        if r < 1 || r as u64 > MAX_REPLICAS {
-                            return Err(self.err(
-                                &key,
-                                Some(&v.span()),
-                                format!("expected an integer in 1..={MAX_REPLICAS}, got {r}"),
-                            ));
-                        }
-                        replicas = r as u64;
-                    }
+                    "replicas" => fixed.replicas = self.replicas(&key, v)?,
                     _ if is_axis(name) => {
                         return Err(self.err(
                             &key,
@@ -396,54 +389,74 @@ impl<'a> Parser<'a> {
                             ),
                         ))
                     }
-                    _ => self.setting(&mut fixed_settings, &key, name, k, v, true)?,
+                    _ => self.setting(&mut fixed.settings, &key, name, k, v, true)?,
                 }
             }
         }
+        self.check_seeds(&fixed, seed_origin.as_ref())?;
+        fixed.settings.apply(&mut fixed.base, &mut fixed.auto);
+        fixed.base.seed = fixed.seed;
+        Ok(fixed)
+    }
+
+    /// `fixed.seed`: a non-negative integer.
+    fn seed(&self, key: &str, v: &Node<'_>) -> Result<u64, SweepError> {
+        let s = self.integer(key, v, "a non-negative integer")?;
+        if s < 0 {
+            return Err(self.err(
+                key,
+                Some(&v.span()),
+                format!("expected a non-negative integer, got {s}"),
+            ));
+        }
+        Ok(s as u64)
+    }
+
+    /// `fixed.replicas`: an integer in `1..=MAX_REPLICAS`.
+    fn replicas(&self, key: &str, v: &Node<'_>) -> Result<u64, SweepError> {
+        let r = self.integer(key, v, &format!("an integer in 1..={MAX_REPLICAS}"))?;
+        if r < 1 || r as u64 > MAX_REPLICAS {
+            return Err(self.err(
+                key,
+                Some(&v.span()),
+                format!("expected an integer in 1..={MAX_REPLICAS}, got {r}"),
+            ));
+        }
+        Ok(r as u64)
+    }
+
+    /// The replicas' seeds `seed .. seed + replicas` fit the store's
+    /// signed 64-bit integers.
+    fn check_seeds(&self, fixed: &Fixed, origin: Option<&Origin>) -> Result<(), SweepError> {
+        let (seed, replicas) = (fixed.seed, fixed.replicas);
         if seed
             .checked_add(replicas - 1)
             .is_none_or(|last| last > i64::MAX as u64)
         {
             return Err(self.err(
-                seed_origin.as_ref().map_or("fixed.seed", |o| o.key.as_str()),
-                seed_origin.as_ref().map(|o| &o.span),
+                origin.map_or("fixed.seed", |o| o.key.as_str()),
+                origin.map(|o| &o.span),
                 format!(
                     "expected seeds that fit in a signed 64-bit integer, got seed {seed} with {replicas} replicas"
                 ),
             ));
         }
-        let mut fixed_auto = false;
-        fixed_settings.apply(&mut base, &mut fixed_auto);
-        base.seed = seed;
-        let mut sizing = AutoSizing::default();
+        Ok(())
+    }
 
+    /// The `[grid]` and the `[[ribbon]]` blocks, in that order; at least one.
+    fn blocks<'n, 'i>(
+        &self,
+        grid: Option<&'n Node<'i>>,
+        ribbons: Option<&'n Node<'i>>,
+    ) -> Result<Vec<Block<'n, 'i>>, SweepError> {
         let mut blocks = Vec::new();
         if let Some(v) = grid {
             let t = self.table("grid", v)?;
             blocks.push(self.block("grid".to_string(), v.span(), t)?);
         }
         if let Some(v) = ribbons {
-            let items = match v.get_ref() {
-                DeValue::Array(a) => a,
-                other => {
-                    return Err(self.err(
-                        "ribbon",
-                        Some(&v.span()),
-                        format!(
-                            "expected an array of tables ([[ribbon]] sections), got {}",
-                            type_name(other)
-                        ),
-                    ))
-                }
-            };
-            if items.is_empty() {
-                return Err(self.err(
-                    "ribbon",
-                    Some(&v.span()),
-                    "expected at least one [[ribbon]] table, got an empty array",
-                ));
-            }
-            for (i, item) in items.iter().enumerate() {
+            for (i, item) in self.ribbon_items(v)?.iter().enumerate() {
                 let name = format!("ribbon[{i}]");
                 let t = self.table(&name, item)?;
                 blocks.push(self.block(name, item.span(), t)?);
@@ -456,90 +469,32 @@ impl<'a> Parser<'a> {
                 "missing; expected a [grid] table or at least one [[ribbon]] table",
             ));
         }
+        Ok(blocks)
+    }
 
-        // Count before expanding: a product of many axes and lists is
-        // refused at once, without building any of it.
-        let counts: Vec<(u128, String)> = blocks.iter().map(|b| b.count(replicas)).collect();
-        let total = counts.iter().fold(0u128, |t, (n, _)| t.saturating_add(*n));
-        if total > MAX_JOBS as u128 {
-            let (i, (n, factors)) = counts
-                .iter()
-                .enumerate()
-                .max_by_key(|(i, (n, _))| (*n, std::cmp::Reverse(*i)))
-                .expect("at least one block");
-            let b = &blocks[i];
-            let alone = if *n == total {
-                String::new()
-            } else {
-                format!(" ({n} from `{}` alone)", b.name)
-            };
+    /// `ribbon`: a non-empty array (of tables, checked one by one).
+    fn ribbon_items<'n, 'i>(&self, v: &'n Node<'i>) -> Result<&'n [Node<'i>], SweepError> {
+        let items = match v.get_ref() {
+            DeValue::Array(a) => a,
+            other => {
+                return Err(self.err(
+                    "ribbon",
+                    Some(&v.span()),
+                    format!(
+                        "expected an array of tables ([[ribbon]] sections), got {}",
+                        type_name(other)
+                    ),
+                ))
+            }
+        };
+        if items.is_empty() {
             return Err(self.err(
-                &b.name,
-                Some(&b.span),
-                format!(
-                    "expected at most {MAX_JOBS} jobs in one sweep, this sweep expands to {total}{alone}: `{}` multiplies {factors}",
-                    b.name
-                ),
+                "ribbon",
+                Some(&v.span()),
+                "expected at least one [[ribbon]] table, got an empty array",
             ));
         }
-        let total = total as usize;
-
-        let mut jobs = Vec::with_capacity(total);
-        let mut seen: HashMap<String, String> = HashMap::with_capacity(total);
-        for b in &blocks {
-            let variants = self.variants(b)?;
-            for h in &b.axes[0] {
-                for w in &b.axes[1] {
-                    for t in &b.axes[2] {
-                        for variant in &variants {
-                            for r in 0..replicas {
-                                let mut p = base.clone();
-                                let mut auto = fixed_auto;
-                                variant.apply(&mut p, &mut auto);
-                                for (axis, point) in axes().iter().zip([h, w, t]) {
-                                    (axis.set)(&mut p, &Value::Real(point.value));
-                                }
-                                p.seed = seed + r;
-                                let axis_origins = [&h.origin, &w.origin, &t.origin];
-                                self.resolve_nodes(
-                                    &mut p,
-                                    auto,
-                                    (variant, &fixed_settings, fixed_auto),
-                                    &mut sizing,
-                                )?;
-                                self.check_job(&p, variant, &fixed_settings, axis_origins)?;
-                                // A dynamic job carries its dynamic defaults in its id.
-                                if !p.method.is_quasistatic() {
-                                    let method = p.method;
-                                    p = p.with_method(method);
-                                }
-                                let id = job_id(&p);
-                                let here = format!("{} ({})", b.name, describe(&p));
-                                if let Some(first) = seen.get(&id) {
-                                    return Err(self.err(
-                                    &b.name,
-                                    Some(&b.span),
-                                    format!(
-                                        "duplicate point: {here} has the same parameters as {first}; expected every job to be distinct"
-                                    ),
-                                ));
-                                }
-                                seen.insert(id.clone(), here);
-                                jobs.push(Job { id, params: p });
-                            }
-                        }
-                    }
-                }
-            }
-        }
-
-        Ok(Sweep {
-            path: self.file.to_path_buf(),
-            campaign,
-            description,
-            source: self.text.to_string(),
-            jobs,
-        })
+        Ok(items)
     }
 
     fn campaign_name(&self, v: &Node<'_>) -> Result<String, SweepError> {
@@ -558,6 +513,10 @@ impl<'a> Parser<'a> {
         Ok(s)
     }
 
+    /// A `[grid]` or `[[ribbon]]` table. Checked in this order: its keys
+    /// in file order (an axis's points, distinct; a single-valued
+    /// override), then its list-valued keys in file order (each value on
+    /// its own), then that it gives all three axes.
     fn block<'n, 'i>(
         &self,
         name: String,
@@ -571,23 +530,7 @@ impl<'a> Parser<'a> {
             let kname = k.get_ref().as_ref();
             let key = format!("{name}.{kname}");
             match axes().iter().position(|a| a.name == kname) {
-                Some(i) => {
-                    let points = self.axis(&key, axes()[i], v)?;
-                    let mut seen = HashSet::with_capacity(points.len());
-                    for pt in &points {
-                        if !seen.insert(pt.value.to_bits()) {
-                            return Err(self.err(
-                                &pt.origin.key,
-                                Some(&pt.origin.span),
-                                format!(
-                                    "duplicate point: {} appears twice; expected distinct values",
-                                    pt.value
-                                ),
-                            ));
-                        }
-                    }
-                    given[i] = Some(points);
-                }
+                Some(i) => given[i] = Some(self.distinct_points(&key, axes()[i], v)?),
                 None => match v.get_ref() {
                     DeValue::Array(items) if !array_valued(kname) => lists.push(ListKey {
                         key,
@@ -604,26 +547,74 @@ impl<'a> Parser<'a> {
         // are checked here one by one, and combined in `variants`.
         lists.sort_by_key(|l| l.span.start);
         for l in &lists {
-            if l.items.is_empty() {
+            self.check_list(l)?;
+        }
+        let axes = self.required_axes(&name, &span, given)?;
+        Ok(Block {
+            name,
+            span,
+            axes,
+            overrides,
+            lists,
+        })
+    }
+
+    /// The points of an axis, none twice.
+    fn distinct_points(
+        &self,
+        key: &str,
+        axis: &Param,
+        v: &Node<'_>,
+    ) -> Result<Vec<Point>, SweepError> {
+        let points = self.axis(key, axis, v)?;
+        let mut seen = HashSet::with_capacity(points.len());
+        for pt in &points {
+            if !seen.insert(pt.value.to_bits()) {
                 return Err(self.err(
-                    &l.key,
-                    Some(&l.span),
-                    "expected a non-empty list of values, got an empty one",
+                    &pt.origin.key,
+                    Some(&pt.origin.span),
+                    format!(
+                        "duplicate point: {} appears twice; expected distinct values",
+                        pt.value
+                    ),
                 ));
             }
-            let mut seen = HashSet::with_capacity(l.items.len());
-            for (i, item) in l.items.iter().enumerate() {
-                let ik = format!("{}[{i}]", l.key);
-                if !seen.insert(value_key(item)) {
-                    return Err(self.err(
-                        &ik,
-                        Some(&item.span()),
-                        "duplicate value: it appears earlier in the list; expected distinct values",
-                    ));
-                }
-                self.setting(&mut Settings::default(), &ik, l.name, l.k, item, false)?;
-            }
         }
+        Ok(points)
+    }
+
+    /// A list-valued key: not empty, no value twice, each value a valid
+    /// setting on its own.
+    fn check_list(&self, l: &ListKey<'_, '_>) -> Result<(), SweepError> {
+        if l.items.is_empty() {
+            return Err(self.err(
+                &l.key,
+                Some(&l.span),
+                "expected a non-empty list of values, got an empty one",
+            ));
+        }
+        let mut seen = HashSet::with_capacity(l.items.len());
+        for (i, item) in l.items.iter().enumerate() {
+            let ik = format!("{}[{i}]", l.key);
+            if !seen.insert(value_key(item)) {
+                return Err(self.err(
+                    &ik,
+                    Some(&item.span()),
+                    "duplicate value: it appears earlier in the list; expected distinct values",
+                ));
+            }
+            self.setting(&mut Settings::default(), &ik, l.name, l.k, item, false)?;
+        }
+        Ok(())
+    }
+
+    /// The three axes of block `name`, each of which it must give.
+    fn required_axes(
+        &self,
+        name: &str,
+        span: &Range<usize>,
+        given: [Option<Vec<Point>>; 3],
+    ) -> Result<[Vec<Point>; 3], SweepError> {
         let mut out: [Vec<Point>; 3] = Default::default();
         for (i, a) in given.into_iter().enumerate() {
             match a {
@@ -631,7 +622,7 @@ impl<'a> Parser<'a> {
                 None => {
                     return Err(self.err(
                         &format!("{name}.{}", axes()[i].name),
-                        Some(&span),
+                        Some(span),
                         format!(
                             "missing; expected `{}` in `{name}` (a number, a list, or {{ values | linspace | logspace = ... }})",
                             axes()[i].name
@@ -640,13 +631,7 @@ impl<'a> Parser<'a> {
                 }
             }
         }
-        Ok(Block {
-            name,
-            span,
-            axes: out,
-            overrides,
-            lists,
-        })
+        Ok(out)
     }
 
     /// Every combination of a block's list values over its overrides, the
@@ -666,218 +651,6 @@ impl<'a> Parser<'a> {
             variants = next;
         }
         Ok(variants)
-    }
-
-    fn axis(&self, key: &str, axis: &Param, v: &Node<'_>) -> Result<Vec<Point>, SweepError> {
-        let what = axis.spec.what;
-        let real = |key: &str, v: &Node<'_>| match self.param_value(key, axis, v)? {
-            Value::Real(x) => Ok(x),
-            other => unreachable!("an axis holds numbers, got {other:?}"),
-        };
-        let point = |value: f64, k: String, span: Range<usize>| Point {
-            value,
-            origin: Origin { key: k, span },
-        };
-        let list = |items: &[Node<'_>], key: &str| -> Result<Vec<Point>, SweepError> {
-            if items.is_empty() {
-                return Err(self.err(
-                    key,
-                    Some(&v.span()),
-                    "expected a non-empty list of values, got an empty one",
-                ));
-            }
-            items
-                .iter()
-                .enumerate()
-                .map(|(i, item)| {
-                    let ik = format!("{key}[{i}]");
-                    let x = real(&ik, item)?;
-                    Ok(point(x, ik, item.span()))
-                })
-                .collect()
-        };
-        match v.get_ref() {
-            DeValue::Integer(_) | DeValue::Float(_) => {
-                let x = real(key, v)?;
-                Ok(vec![point(x, key.to_string(), v.span())])
-            }
-            DeValue::Array(items) => list(items, key),
-            DeValue::Table(t) => {
-                let mut entries = t.iter();
-                let (Some((k, spec)), None) = (entries.next(), entries.next()) else {
-                    return Err(self.err(
-                        key,
-                        Some(&v.span()),
-                        "expected exactly one of `values`, `linspace`, `logspace`",
-                    ));
-                };
-                let form = k.get_ref().as_ref();
-                let fk = format!("{key}.{form}");
-                match form {
-                    "values" => list(self.array(&fk, spec)?, &fk),
-                    "linspace" | "logspace" => {
-                        let items = self.array(&fk, spec)?;
-                        if items.len() != 3 {
-                            return Err(self.err(
-                                &fk,
-                                Some(&spec.span()),
-                                format!("expected [first, last, count], got {} items", items.len()),
-                            ));
-                        }
-                        let a = real(&format!("{fk}[0]"), &items[0])?;
-                        let b = real(&format!("{fk}[1]"), &items[1])?;
-                        let nk = format!("{fk}[2]");
-                        let n = self.integer(&nk, &items[2], "a point count (integer >= 1)")?;
-                        if n < 1 || n as usize > MAX_JOBS {
-                            return Err(self.err(
-                                &nk,
-                                Some(&items[2].span()),
-                                format!("expected a point count in 1..={MAX_JOBS}, got {n}"),
-                            ));
-                        }
-                        let n = n as usize;
-                        if n == 1 && a != b {
-                            return Err(self.err(
-                                &nk,
-                                Some(&items[2].span()),
-                                format!(
-                                    "a count of 1 needs first == last, got {a} and {b}; use `values = [{a}]` for one point"
-                                ),
-                            ));
-                        }
-                        if n > 1 && a == b {
-                            return Err(self.err(
-                                &fk,
-                                Some(&spec.span()),
-                                format!("expected first != last for {n} points, got {a} twice"),
-                            ));
-                        }
-                        let values: Vec<f64> = (0..n)
-                            .map(|i| {
-                                if i == 0 {
-                                    a
-                                } else if i == n - 1 {
-                                    b
-                                } else {
-                                    let f = i as f64 / (n - 1) as f64;
-                                    round12(if form == "linspace" {
-                                        a + (b - a) * f
-                                    } else {
-                                        a * (b / a).powf(f)
-                                    })
-                                }
-                            })
-                            .collect();
-                        Ok(values
-                            .into_iter()
-                            .map(|x| point(x, fk.clone(), spec.span()))
-                            .collect())
-                    }
-                    _ => Err(self.err(
-                        &fk,
-                        Some(&k.span()),
-                        "unknown key; expected one of values, linspace, logspace",
-                    )),
-                }
-            }
-            other => Err(self.err(
-                key,
-                Some(&v.span()),
-                format!(
-                    "expected {what}, a list, or a table {{ values = [...] }}, {{ linspace = [first, last, count] }} or {{ logspace = [first, last, count] }}, got {}",
-                    type_name(other)
-                ),
-            )),
-        }
-    }
-
-    /// Choose the node count of a `nodes = "auto"` job (and refuse a
-    /// `target_error` that sizes nothing).
-    fn resolve_nodes(
-        &self,
-        p: &mut SampleParams,
-        auto: bool,
-        (block, fixed, fixed_auto): (&Settings, &Settings, bool),
-        sizing: &mut AutoSizing,
-    ) -> Result<(), SweepError> {
-        let origin = |name: &str| {
-            block
-                .origins
-                .get(name)
-                .or_else(|| fixed.origins.get(name))
-                .map(|o| (o.key.clone(), Some(o.span.clone())))
-                .unwrap_or((format!("fixed.{name}"), None))
-        };
-        if !auto {
-            if p.target_error.is_none() {
-                return Ok(());
-            }
-            // A [fixed] target meant for automatic meshes does not apply to
-            // a block that gives its node count; anywhere else it is a mistake.
-            if !block.has("target_error") && fixed_auto {
-                p.target_error = None;
-                return Ok(());
-            }
-            let (key, span) = origin("target_error");
-            return Err(self.err(
-                &key,
-                span.as_ref(),
-                "target_error sizes automatic meshes only: set nodes = \"auto\" with it, or drop it",
-            ));
-        }
-        let target = p.target_error.unwrap_or(resolution::DEFAULT_TARGET_ERROR);
-        p.target_error = Some(target);
-        let (key, span) = origin("nodes");
-        p.nodes = sizing
-            .nodes(p, target)
-            .map_err(|e| self.err(&key, span.as_ref(), format!("{e}, for {}", describe(p))))?;
-        Ok(())
-    }
-
-    /// Whole-job checks: `SampleParams::validate` and cross-field rules, with
-    /// the error placed on the key that set the offending value.
-    fn check_job(
-        &self,
-        p: &SampleParams,
-        overrides: &Settings,
-        fixed: &Settings,
-        axis_origins: [&Origin; 3],
-    ) -> Result<(), SweepError> {
-        let place = |name: &str| -> (String, Option<Range<usize>>) {
-            if let Some(i) = axes().iter().position(|a| a.name == name) {
-                let o = axis_origins[i];
-                return (o.key.clone(), Some(o.span.clone()));
-            }
-            if let Some(o) = overrides.origins.get(name) {
-                return (o.key.clone(), Some(o.span.clone()));
-            }
-            if let Some(o) = fixed.origins.get(name) {
-                return (o.key.clone(), Some(o.span.clone()));
-            }
-            (format!("fixed.{name}"), None)
-        };
-        let located = |e: ParamError| {
-            let (key, span) = place(e.name);
-            let default = if span.is_none() { " (the default)" } else { "" };
-            self.err(
-                &key,
-                span.as_ref(),
-                format!("{}{default}, for {}", e.message, describe(p)),
-            )
-        };
-        p.validate().map_err(located)?;
-        if let Some(&a) = p.stress_alphas.iter().find(|&&a| a > p.alpha_max) {
-            let (key, span) = place("stress_alphas");
-            return Err(self.err(
-                &key,
-                span.as_ref(),
-                format!(
-                    "expected confinements up to alpha_max = {}, got {a}: the twist protocol never reaches it",
-                    p.alpha_max
-                ),
-            ));
-        }
-        Ok(())
     }
 }
 
