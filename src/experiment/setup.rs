@@ -6,7 +6,7 @@ use super::calibration::{measure_bending, measure_stretch, BendCalibration, Stre
 use super::error::SampleError;
 use super::params::SampleParams;
 use crate::mechanics::ribbon::{Elasticity, Ribbon};
-use crate::mechanics::{BendModel, StretchModel};
+use crate::mechanics::StretchModel;
 use crate::mesh::{Mesh, MeshError, MeshSpec};
 use crate::solver::newton::NewtonSettings;
 use crate::units;
@@ -67,7 +67,7 @@ pub fn calibrated_ribbon(
         bending_modulus: units::scaled_bending_modulus(p.h_over_w, p.poisson),
         spring_scale,
         hinge_calibration: bend.c,
-        bending: BendModel::Hinge,
+        bending: p.bend,
     };
     Ok((
         Ribbon::new(mesh, p.stretch, elasticity, p.tension),

@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::spec::{Field, Value};
-use crate::mechanics::StretchModel;
+use crate::mechanics::{BendModel, StretchModel};
 use crate::mesh::MeshKind;
 
 /// Choices: named by `Display`, parsed by `FromStr` (whose error the
@@ -29,7 +29,7 @@ macro_rules! choice_field {
         }
     )*};
 }
-choice_field!(MeshKind, StretchModel, Method, Observe, Probe);
+choice_field!(MeshKind, StretchModel, BendModel, Method, Observe, Probe);
 
 /// A numerical probe run in place of the twist protocol.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]

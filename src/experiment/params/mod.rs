@@ -33,7 +33,7 @@ mod tests;
 
 use serde::{Deserialize, Serialize};
 
-use crate::mechanics::StretchModel;
+use crate::mechanics::{BendModel, StretchModel};
 use crate::mesh::MeshKind;
 
 pub use choices::{
@@ -215,6 +215,19 @@ sample_params! {
             var: "MODEL",
             help: "Stretching model: springs (Van Gelder, the published model) or cst (exact E and nu).",
             domain: Domain::Choice(&["springs", "cst"]),
+            group: Group::Variant,
+            ..Spec::BASE
+        };
+        /// Bending model: hinges (the published model, calibrated on the
+        /// mesh; bending Poisson ratio about -1/3 whatever `poisson` is) or
+        /// shell elements (the plate's energy with `poisson`, no
+        /// calibration; `mechanics::shell`). Left out of the id at its
+        /// default.
+        #[serde(default = "defaults::bend::value", skip_serializing_if = "defaults::bend::is")]
+        bend: BendModel = BendModel::Hinge => Spec {
+            var: "MODEL",
+            help: "Bending model: hinge (dihedral hinges calibrated on the mesh, the published model; bending Poisson ratio about -1/3) or shell (the plate's energy with the material's Poisson ratio, no calibration).",
+            domain: Domain::Choice(&["hinge", "shell"]),
             group: Group::Variant,
             ..Spec::BASE
         };

@@ -194,6 +194,7 @@ fn the_table_covers_every_field_and_round_trips() {
         observe: Observe::Onset,
         method: Method::Implicit,
         onset_probe: 1.2,
+        bend: BendModel::Shell,
         ..Default::default()
     };
     let json = serde_json::to_value(&all).unwrap();
@@ -291,4 +292,23 @@ fn dynamic_keys_need_a_dynamic_method() {
         ..p
     };
     assert_eq!(bad.validate().unwrap_err().name, "twist_rate");
+}
+
+/// `bend` is left out of the id at its default (hinges: every earlier id
+/// holds), in it as `shell`, and read back from a sweep word.
+#[test]
+fn bend_is_in_the_id_only_when_shell() {
+    let p = SampleParams::default();
+    assert_eq!(p.bend, BendModel::Hinge);
+    assert!(serde_json::to_value(&p).unwrap().get("bend").is_none());
+    let q = SampleParams {
+        bend: BendModel::Shell,
+        ..p.clone()
+    };
+    q.validate().unwrap();
+    let json = serde_json::to_value(&q).unwrap();
+    assert_eq!(json["bend"], "shell");
+    assert_eq!(serde_json::from_value::<SampleParams>(json).unwrap(), q);
+    assert_eq!("shell".parse::<BendModel>(), Ok(BendModel::Shell));
+    assert!("plate".parse::<BendModel>().is_err());
 }

@@ -77,6 +77,10 @@ pub struct VariantKey {
     pub mesh: String,
     /// `springs` or `cst`.
     pub stretch: String,
+    /// `hinge` or `shell` (left out of the JSON for hinges, the default,
+    /// so a study of hinges reads as before).
+    #[serde(skip_serializing_if = "is_hinge")]
+    pub bend: String,
     /// `quasistatic`, `implicit` or `explicit`.
     pub method: String,
     /// Dynamic methods: `time_step` in `t0` (`None`: the method's default).
@@ -101,6 +105,7 @@ impl VariantKey {
         VariantKey {
             mesh: word_param(p, "mesh"),
             stretch: word_param(p, "stretch"),
+            bend: word_param(p, "bend"),
             time_step: opt("time_step"),
             twist_rate: opt("twist_rate"),
             method,
@@ -120,9 +125,19 @@ impl VariantKey {
         }
     }
 
-    /// `structured cst quasistatic`, `random springs explicit dt 0.3 ω 0.001 auto`.
+    /// The stretching and bending models: `springs`, `cst shell` (hinges,
+    /// the default, are not named).
+    fn elements(&self) -> String {
+        if is_hinge(&self.bend) {
+            self.stretch.clone()
+        } else {
+            format!("{} {}", self.stretch, self.bend)
+        }
+    }
+
+    /// `structured cst quasistatic`, `random springs shell explicit dt 0.3 ω 0.001 auto`.
     pub fn label(&self) -> String {
-        let mut s = format!("{} {} {}", self.mesh, self.stretch, self.method);
+        let mut s = format!("{} {} {}", self.mesh, self.elements(), self.method);
         if let Some(dt) = self.time_step {
             s.push_str(&format!(" dt {}", fmt_num(dt)));
         }
@@ -145,12 +160,16 @@ impl VariantKey {
         (
             rank,
             self.mesh.clone(),
-            self.stretch.clone(),
+            self.elements(),
             self.time_step.map_or(0, f64::to_bits),
             self.twist_rate.map_or(0, f64::to_bits),
             self.auto,
         )
     }
+}
+
+fn is_hinge(bend: &str) -> bool {
+    bend == "hinge"
 }
 
 /// `target_error` of an automatically sized job.
@@ -236,6 +255,7 @@ mod tests {
             [
                 "mesh",
                 "stretch",
+                "bend",
                 "method",
                 "time_step",
                 "twist_rate",
@@ -249,6 +269,8 @@ mod tests {
     fn left_out_words_are_the_tables_defaults() {
         let v = VariantKey::from_params(&serde_json::json!({}));
         assert_eq!((v.mesh.as_str(), v.stretch.as_str()), ("random", "springs"));
+        assert_eq!(v.bend, "hinge");
+        assert!(serde_json::to_value(&v).unwrap().get("bend").is_none());
         assert!(v.is_quasistatic());
     }
 }
