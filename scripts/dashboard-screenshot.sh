@@ -8,9 +8,12 @@
 # directory, waits until WAIT_DONE jobs (default 2) are done and another one
 # is running, starts `ribbon serve` on a free loopback port, saves
 # OUT_DIR/dashboard.png (the overview) and OUT_DIR/dashboard-campaign.png
-# (the campaign's page: results and figures), then stops the run (Ctrl-C: its
-# jobs go back to the queue) and the server. RIBBON names the binary
-# (default target/release/ribbon, built if missing). Prints what it saved.
+# (the campaign's page: results and figures), each with the page's DOM after
+# its script ran (dashboard.html, dashboard-campaign.html: what the browser
+# drew from the API, for tests/dashboard_browser.rs to check), then stops the
+# run (Ctrl-C: its jobs go back to the queue) and the server. RIBBON names
+# the binary (default target/release/ribbon, built if missing). Prints what
+# it saved.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(mkdir -p "${1:-.}" && cd "${1:-.}" && pwd)"
@@ -71,14 +74,20 @@ addr="$(sed -n 's|^serving http://\([^/]*\)/.*|\1|p' "$work/serve.log")"
 # Draw the figures before the screenshot (the page would ask for them itself).
 curl -fsS "http://$addr/api/figures?campaign=$campaign" >/dev/null
 
-shot() {
+# Headless Chromium on one page: a screenshot, then the DOM once its script
+# has run (10 s of virtual time: several polls of the API).
+browse() {
     "$chromium" --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
         --disable-background-networking --disable-component-update --disable-sync \
         --user-data-dir="$(mktemp -d -p "$work")" --hide-scrollbars \
-        --window-size="$1" --virtual-time-budget=10000 --screenshot="$2" "$3" 2>"$work/chromium.log" \
+        --window-size="$1" --virtual-time-budget=10000 "${@:3}" "$2" 2>"$work/chromium.log" \
         || { cat "$work/chromium.log" >&2; exit 1; }
 }
-shot 1400,900 "$out/dashboard.png" "http://$addr/"
-shot 1400,2400 "$out/dashboard-campaign.png" "http://$addr/campaign/$campaign"
-echo "saved $out/dashboard.png and $out/dashboard-campaign.png (campaign $campaign at $addr, $done_jobs jobs done)"
+shot() {
+    browse "$1" "$3" --screenshot="$2.png"
+    browse "$1" "$3" --dump-dom >"$2.html"
+}
+shot 1400,900 "$out/dashboard" "http://$addr/"
+shot 1400,2400 "$out/dashboard-campaign" "http://$addr/campaign/$campaign"
+echo "saved $out/dashboard.png and $out/dashboard-campaign.png, and their DOMs as .html (campaign $campaign at $addr, $done_jobs jobs done)"
 "$ribbon" status --db "$db" --campaign "$campaign"
