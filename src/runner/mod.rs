@@ -384,11 +384,20 @@ fn give_back_all(
             None => return (given, None),
             Some(e) if Instant::now() + wait > deadline => return (given, Some((active.len(), e))),
             Some(_) => {
+                free_wal_space(conn);
                 thread::sleep(wait);
                 wait = (wait * 2).min(Duration::from_secs(1));
             }
         }
     }
+}
+
+/// Checkpoint the WAL into the database and truncate it: on a full disk
+/// this returns the WAL's blocks (the failed transaction's frames among
+/// them) to the file system, so the small write of a give-back fits. Best
+/// effort: a reader elsewhere may keep the checkpoint from finishing.
+fn free_wal_space(conn: &Connection) {
+    let _ = conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()));
 }
 
 /// The message of a failed write, without the `database:` prefix.
