@@ -111,6 +111,32 @@ fn large_tension_buckles_transversally_first() {
     assert!(alpha_c > 3.0 && alpha_c < 12.0, "alpha_c = {alpha_c}");
 }
 
+/// A stable ribbon whose last stress confinement is `alpha_max` visits it
+/// once: each confinement gives one stress point and one step (a second
+/// visit as the probe clipped to `alpha_max` repeated both, and the
+/// store's unique key on `(job, alpha)` failed the whole run's write).
+#[test]
+fn a_stress_confinement_at_alpha_max_is_visited_once() {
+    let p = SampleParams {
+        h_over_w: 0.02,
+        tension: 0.004,
+        nodes: 500,
+        alpha_max: 40.0,
+        stress_alphas: vec![30.0, 40.0],
+        ..Default::default()
+    };
+    let res = run_sample(&p, |_| {}).unwrap();
+    assert_eq!(
+        res.phase.as_str(),
+        "stable",
+        "the premise: no onset below 40"
+    );
+    let alphas: Vec<f64> = res.stress.iter().map(|s| s.alpha).collect();
+    assert_eq!(alphas, [30.0, 40.0]);
+    let steps: Vec<f64> = res.steps.iter().map(|s| s.alpha).collect();
+    assert_eq!(steps, [30.0, 40.0]);
+}
+
 /// `onset_probe` places the first helicoid equilibrium above the stress
 /// confinements at that multiple of the continuum onset (`lsa`), and the
 /// onset it refines to does not depend on where the probe started: each

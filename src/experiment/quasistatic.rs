@@ -181,21 +181,23 @@ fn set_onset(res: &mut SampleResult, o: &Onset, l: f64) {
 
 /// The next confinement to visit on the helicoid: the stress confinements
 /// below the probe, then the probe (or `alpha_max`), and whether it is the
-/// probe.
+/// probe. A stress confinement at the probe, `alpha_max` included, is
+/// visited once, as the probe (which records its stress too).
 fn next_visit(p: &SampleParams, leg: &HelicoidLeg) -> (f64, bool) {
     let done = leg.last.as_ref().map_or(f64::NEG_INFINITY, |b| b.alpha);
-    match stress_between(p, done, leg.probe) {
+    let probe = leg.probe.min(p.alpha_max);
+    match stress_between(p, done, probe) {
         Some(s) => (s, false),
-        None => (leg.probe.min(p.alpha_max), true),
+        None => (probe, true),
     }
 }
 
-/// The smallest stress confinement in `(after, below)` (and within `alpha_max`).
+/// The smallest stress confinement in `(after, below)`.
 fn stress_between(p: &SampleParams, after: f64, below: f64) -> Option<f64> {
     p.stress_alphas
         .iter()
         .copied()
-        .filter(|&s| s > after + 1e-12 && s < below - 1e-12 && s <= p.alpha_max)
+        .filter(|&s| s > after + 1e-12 && s < below - 1e-12)
         .min_by(f64::total_cmp)
 }
 
