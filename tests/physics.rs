@@ -14,7 +14,7 @@ fn assembled_and_kernel_derivatives_match_finite_differences() {
 }
 
 #[test]
-fn cst_is_exact_and_calibrated_springs_recover_the_modulus() {
+fn cst_is_exact_and_springs_lie_between_their_reuss_and_voigt_bounds() {
     for kind in [MeshKind::Random, MeshKind::Structured] {
         let mesh = validate::reference_mesh(2000, kind, 3).unwrap();
         let cst = measure_stretch(&mesh, StretchModel::Cst, 1.0 / 3.0, 1.0).unwrap();
@@ -28,14 +28,21 @@ fn cst_is_exact_and_calibrated_springs_recover_the_modulus() {
             "{kind}: cst poisson {}",
             cst.poisson
         );
+        // The uncalibrated network against bounds from the mesh's geometry
+        // alone (Reuss below, the laterally constrained Voigt above).
         let raw = measure_stretch(&mesh, StretchModel::Springs, 1.0 / 3.0, 1.0).unwrap();
-        let cal =
-            measure_stretch(&mesh, StretchModel::Springs, 1.0 / 3.0, 1.0 / raw.modulus).unwrap();
+        let b = validate::stretch::spring_bounds(&mesh);
+        assert!((b.area_fraction - 1.0).abs() < 1e-3, "{kind}: {b:?}");
         assert!(
-            (cal.modulus - 1.0).abs() < 0.02,
-            "{kind}: calibrated springs {}",
-            cal.modulus
+            b.lower * (1.0 - 1e-3) <= raw.modulus && raw.modulus <= b.upper * (1.0 + 1e-3),
+            "{kind}: springs modulus {} outside {b:?}",
+            raw.modulus
         );
+        if kind == MeshKind::Structured {
+            // Nearly equilateral: the Reuss bound is the lattice's own modulus
+            // but for the half cells at the sides.
+            assert!(b.lower > 0.99 && b.lower < 1.02, "{b:?}");
+        }
         // A spring network's Poisson ratio is its own; it is near 1/3 on these meshes.
         assert!(
             (raw.poisson - 1.0 / 3.0).abs() < 0.05,
