@@ -58,6 +58,17 @@ const ON_HELICOID: f64 = 1e-3;
 pub(crate) const APPRECIABLE: f64 = 5.0;
 /// Newton iterations above which a wrinkled-branch step is retried with half the increment.
 const MAX_BRANCH_ITERATIONS: usize = 20;
+/// Iterations without halving the gradient after which a wrinkled-branch
+/// attempt that can be retried closer is given up. Beside a fold or a
+/// secondary bifurcation of the branch an attempt from outside Newton's
+/// basin wanders at a nearly constant gradient (`|g| ~ 1e-7`) until the
+/// cap. Measured on the traces of the demo's 9 samples and of h/W 0.005,
+/// T 0.002 on 11 250 and 22 500 random and 11 784 structured nodes: of 26
+/// failed attempts, 24 would stop after 11 to 17 iterations instead of 21;
+/// none of the 50 that converged would stop (the longest wander before
+/// converging: 14 iterations without halving, h/W 0.005, T 0.0015 from
+/// alpha 35.3 to 40, which a window of 5 would have cut).
+const STAGNATION_WINDOW: usize = 10;
 /// Iteration budget of a snap, relative to a solve's: where the branch
 /// folds (no step however short converges in [`MAX_BRANCH_ITERATIONS`]),
 /// the state past the fold lies on another branch, and the line-searched
@@ -417,7 +428,8 @@ fn wrinkled(
             SNAP_BUDGET * r.settings.max_iterations
         };
         let t0 = Instant::now();
-        let attempt = attempt_step(r, &leg, target, fast, cap);
+        let stagnation = can_retry.then_some(STAGNATION_WINDOW);
+        let attempt = attempt_step(r, &leg, target, fast, (cap, stagnation));
         let solved = match attempt {
             Ok(x) if x.1.iterations <= MAX_BRANCH_ITERATIONS || !can_retry => x,
             Err(e) if !can_retry => return Err(e),
@@ -446,7 +458,7 @@ fn wrinkled(
 }
 
 /// One attempt at the wrinkled branch's next state at `target` (at most
-/// `cap` Newton iterations). From the reading on (`fast`), straight to the
+/// `cap` Newton iterations, given up on stagnation as `budget.1` says). From the reading on (`fast`), straight to the
 /// next stop from the tangent predictor or the turned state, whichever is
 /// nearer equilibrium (see `onset`); before it, from the secant through the
 /// last two accepted states.
@@ -455,7 +467,7 @@ fn attempt_step(
     leg: &WrinkledLeg,
     target: f64,
     fast: bool,
-    cap: usize,
+    (cap, stagnation): (usize, Option<usize>),
 ) -> Result<(Vec<f64>, NewtonReport), SampleError> {
     let alpha = leg.alpha;
     if fast {
@@ -471,7 +483,7 @@ fn attempt_step(
             }
             None => turned,
         };
-        return r.solve_capped(target, start, cap);
+        return r.solve_capped(target, start, cap, stagnation);
     }
     // Secant predictor: extrapolate the last two accepted states linearly
     // in alpha (the wrinkle pattern moves smoothly along the branch;
@@ -488,7 +500,7 @@ fn attempt_step(
         _ => leg.q_w.clone(),
     };
     // The predictor already carries the new twist.
-    r.solve_capped(target, predicted, cap)
+    r.solve_capped(target, predicted, cap, stagnation)
 }
 
 /// Record the accepted wrinkled state `qn` at `target` (its solve

@@ -250,22 +250,28 @@ impl<'a> Stepper<'a> {
         q: Vec<f64>,
     ) -> Result<(Vec<f64>, NewtonReport), SampleError> {
         let cap = self.settings.max_iterations;
-        self.solve_capped(alpha, q, cap)
+        self.solve_capped(alpha, q, cap, None)
     }
 
     /// [`Stepper::solve_at_twist`] with at most `cap` Newton iterations:
     /// fewer for an attempt that is given up early and retried closer,
-    /// more for a snap past a fold of the branch.
+    /// more for a snap past a fold of the branch. `stagnation`: give up
+    /// after that many iterations without halving the gradient (see
+    /// [`NewtonSettings::stagnation_window`]).
     pub(crate) fn solve_capped(
         &mut self,
         alpha: f64,
         mut q: Vec<f64>,
         cap: usize,
+        stagnation: Option<usize>,
     ) -> Result<(Vec<f64>, NewtonReport), SampleError> {
         let t = Instant::now();
         let theta = self.theta(alpha);
         self.ribbon.set_twist(theta);
-        let settings = self.settings.max_iterations(cap);
+        let settings = self
+            .settings
+            .max_iterations(cap)
+            .stagnation_window(stagnation);
         let report = minimize(&self.ribbon.model, &mut q, &settings, &mut self.ws);
         // Newton's factor stands for the equilibrium's only after a step
         // from a converged-enough iterate (not the start itself).

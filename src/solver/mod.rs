@@ -47,7 +47,7 @@ impl newton::Termination {
     pub fn failure_class(&self) -> FailureClass {
         use newton::Termination::*;
         match self {
-            Converged | MaxIterations | Stalled => FailureClass::Stalled,
+            Converged | MaxIterations | Stagnated | Stalled => FailureClass::Stalled,
             NonFinite => FailureClass::Nan,
             FactorizationFailed => FailureClass::FactorizationFailed,
         }

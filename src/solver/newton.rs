@@ -35,6 +35,12 @@ pub struct NewtonSettings {
     pub line_search: bool,
     /// Relative linear residual `|H p + g| / |g|` above which a solve is refined.
     pub residual_tolerance: f64,
+    /// Give up ([`Termination::Stagnated`]) when the gradient has not
+    /// halved its best value in this many iterations: for attempts that
+    /// are retried closer anyway (a start outside Newton's basin, beside a
+    /// singular Hessian, wanders at a nearly constant gradient). `None`:
+    /// never.
+    pub stagnation_window: Option<usize>,
 }
 
 impl Default for NewtonSettings {
@@ -46,6 +52,7 @@ impl Default for NewtonSettings {
             max_backtracks: 40,
             line_search: true,
             residual_tolerance: 1e-8,
+            stagnation_window: None,
         }
     }
 }
@@ -59,6 +66,11 @@ impl NewtonSettings {
     /// Set the iteration cap.
     pub fn max_iterations(mut self, n: usize) -> Self {
         self.max_iterations = n;
+        self
+    }
+    /// Give up after `n` iterations without halving the best gradient.
+    pub fn stagnation_window(mut self, n: Option<usize>) -> Self {
+        self.stagnation_window = n;
         self
     }
     /// Turn the line search on or off.
@@ -77,6 +89,8 @@ pub enum Termination {
     Converged,
     /// Iteration cap reached.
     MaxIterations,
+    /// The gradient did not halve in [`NewtonSettings::stagnation_window`] iterations.
+    Stagnated,
     /// No step along the search direction decreased the energy.
     Stalled,
     /// The energy or gradient became NaN or infinite.
@@ -293,6 +307,8 @@ const ENERGY_BLIND_DECREMENT: f64 = 1e-11;
 #[derive(Default)]
 struct Tally {
     iterations: usize,
+    /// Smallest gradient seen (halving steps only) and the iteration it was seen at.
+    best_gradient: (f64, usize),
     regularized: usize,
     indefinite: usize,
     max_residual: f64,
@@ -408,7 +424,10 @@ pub fn minimize(
     settings: &NewtonSettings,
     ws: &mut NewtonWorkspace,
 ) -> NewtonReport {
-    let mut tally = Tally::default();
+    let mut tally = Tally {
+        best_gradient: (f64::INFINITY, 0),
+        ..Tally::default()
+    };
     count(Op::Equilibrium);
     if let Some(sym) = &ws.symmetry {
         sym.symmetrize(q);
@@ -418,6 +437,9 @@ pub fn minimize(
         let gnorm = inf_norm(&ws.grad);
         if let Some(stop) = stop_before_step(settings, &tally, &at, gnorm) {
             return tally.finish(stop, gnorm, at.energy);
+        }
+        if gnorm < 0.5 * tally.best_gradient.0 {
+            tally.best_gradient = (gnorm, tally.iterations);
         }
         tally.iterations += 1;
         count(Op::NewtonIteration);
@@ -485,6 +507,10 @@ fn stop_before_step(
         Some(Termination::Converged)
     } else if tally.iterations >= settings.max_iterations {
         Some(Termination::MaxIterations)
+    } else if settings.stagnation_window.is_some_and(|w| {
+        gnorm >= 0.5 * tally.best_gradient.0 && tally.iterations - tally.best_gradient.1 >= w
+    }) {
+        Some(Termination::Stagnated)
     } else {
         None
     }
@@ -622,4 +648,52 @@ fn line_search(
         q.copy_from_slice(&ws.trial);
     }
     accepted
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn iterate() -> Iterate {
+        Iterate {
+            energy: EnergyParts::default(),
+            kinetic: 0.0,
+            magnitude: 1.0,
+        }
+    }
+
+    /// The tally after `iterations`, its best gradient `best` seen at `at`.
+    fn tally(iterations: usize, best: f64, at: usize) -> Tally {
+        Tally {
+            iterations,
+            best_gradient: (best, at),
+            ..Tally::default()
+        }
+    }
+
+    #[test]
+    fn stagnation_stops_only_a_gradient_that_has_not_halved_for_the_window() {
+        let s = NewtonSettings::default().stagnation_window(Some(10));
+        let stop = |t: &Tally, g: f64| stop_before_step(&s, t, &iterate(), g);
+        // Ten iterations since the best, and not below half of it: stop.
+        assert_eq!(
+            stop(&tally(12, 1e-6, 2), 8e-7),
+            Some(Termination::Stagnated)
+        );
+        // One fewer: go on.
+        assert_eq!(stop(&tally(11, 1e-6, 2), 8e-7), None);
+        // Halved now: go on (the caller then records the new best).
+        assert_eq!(stop(&tally(12, 1e-6, 2), 4e-7), None);
+        // Converged wins over stagnation.
+        assert_eq!(
+            stop(&tally(30, 1e-6, 2), 1e-11),
+            Some(Termination::Converged)
+        );
+        // Without a window, never.
+        let off = NewtonSettings::default();
+        assert_eq!(
+            stop_before_step(&off, &tally(50, 1e-6, 2), &iterate(), 8e-7),
+            None
+        );
+    }
 }
