@@ -23,7 +23,7 @@
 //! 5. Wrinkled branch: adaptive steps from `min(alpha_step, 0.02 alpha_c)`
 //!    until the wavelength is read (first state with 5x the amplitude
 //!    threshold); then one step to each stress confinement left (tangent
-//!    predictor, halved on a slow solve), and no further: the branch up to
+//!    predictor, halved on a slow or stagnating solve), and no further: the branch up to
 //!    `max(1.25 alpha_c, the largest stress confinement)` is followed only
 //!    while the reading is still missing.
 //!
