@@ -23,9 +23,9 @@
 //! 5. Wrinkled branch: adaptive steps from `min(alpha_step, 0.02 alpha_c)`
 //!    until the wavelength is read (first state with 5x the amplitude
 //!    threshold); then one step to each stress confinement left (tangent
-//!    predictor, halved on a slow or stagnating solve), and no further: the branch up to
-//!    `max(1.25 alpha_c, the largest stress confinement)` is followed only
-//!    while the reading is still missing.
+//!    predictor, halved on a slow or stagnating solve), and no further:
+//!    the branch up to `max(1.25 alpha_c, the largest stress confinement)`
+//!    is followed only while the reading is still missing.
 //!
 //! Every recorded state has its stability (`stable`); the lowest
 //! eigenvalue (`min_eigenvalue`) is computed where the protocol needs it:
@@ -429,7 +429,7 @@ fn wrinkled(
         };
         let t0 = Instant::now();
         let stagnation = can_retry.then_some(STAGNATION_WINDOW);
-        let attempt = attempt_step(r, &leg, target, fast, (cap, stagnation));
+        let attempt = attempt_step(r, &leg, target, fast, cap, stagnation);
         let solved = match attempt {
             Ok(x) if x.1.iterations <= MAX_BRANCH_ITERATIONS || !can_retry => x,
             Err(e) if !can_retry => return Err(e),
@@ -458,16 +458,18 @@ fn wrinkled(
 }
 
 /// One attempt at the wrinkled branch's next state at `target` (at most
-/// `cap` Newton iterations, given up on stagnation as `budget.1` says). From the reading on (`fast`), straight to the
-/// next stop from the tangent predictor or the turned state, whichever is
-/// nearer equilibrium (see `onset`); before it, from the secant through the
-/// last two accepted states.
+/// `cap` Newton iterations, and `stagnation` without halving the
+/// gradient). From the reading on (`fast`), straight to the next stop from
+/// the tangent predictor or the turned state, whichever is nearer
+/// equilibrium (see `onset`); before it, from the secant through the last
+/// two accepted states.
 fn attempt_step(
     r: &mut Stepper,
     leg: &WrinkledLeg,
     target: f64,
     fast: bool,
-    (cap, stagnation): (usize, Option<usize>),
+    cap: usize,
+    stagnation: Option<usize>,
 ) -> Result<(Vec<f64>, NewtonReport), SampleError> {
     let alpha = leg.alpha;
     if fast {

@@ -253,6 +253,13 @@ fn far_node(mesh: &Mesh, t: usize, a: usize, b: usize) -> Option<usize> {
 /// Free length between the rods: from the innermost gripped node of the
 /// bottom clamp to the innermost gripped node of the top clamp.
 pub fn free_length(mesh: &Mesh) -> f64 {
+    let (bottom, top) = free_span(mesh);
+    top - bottom
+}
+
+/// The `y` of the innermost gripped nodes of the bottom and the top clamp:
+/// the ends of the free length.
+pub fn free_span(mesh: &Mesh) -> (f64, f64) {
     let top = mesh
         .clamp_top
         .iter()
@@ -263,7 +270,7 @@ pub fn free_length(mesh: &Mesh) -> f64 {
         .iter()
         .map(|&i| mesh.nodes[i][1])
         .fold(f64::NEG_INFINITY, f64::max);
-    top - bottom
+    (bottom, top)
 }
 
 /// The ribbon problem: model plus the bookkeeping of the twist.

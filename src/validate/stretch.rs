@@ -10,6 +10,7 @@ use serde_json::json;
 
 use super::CheckReport;
 use crate::experiment::calibration::measure_stretch;
+use crate::mechanics::ribbon::free_span;
 use crate::mechanics::StretchModel;
 use crate::mesh::{Mesh, MeshKind};
 
@@ -43,19 +44,10 @@ pub struct SpringBounds {
 /// clamps, so `E <= <C_T,yyyy>`. On an equilateral lattice the lower bound
 /// is 1 and the upper 9/8.
 pub fn spring_bounds(mesh: &Mesh) -> SpringBounds {
-    let bottom = mesh
-        .clamp_bottom
-        .iter()
-        .map(|&i| mesh.nodes[i][1])
-        .fold(f64::NEG_INFINITY, f64::max);
-    let top = mesh
-        .clamp_top
-        .iter()
-        .map(|&i| mesh.nodes[i][1])
-        .fold(f64::INFINITY, f64::min);
+    let (bottom, top) = free_span(mesh);
     let (mut area, mut compliance, mut stiffness) = (0.0, 0.0, 0.0);
-    for t in &mesh.triangles {
-        let p = t.map(|i| mesh.nodes[i]);
+    for (t, nodes) in mesh.triangles.iter().enumerate() {
+        let p = nodes.map(|i| mesh.nodes[i]);
         if !(bottom..=top).contains(&((p[0][1] + p[1][1] + p[2][1]) / 3.0)) {
             continue;
         }
@@ -68,9 +60,7 @@ pub fn spring_bounds(mesh: &Mesh) -> SpringBounds {
             c += m * m.transpose();
         }
         let Some(s) = c.try_inverse() else { continue };
-        let a = 0.5
-            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+        let a = mesh.triangle_area(t);
         area += a;
         compliance += a * s[(1, 1)];
         stiffness += a * c[(1, 1)];
