@@ -14,26 +14,7 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-use common::write_sweep;
-
-/// Three jobs of a few seconds each: one finishes before the screenshots,
-/// the others are still queued or running while the browser looks.
-const BROWSED: &str = r#"campaign = "browsed"
-[fixed]
-nodes = 1500
-alpha_max = 36
-alpha_step = 3
-stress_alphas = [30]
-[grid]
-h_over_w = 0.01
-width = 0.0254
-tension = { values = [0.003, 0.006, 0.008] }
-"#;
-
-fn on_path(program: &str) -> bool {
-    std::env::var_os("PATH")
-        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file()))
-}
+use common::{on_path, three_quick_jobs, write_sweep};
 
 /// Whether to run the test (panics when it is required and impossible).
 fn browser_available() -> bool {
@@ -109,7 +90,9 @@ fn the_dashboard_draws_a_running_campaign_in_chromium() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let sweep = write_sweep(dir.path(), "browsed.toml", BROWSED);
+    // One job finishes before the screenshots; the others are still queued
+    // or running while the browser looks.
+    let sweep = write_sweep(dir.path(), "browsed.toml", &three_quick_jobs("browsed"));
     let out_dir = dir.path().join("shots");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/dashboard-screenshot.sh");
     let out = Command::new("bash")

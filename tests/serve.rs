@@ -11,21 +11,8 @@ use std::path::Path;
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{ribbon, run, write_sweep};
+use common::{ribbon, run, three_quick_jobs, write_sweep};
 use serde_json::Value;
-
-/// Three jobs of a few seconds each, run on one worker.
-const LIVE: &str = r#"campaign = "live"
-[fixed]
-nodes = 1500
-alpha_max = 36
-alpha_step = 3
-stress_alphas = [30]
-[grid]
-h_over_w = 0.01
-width = 0.0254
-tension = { values = [0.003, 0.006, 0.008] }
-"#;
 
 struct Reply {
     status: u16,
@@ -205,7 +192,8 @@ fn compare_while_running(dir: &Path, addr: &str, run: &mut Child) -> (usize, Opt
 fn the_api_follows_a_running_campaign_and_refuses_bad_requests() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let sweep = write_sweep(d, "live.toml", LIVE);
+    // Three jobs of a few seconds each, run on one worker.
+    let sweep = write_sweep(d, "live.toml", &three_quick_jobs("live"));
     let out = run(
         &["enqueue", sweep.to_str().unwrap(), "--db", "live.sqlite"],
         d,

@@ -16,7 +16,7 @@ use rusqlite::Connection;
 use serde_json::Value;
 
 mod common;
-use common::{ribbon, run, write_sweep, Out, SMALL};
+use common::{on_path, ribbon, run, write_sweep, Out, SMALL};
 
 /// Six jobs of about 3 s each on one core of ours (0.9 s at 1 400 nodes
 /// with these stress confinements; one stress point alone takes 0.3 s), so
@@ -265,11 +265,6 @@ fn submit_refuses_bad_flags() {
 }
 
 // ---------------------------------------------------------------- cluster
-
-fn on_path(name: &str) -> bool {
-    std::env::var_os("PATH")
-        .is_some_and(|path| std::env::split_paths(&path).any(|d| d.join(name).is_file()))
-}
 
 fn slurm_conf() -> Option<PathBuf> {
     if std::env::var_os("SLURM_CONF").is_some() {

@@ -47,6 +47,31 @@ pub fn run(args: &[&str], dir: &Path) -> Out {
     }
 }
 
+/// Whether `program` is a file in one of `PATH`'s folders (for tests that
+/// need an outside tool: chromium, sbatch).
+pub fn on_path(program: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file()))
+}
+
+/// Three jobs of a few seconds each (1 500 nodes, to `alpha = 36`) in a
+/// campaign `campaign`: long enough that a test can look at a live run.
+pub fn three_quick_jobs(campaign: &str) -> String {
+    format!(
+        r#"campaign = "{campaign}"
+[fixed]
+nodes = 1500
+alpha_max = 36
+alpha_step = 3
+stress_alphas = [30]
+[grid]
+h_over_w = 0.01
+width = 0.0254
+tension = {{ values = [0.003, 0.006, 0.008] }}
+"#
+    )
+}
+
 /// Write a sweep file `dir/name` and return its path.
 pub fn write_sweep(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
