@@ -81,16 +81,25 @@ fn bending_energies_of_cylinders_and_a_twist_match_the_plate() {
 }
 
 #[test]
-fn coarse_helicoid_matches_the_analytic_stress_profile() {
-    for stretch in [StretchModel::Cst, StretchModel::Springs] {
+fn helicoid_matches_the_analytic_stress_profile_at_the_sizes_judged() {
+    // The check's own rule, on the smallest mesh each model is judged on:
+    // CST on the demo's 3 000 nodes, springs from SPRINGS_MIN_NODES.
+    use validate::helicoid::{SPRINGS_MIN_NODES, TOLERANCE};
+    for (stretch, nodes) in [
+        (StretchModel::Cst, 3000),
+        (StretchModel::Springs, SPRINGS_MIN_NODES),
+    ] {
         let p = SampleParams {
-            nodes: 3000,
+            nodes,
             stretch,
             ..Default::default()
         };
         let results = profile_errors(&p, &[12.0, 20.0]).unwrap();
         for (alpha, max, _) in results {
-            assert!(max < 0.06, "{stretch} alpha = {alpha}: max error {max}");
+            assert!(
+                max < TOLERANCE,
+                "{stretch} on {nodes} nodes, alpha = {alpha}: max error {max}"
+            );
         }
     }
 }

@@ -9,7 +9,7 @@ use crate::validate::{self, CHECKS};
 /// `ribbon validate` arguments.
 #[derive(Debug, Clone, Args)]
 #[command(
-    after_help = "Checks:\n  derivatives  kernel and assembled gradients/Hessians against central differences\n  stretch      uniaxial tension: effective E and nu (cst exact; springs between bounds from their triangles)\n  bend         cylinders at 0/45/90 deg and a twist: B_eff/B and the bending Poisson ratio of hinge and shell\n  helicoid     stress profile below alpha = 24 against the analytic helicoid\n  thin-limit   onsets of ever thinner ribbons (T = 0.4 h/W) extrapolated to eps -> 0: alpha_0 = 24 +- 1\n  convergence  alpha_c and lambda_lon on N, 2N, 4N, 8N nodes (--nodes N, default 3000): order, Richardson\n  all          every check; exit status 1 if any fails\n\nExamples:\n  ribbon validate helicoid --nodes 11250 --json\n  ribbon validate all"
+    after_help = "Checks:\n  derivatives  kernel and assembled gradients/Hessians against central differences\n  stretch      uniaxial tension: effective E and nu (cst exact; springs between bounds from their triangles)\n  bend         cylinders at 0/45/90 deg and a twist: B_eff/B and the bending Poisson ratio of hinge and shell\n  helicoid     stress profile below alpha = 24 against the analytic helicoid (springs judged from 11250 nodes)\n  thin-limit   onsets of ever thinner ribbons (T = 0.4 h/W) extrapolated to eps -> 0: alpha_0 = 24 +- 1\n  convergence  alpha_c and lambda_lon on N, 2N, 4N, 8N nodes (--nodes N, default 3000): order, Richardson\n  all          every check; exit status 1 if any fails\n\nExamples:\n  ribbon validate helicoid --nodes 11250 --json\n  ribbon validate all"
 )]
 pub struct ValidateArgs {
     /// Which check to run.

@@ -114,14 +114,25 @@ pub fn binned_of(
     bins: usize,
     value: impl Fn([f64; 2], f64) -> f64,
 ) -> StressProfile {
+    binned_within(ribbon, triangles, bins, ribbon.length() / 6.0, value)
+}
+
+/// [`binned_of`] over the triangles with `|y| < half_length` (reference
+/// centroids) instead of the middle third.
+pub fn binned_within(
+    ribbon: &Ribbon,
+    triangles: &[TriangleStress],
+    bins: usize,
+    half_length: f64,
+    value: impl Fn([f64; 2], f64) -> f64,
+) -> StressProfile {
     assert!(bins % 2 == 1, "stress bins must be odd");
     let w = ribbon.mesh.width;
     let dx = w / bins as f64;
-    let third = ribbon.length() / 6.0;
     let mut sum = vec![0.0; bins];
     let mut area = vec![0.0; bins];
     for &(c, a, s) in triangles {
-        if c[1].abs() >= third {
+        if c[1].abs() >= half_length {
             continue;
         }
         let b = (((c[0] + 0.5 * w) / dx).floor().max(0.0) as usize).min(bins - 1);
