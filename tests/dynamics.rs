@@ -73,7 +73,7 @@ fn explicit_diverges_at_twice_its_measured_step_and_stays_bounded_at_half() {
 }
 
 /// Implicit dynamics at a slow twist against the quasi-static path, both
-/// by the amplitude criterion, on an 800-node reference ribbon.
+/// by the amplitude criterion, on an 800-node reference ribbon at T = 0.005.
 ///
 /// Measured (2 shared cores): quasi-static `alpha_c` 28.565 (stability),
 /// 28.567 (amplitude), 1.9 s; implicit, `omega = 1e-3`, `dt = 20`,
@@ -85,6 +85,7 @@ fn explicit_diverges_at_twice_its_measured_step_and_stays_bounded_at_half() {
 #[test]
 fn implicit_and_quasistatic_agree_on_the_amplitude_onset() {
     let base = SampleParams {
+        tension: 0.005,
         nodes: 800,
         alpha_step: 4.0,
         alpha_max: 40.0,

@@ -13,7 +13,7 @@ use crate::experiment::StepRecord;
 /// Physics and numerics of one sample: one flag per parameter of the table
 /// (`experiment::params::PARAMS`) whose item has one, with its help, value
 /// name and default; defaults are the reference ribbon (W = 2.54 cm,
-/// h/W = 0.01, L = 45.7 cm, E = 3.4 GPa, nu = 1/3, T = 0.005).
+/// h/W = 0.01, L = 45.7 cm, E = 3.4 GPa, nu = 1/3, T = 0.002).
 #[derive(Debug, Clone)]
 pub struct SampleArgs {
     /// The flags given, over the defaults; not yet validated.

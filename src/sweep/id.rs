@@ -156,7 +156,12 @@ mod tests {
 
     #[test]
     fn id_is_stable_and_sensitive() {
-        let p = SampleParams::default();
+        // The reference ribbon at the tension that was the default when the
+        // guard was computed (the default is 0.002 since).
+        let p = SampleParams {
+            tension: 0.005,
+            ..SampleParams::default()
+        };
         assert_eq!(job_id(&p), job_id(&p.clone()));
         assert_eq!(job_id(&p).len(), JOB_ID_LEN);
         assert!(job_id(&p).chars().all(|c| c.is_ascii_hexdigit()));
@@ -203,5 +208,5 @@ mod tests {
     /// `hashlib.sha256(json.dumps(p, sort_keys=True, separators=(",", ":"))
     /// .encode()).hexdigest()[:32]` gives the same id for the default params
     /// (recomputed when the default `alpha_max` became 150).
-    const DEFAULT_PARAMS_ID: &str = "c8e3f2e6b29cf3668e3a561bc46f4e71";
+    const DEFAULT_PARAMS_ID: &str = "c8e3f2e6b29cf3668e3a561bc46f4e71"; // T = 0.005
 }

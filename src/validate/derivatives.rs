@@ -122,7 +122,13 @@ pub fn assembled_errors(
         let (qp, qm) = (shifted(step), shifted(-step));
         let dir_fd = (model.energy(&qp).total() - model.energy(&qm).total()) / (2.0 * step);
         let dir: f64 = g.iter().zip(&v).map(|(a, b)| a * b).sum();
-        eg = eg.max((dir - dir_fd).abs() / dir.abs().max(1e-300));
+        // Relative to the size of the terms summed, not to their sum: a
+        // random direction can make `dir` cancel to nearly nothing (at the
+        // reference ribbon's T = 0.002, springs + shell: 2e-5 against 1e-9
+        // for the other two models), and the difference quotient's error
+        // scales with the terms.
+        let terms: f64 = g.iter().zip(&v).map(|(a, b)| (a * b).abs()).sum();
+        eg = eg.max((dir - dir_fd).abs() / terms.max(1e-300));
         let (gp, gm) = (model.gradient(&qp), model.gradient(&qm));
         let mut hv = vec![0.0; n];
         model.pattern().sym_mul(&h, &v, &mut hv);

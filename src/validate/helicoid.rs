@@ -1,6 +1,6 @@
 //! Check 4: below `alpha = 24` the ribbon is a helicoid and
 //! `<sigma_yy(x)>_y / T = 1 + (alpha/2) ((x/W)^2 - 1/12)` across the width.
-//! Solved on the reference ribbon (h/W = 0.01, T = 0.005) at alpha = 12 and
+//! Solved on the reference ribbon (h/W = 0.01, T = 0.002) at alpha = 12 and
 //! 20 for both stretching models; `max_abs_error` is the largest over bins
 //! and confinements of `|<sigma_yy/T - f(x)>_bin|`, each triangle compared
 //! with the analytic profile `f` at its own centroid (so the check measures

@@ -112,7 +112,10 @@ sample_params! {
     /// One ribbon at one tension, and how it is discretised and solved.
     ///
     /// Defaults are the `W = 2.54 cm`, `h/W = 0.01`, `L = 45.7 cm`,
-    /// `E = 3.4 GPa`, `nu = 1/3` reference ribbon at `T = 0.005`.
+    /// `E = 3.4 GPa`, `nu = 1/3` reference ribbon at `T = 0.002`
+    /// (`1/eps = 20`, longitudinal wrinkles in the continuum and on every
+    /// discretisation; at the former `T = 0.005`, `1/eps = 50`, the
+    /// continuum's mode is transverse).
     #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
     #[serde(deny_unknown_fields)]
     pub struct SampleParams {
@@ -149,7 +152,7 @@ sample_params! {
             ..Spec::BASE
         };
         /// Tensional strain `T = F / (E h W)`.
-        tension: f64 = 0.005 => Spec {
+        tension: f64 = 0.002 => Spec {
             var: "T",
             help: "Tensional strain T = F / (E h W), in (0, 1).",
             what: "a tensional strain in (0, 1)",

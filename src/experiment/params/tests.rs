@@ -7,7 +7,7 @@ use super::*;
 fn defaults_are_valid_reference_ribbon() {
     let p = SampleParams::default();
     p.validate().unwrap();
-    assert!((p.inv_eps() - 50.0).abs() < 1e-9);
+    assert!((p.inv_eps() - 20.0).abs() < 1e-9);
 }
 
 #[test]
