@@ -1,24 +1,52 @@
 //! One complete sample on a coarse mesh (seconds): onset bracket, branch
 //! switching onto a stable wrinkled branch, stress points.
 
+use ribbon::experiment::resolution;
 use ribbon::experiment::run_sample;
 use ribbon::experiment::SampleParams;
 
+/// The reference ribbon (h/W 0.01, T 0.002, 1/eps 20) on a coarse
+/// structured CST mesh, against the continuum (`lsa`): phase equal,
+/// `alpha_c` and the onset wavelength within the discretisation's error law
+/// at that mesh (`resolution::STRUCTURED_CST`, measured by the accuracy
+/// study) plus the gap the finite length and clamps leave to the infinite
+/// strip (the study's converged values: `alpha_c` +0.39 %, `lambda` -1.72 %
+/// from the continuum).
 #[test]
-fn coarse_reference_ribbon_onset_is_bracketed_above_24() {
+fn coarse_reference_ribbon_wrinkles_as_the_continuum_predicts() {
     let p = SampleParams {
         nodes: 1500,
+        mesh: ribbon::mesh::MeshKind::Structured,
+        stretch: ribbon::mechanics::StretchModel::Cst,
         alpha_step: 4.0,
-        stress_alphas: vec![20.0, 40.0],
-        alpha_max: 60.0,
+        stress_alphas: vec![20.0, 58.0],
+        alpha_max: 70.0,
         ..Default::default()
     };
+    let continuum = resolution::predict_mode(&p).unwrap();
     let mut steps = 0;
     let res = run_sample(&p, |_| steps += 1).unwrap();
     assert_eq!(steps, res.steps.len());
     let alpha_c = res.alpha_c.expect("an onset below alpha_max");
     let [lo, hi] = res.alpha_c_bracket.unwrap();
-    assert!(alpha_c > 24.0, "alpha_c = {alpha_c}");
+    assert_eq!(continuum.phase, "longitudinal");
+    assert_eq!(res.phase.as_str(), continuum.phase);
+    let law = resolution::STRUCTURED_CST;
+    let points = resolution::resolved_length(&continuum)
+        / resolution::lattice_spacing(res.nodes, p.length / p.width);
+    let alpha_tolerance = law.alpha_c.error(points) + 0.0039;
+    let lambda_tolerance = law.lambda.error(points) + 0.0172;
+    assert!(
+        (alpha_c / continuum.alpha_c - 1.0).abs() < alpha_tolerance,
+        "alpha_c = {alpha_c}, continuum {}, tolerance {alpha_tolerance}",
+        continuum.alpha_c
+    );
+    let lambda = res.lambda_over_l_onset.unwrap();
+    assert!(
+        (lambda / continuum.lambda_over_l - 1.0).abs() < lambda_tolerance,
+        "lambda/L = {lambda}, continuum {}, tolerance {lambda_tolerance}",
+        continuum.lambda_over_l
+    );
     assert!(lo <= alpha_c && alpha_c <= hi, "{lo} <= {alpha_c} <= {hi}");
     // The bracket came from a step of 4 and was refined to the tolerance (or the secant stalled on it).
     assert!(hi - lo <= 4.0);
