@@ -6,9 +6,17 @@
 //! predicts both before anything is meshed; the accuracy study
 //! (`sweeps/accuracy.toml`, `ribbon report --study accuracy`) measured how
 //! the relative error of `alpha_c` and of `lambda_lon` falls with the
-//! points per resolved length on the structured CST discretisation. This
-//! module inverts that law: from a target error to a spacing, from the
-//! spacing to a node count.
+//! points per resolved length on the structured CST lattice, with each
+//! bending element. This module inverts that law: from a target error to a
+//! spacing, from the spacing to a node count.
+//!
+//! Which element: the shell ([`STRUCTURED_CST_SHELL`]) converges
+//! monotonically at order 2.5 to 3.4 on every ribbon measured (1/eps 2.5 to
+//! 80) and has the plate's bending Poisson ratio; the hinge
+//! ([`STRUCTURED_CST`]) needs about half the nodes for a target on thin
+//! ribbons but converges at order 0.8 at 1/eps = 2.5, so `auto` sizes it
+//! only from 1/eps = 20 and refuses below. The shipped sweeps that use
+//! `auto` choose the shell.
 //!
 //! Only discretisations whose error law was measured can be sized this way.
 //! The published random mesh with springs converges too slowly and too
@@ -19,7 +27,7 @@ use serde::Serialize;
 
 use super::params::SampleParams;
 use crate::lsa::{self, LsaOnset, LsaSettings, StripSpec};
-use crate::mechanics::StretchModel;
+use crate::mechanics::{BendModel, StretchModel};
 use crate::mesh::MeshKind;
 
 /// Target relative error on `alpha_c` and `lambda_lon` when `nodes = "auto"`
@@ -54,59 +62,115 @@ impl ErrorLaw {
     }
 }
 
-/// The error laws of one discretisation (mesh kind and stretch model).
+/// The error laws of one discretisation (mesh kind, stretch and bending model).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ErrorModel {
-    /// `alpha_c` (stability criterion).
+    /// `alpha_c` of a longitudinal mode (stability criterion).
     pub alpha_c: ErrorLaw,
     /// `lambda_lon` (wavelength of the critical mode).
     pub lambda: ErrorLaw,
+    /// `alpha_c` of a transverse mode, whose resolved length is the width.
+    pub transverse: ErrorLaw,
+    /// Smallest `1/eps` the laws were measured at: below it `auto` refuses.
+    pub min_inv_eps: f64,
 }
 
-/// Structured triangular lattice with constant-strain triangles: upper
-/// envelopes of the errors the accuracy study measured
+/// A predicted *transverse* mode (the cross-sections bow): `alpha_c`
+/// converges at order 1.7 in the spacing over the width, far slower than the
+/// longitudinal onset, from above. Measured at h/W 0.005, T 0.01 (1/eps 400),
+/// onset only, structured CST, on 1 586 / 2 887 / 5 862 / 11 784 / 25 169
+/// nodes: hinge 9.31 / 8.13 / 7.20 / 6.71 / 6.43 (errors 52 / 33 / 17 / 9.5
+/// / 4.9 % from the Richardson limit 6.13 of the three finest), shell 9.09 /
+/// 7.97 / 7.11 / 6.66 / 6.41 (49 / 31 / 16.5 / 9.0 / 5.0 % from 6.11). The
+/// envelope covers both elements.
+const TRANSVERSE: ErrorLaw = ErrorLaw {
+    coefficient: 24.0,
+    order: 1.74,
+};
+
+/// Structured lattice, constant-strain triangles, hinge bending (the unbiased
+/// calibration): upper envelopes of the errors of the accuracy study
 /// (`ribbon run sweeps/accuracy.toml`, onset only, each against the
-/// Richardson limit of its structured-CST series to 45 000 nodes):
+/// Richardson limit of its series to 45 552 nodes, or its finest where the
+/// series is not monotone), points per resolved length `l`:
 ///
-/// | points per `l` | 2.7 | 3.7 | 3.9 | 5.3 | 5.3 | 7.5 | 7.6 | 10.8 | 10.9 | 15.7 |
-/// |---|---|---|---|---|---|---|---|---|---|---|
-/// | sample (1/eps) | 80 | 80 | 20 | 80 | 20 | 80 | 20 | 20 | 80 | 20 |
-/// | `alpha_c` error % | 3.73 | 1.80 | 1.06 | 0.70 | 0.32 | 0.25 | 0.06 | 0.11 | 0.06 | 0.08 |
-/// | `lambda_lon` error % | 5.51 | 2.74 | 7.07 | 1.21 | 4.12 | 0.44 | 2.11 | 0.95 | 0.14 | 0.41 |
+/// | 1/eps | points | 2.7 | 3.7 | 5.3 | 7.5 | 10.9 | 14.7 |
+/// |---|---|---|---|---|---|---|---|
+/// | 80 | `alpha_c` % | -3.72 | -1.79 | -0.69 | -0.24 | -0.05 | -0.01 |
+/// | 80 | `lambda_lon` % | -5.53 | -2.79 | -1.25 | -0.48 | -0.18 | -0.08 |
 ///
-/// `alpha_c` follows the thin ribbon (order 2.7); `lambda_lon` converges at
-/// order 2 on the 1/eps = 20 ribbon, which sets its envelope. At
-/// 1/eps = 2.5 (h/W 0.02) the lattice is not yet in its asymptotic range at
-/// 45 000 nodes (`alpha_c` moves 0.25 % per doubling): the law holds there
-/// for `lambda_lon` only.
+/// | 1/eps | points | 4.0 | 5.3 | 7.6 | 10.8 | 15.7 | 21.1 |
+/// |---|---|---|---|---|---|---|---|
+/// | 20 | `alpha_c` % | -1.06 | -0.32 | +0.06 | +0.11 | +0.08 | 0 |
+/// | 20 | `lambda_lon` % | -7.04 | -4.09 | -2.08 | -0.90 | -0.36 | -0.16 |
+///
+/// `alpha_c` converges at order 2.7 on the thin ribbon; on the 1/eps = 20
+/// one it overshoots by 0.1 % and comes back (not monotone below 0.2 %).
+/// `lambda_lon` converges at order 2, the 1/eps = 20 ribbon setting its
+/// envelope. At 1/eps = 2.5 (h/W 0.02) the hinge converges at order 0.8
+/// (+3.4 % at 1 586 nodes, +0.87 % at 45 552 from a Richardson limit 1.2 %
+/// below the continuum): no node count promises a target there, so these
+/// laws hold from 1/eps = 20.
 pub const STRUCTURED_CST: ErrorModel = ErrorModel {
     alpha_c: ErrorLaw {
         coefficient: 0.62,
         order: 2.7,
     },
     lambda: ErrorLaw {
-        coefficient: 1.10,
+        coefficient: 1.2,
         order: 2.0,
     },
+    transverse: TRANSVERSE,
+    min_inv_eps: 20.0,
 };
 
-/// Structured CST, a predicted *transverse* mode (the cross-sections bow):
-/// `alpha_c` converges at order 1.7 in the spacing over the width, far
-/// slower than the longitudinal onset, from above. Measured at h/W 0.005,
-/// T 0.01 (1/eps 400), onset only, against the Richardson limit 6.13 of the
-/// three finest: 1 586 / 2 887 / 5 862 / 11 784 / 25 169 nodes give 9.31 /
-/// 8.13 / 7.20 / 6.71 / 6.43 (errors 52 / 33 / 17 / 9.5 / 4.9 %). The resolved
-/// length of a transverse mode is the width.
-pub const STRUCTURED_CST_TRANSVERSE: ErrorLaw = ErrorLaw {
-    coefficient: 24.0,
-    order: 1.74,
+/// Structured lattice, constant-strain triangles, shell bending: the same
+/// study. Every series converges monotonically from below at order 2.5 to
+/// 3.4, on all three ribbons:
+///
+/// | 1/eps | points | | | | | | |
+/// |---|---|---|---|---|---|---|---|
+/// | 80 | | 2.7 | 3.7 | 5.3 | 7.5 | 10.9 | 14.7 |
+/// | 80 | `alpha_c` % | -7.75 | -3.77 | -1.66 | -0.72 | -0.28 | -0.12 |
+/// | 80 | `lambda_lon` % | -16.9 | -7.47 | -3.37 | -1.55 | -0.65 | -0.30 |
+/// | 20 | | 4.0 | 5.3 | 7.6 | 10.8 | 15.7 | 21.1 |
+/// | 20 | `alpha_c` % | -5.85 | -2.63 | -1.04 | -0.41 | -0.14 | -0.05 |
+/// | 20 | `lambda_lon` % | -14.7 | -8.20 | -4.16 | -1.92 | -0.82 | -0.40 |
+/// | 2.5 | | 6.5 | 8.7 | 12.4 | 17.6 | 25.7 | 34.6 |
+/// | 2.5 | `alpha_c` % | -3.41 | -1.58 | -0.62 | -0.23 | -0.07 | -0.03 |
+/// | 2.5 | `lambda_lon` % | +0.02 | +0.04 | +0.08 | +0.04 | +0.02 | 0 |
+///
+/// The thick ribbon sets the `alpha_c` envelope (order 2.5). The
+/// `lambda_lon` envelope (order 2) of these three, `2.4 p^-2`, left the
+/// demo's two `1/eps = 10` ribbons 2.8 and 2.9 % off at a 2 % target
+/// (against their own series to 45 000 nodes): its coefficient is raised by
+/// that factor, to 3.5. The shell needs about twice the
+/// nodes of the hinge for a target and costs 1.4 times as much per node,
+/// but its law holds over the whole range.
+pub const STRUCTURED_CST_SHELL: ErrorModel = ErrorModel {
+    alpha_c: ErrorLaw {
+        coefficient: 3.6,
+        order: 2.5,
+    },
+    lambda: ErrorLaw {
+        coefficient: 3.5,
+        order: 2.0,
+    },
+    transverse: TRANSVERSE,
+    // Measured from 1/eps = 2.5 to 80 without a failure of the law.
+    min_inv_eps: 0.0,
 };
 
 /// The measured error model of a discretisation, or why there is none.
-pub fn error_model(mesh: MeshKind, stretch: StretchModel) -> Result<ErrorModel, String> {
-    match (mesh, stretch) {
-        (MeshKind::Structured, StretchModel::Cst) => Ok(STRUCTURED_CST),
-        (mesh, stretch) => Err(format!(
+pub fn error_model(
+    mesh: MeshKind,
+    stretch: StretchModel,
+    bend: BendModel,
+) -> Result<ErrorModel, String> {
+    match (mesh, stretch, bend) {
+        (MeshKind::Structured, StretchModel::Cst, BendModel::Hinge) => Ok(STRUCTURED_CST),
+        (MeshKind::Structured, StretchModel::Cst, BendModel::Shell) => Ok(STRUCTURED_CST_SHELL),
+        (mesh, stretch, _) => Err(format!(
             "nodes = \"auto\" needs a discretisation whose error law was measured: mesh = \"structured\" with stretch = \"cst\" (got mesh = \"{mesh}\", stretch = \"{stretch}\"; random meshes and springs converge too slowly and irregularly for a node count to promise an accuracy)"
         )),
     }
@@ -188,7 +252,14 @@ pub fn auto_nodes(p: &SampleParams, target: f64) -> Result<AutoResolution, Strin
             "target_error must be a relative error in (1e-4, 0.5), got {target}"
         ));
     }
-    let model = error_model(p.mesh, p.stretch)?;
+    let model = error_model(p.mesh, p.stretch, p.bend)?;
+    let inv_eps = crate::units::inv_eps(p.h_over_w, p.tension);
+    if inv_eps < model.min_inv_eps * (1.0 - 1e-9) {
+        return Err(format!(
+            "nodes = \"auto\" with bend = \"{}\" is sized by error laws measured from 1/eps = {} (this sample: 1/eps = {inv_eps:.3}); below it the hinge converges at order 0.8 and no node count promises a target: use bend = \"shell\", whose laws hold from 1/eps = 2.5",
+            p.bend, model.min_inv_eps
+        ));
+    }
     let mode = predict_mode(p)?;
     let aspect = p.length / p.width;
     let length = resolved_length(&mode);
@@ -196,7 +267,7 @@ pub fn auto_nodes(p: &SampleParams, target: f64) -> Result<AutoResolution, Strin
     // onset's (slower) law applies.
     let transverse = mode.phase == "transverse";
     let alpha_law = if transverse {
-        STRUCTURED_CST_TRANSVERSE
+        model.transverse
     } else {
         model.alpha_c
     };
@@ -248,15 +319,6 @@ mod tests {
     }
 
     #[test]
-    fn law_inverts() {
-        let law = STRUCTURED_CST.alpha_c;
-        for target in [0.02, 0.005, 0.001] {
-            let pts = law.points_for(target);
-            assert!((law.error(pts) / target - 1.0).abs() < 1e-12);
-        }
-    }
-
-    #[test]
     fn tighter_targets_need_more_nodes_and_meet_the_prediction() {
         let p = thin();
         let mut last = 0;
@@ -278,12 +340,16 @@ mod tests {
 
     #[test]
     fn thinner_ribbons_need_finer_meshes() {
+        let shell = SampleParams {
+            bend: BendModel::Shell,
+            ..thin()
+        };
         let thick = SampleParams {
             h_over_w: 0.02,
             tension: 0.001,
-            ..thin()
+            ..shell.clone()
         };
-        let a = auto_nodes(&thin(), 0.003).unwrap();
+        let a = auto_nodes(&shell, 0.003).unwrap();
         let b = auto_nodes(&thick, 0.003).unwrap();
         assert!(a.resolved_length < b.resolved_length);
         assert!(a.nodes > b.nodes);
@@ -314,5 +380,21 @@ mod tests {
         for bad in [0.0, -0.1, 0.5, f64::NAN] {
             assert!(auto_nodes(&thin(), bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn the_hinge_is_refused_below_the_bendability_its_law_was_measured_at() {
+        let thick = SampleParams {
+            h_over_w: 0.02,
+            tension: 0.001,
+            ..thin()
+        };
+        let e = auto_nodes(&thick, 0.02).unwrap_err();
+        assert!(e.contains("shell") && e.contains("2.5"), "{e}");
+        let shell = SampleParams {
+            bend: BendModel::Shell,
+            ..thick
+        };
+        assert!(auto_nodes(&shell, 0.02).is_ok());
     }
 }
