@@ -1,4 +1,5 @@
-//! Physics checks on small meshes (seconds each): PHYSICS.md checks 1-4.
+//! Physics checks on small meshes: PHYSICS.md checks 1-6 (seconds each;
+//! the convergence series to 24 000 nodes about a minute).
 
 use ribbon::experiment::calibration::measure_stretch;
 use ribbon::experiment::twist::run_twist;
@@ -148,4 +149,41 @@ fn newton_converges_in_few_iterations_along_the_twist() {
     // Twist costs energy and relaxes the centreline tension.
     assert!(run.steps[5].energy_bend > run.steps[1].energy_bend);
     assert!(run.steps[5].sigma0_over_t < run.steps[1].sigma0_over_t);
+}
+
+#[test]
+fn thin_ribbons_extrapolate_to_the_threshold_24() {
+    // PHYSICS.md's thin-limit check (`validate thin-limit`) on the smallest
+    // mesh it is run on here: alpha_c of ever thinner ribbons (T = 0.4 h/W)
+    // extrapolated to eps -> 0 gives the analytic threshold 24 within 1.
+    let report = validate::thin_limit::run(3000).unwrap();
+    assert!(report.pass, "{}", report.figures);
+    let alpha_0 = report.figures["alpha_0"].as_f64().unwrap();
+    assert!((alpha_0 - 24.0).abs() <= 1.0, "alpha_0 = {alpha_0}");
+}
+
+#[test]
+fn the_onset_converges_under_refinement_to_the_continuum() {
+    // PHYSICS.md's convergence check (`validate convergence`, 3 000 to
+    // 24 000 nodes): differences shrink on both discretisations, and the
+    // structured CST's Richardson limit lies within 0.5 % of the infinite
+    // strip's onset (the accuracy study's converged value on this ribbon,
+    // 45 552 nodes, is 0.02 % from it; the finite length and clamps are
+    // the rest of the allowance).
+    let report = validate::convergence::run(3000).unwrap();
+    assert!(report.pass, "{}", report.figures);
+    let continuum = report.figures["continuum"]["alpha_c"].as_f64().unwrap();
+    let series = report.figures["series"].as_array().unwrap();
+    let cst = series
+        .iter()
+        .find(|s| s["mesh"] == "structured cst")
+        .expect("a structured CST series");
+    let limit = cst["alpha_c_richardson"].as_f64().unwrap();
+    assert!(
+        (limit / continuum - 1.0).abs() < 0.005,
+        "Richardson {limit} against the continuum {continuum}"
+    );
+    let order = cst["alpha_c_order"].as_f64().unwrap();
+    // Measured 2.5-2.7 on this lattice (resolution.rs), 0.2 on random springs.
+    assert!(order > 1.5, "structured CST order {order}");
 }
