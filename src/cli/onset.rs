@@ -23,7 +23,7 @@ pub struct OnsetArgs {
     #[arg(long, value_name = "RATIO", default_value_t = 0.01)]
     pub h_over_w: f64,
     /// Tensional strain T = F / (E h W), in (0, 1); a comma-separated list scans them.
-    #[arg(long, value_name = "T", value_delimiter = ',', default_value = "0.005")]
+    #[arg(long, value_name = "T", value_delimiter = ',', default_value = "0.002")]
     pub tension: Vec<f64>,
     /// Poisson ratio, in (-1, 0.5).
     #[arg(long, value_name = "NU", default_value_t = 1.0 / 3.0)]
