@@ -143,8 +143,9 @@ pub const STRUCTURED_CST: ErrorModel = ErrorModel {
 /// The thick ribbon sets the `alpha_c` envelope (order 2.5). The
 /// `lambda_lon` envelope (order 2) of these three, `2.4 p^-2`, left the
 /// demo's two `1/eps = 10` ribbons 2.8 and 2.9 % off at a 2 % target
-/// (against their own series to 45 000 nodes): its coefficient is raised by
-/// that factor, to 3.5. The shell needs about twice the
+/// (against their own series to 45 000 nodes); at 3.5 one of them was still
+/// 2.01 % off, and at 3.6 all nine demo ribbons are within 2 % (lambda
+/// at most 1.84 %, `alpha_c` 0.24 %; README "Automatic meshes"). The shell needs about twice the
 /// nodes of the hinge for a target and costs 1.4 times as much per node,
 /// but its law holds over the whole range.
 pub const STRUCTURED_CST_SHELL: ErrorModel = ErrorModel {
@@ -153,7 +154,7 @@ pub const STRUCTURED_CST_SHELL: ErrorModel = ErrorModel {
         order: 2.5,
     },
     lambda: ErrorLaw {
-        coefficient: 3.5,
+        coefficient: 3.6,
         order: 2.0,
     },
     transverse: TRANSVERSE,
