@@ -220,6 +220,8 @@ fn report_on_a_small_real_campaign() {
             "50",
             "--seed",
             "3",
+            "--lower-bound",
+            "1.5",
             "--json",
         ],
         dir.path(),
@@ -227,9 +229,21 @@ fn report_on_a_small_real_campaign() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
     assert_eq!(j["summary"]["n_samples"], 5);
-    assert_eq!(j["fits"].as_array().unwrap().len(), 4);
-    assert_eq!(fits_json(&out2)["bootstrap"]["seed"], 3);
-    check_files(&out2, &fits_json(&out2));
+    // Four fits over all samples, then four over 1/eps > 1.5.
+    let fits = j["fits"].as_array().unwrap();
+    assert_eq!(fits.len(), 8);
+    assert!(fits[..4].iter().all(|f| f["lower_bound"] == 0.0));
+    assert!(fits[4..].iter().all(|f| f["lower_bound"] == 1.5));
+    let v2 = fits_json(&out2);
+    assert_eq!(v2["bootstrap"]["seed"], 3);
+    assert_eq!(v2["options"]["lower_bounds"][0], 1.5);
+    assert_eq!(v2["thresholded_figure_lower_bound"], 1.5);
+    check_files(&out2, &v2);
+    for bad in ["0", "-2", "nan", "inf", "x"] {
+        let r = run(&["report", "--db", db_s, "--lower-bound", bad], dir.path());
+        assert_eq!(r.code, 2, "--lower-bound {bad}: {}", r.stderr);
+        assert!(r.stderr.contains("--lower-bound"), "{}", r.stderr);
+    }
 }
 
 #[test]

@@ -83,6 +83,11 @@ pub struct ReportArgs {
     /// Seed of the bootstrap.
     #[arg(long, value_name = "S", default_value_t = BootstrapOptions::default().seed)]
     pub seed: u64,
+    /// Restrict the fits to 1/eps > X as well (repeatable): the rows at X are printed and
+    /// written with an alpha_0-free fit, and the first X sets the thresholded-fit figure
+    /// (points at or below it faded) instead of the near-threshold boundary.
+    #[arg(long = "lower-bound", value_name = "X", value_parser = parse_lower_bound)]
+    pub lower_bounds: Vec<f64>,
     /// Print a machine-readable JSON summary instead of text.
     #[arg(long)]
     pub json: bool,
@@ -91,9 +96,26 @@ pub struct ReportArgs {
     pub study: Option<StudyKind>,
 }
 
-/// One fit at lower bound 0, as printed.
+/// A `--lower-bound`: a finite positive `1/eps`.
+fn parse_lower_bound(text: &str) -> Result<f64, String> {
+    let x: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number (a bound on 1/eps), got `{text}`"))?;
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(format!(
+            "a lower bound on 1/eps must be finite and positive, got {text}"
+        ))
+    }
+}
+
+/// One fit at lower bound 0 or at a `--lower-bound`, as printed.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FitLine {
+    /// Samples with `1/eps` above it enter.
+    pub lower_bound: f64,
     /// `alpha_c`, `lambda`, `sigma_c` or `sigma_res`.
     pub quantity: String,
     /// `gamma`, `delta`, ...
@@ -120,7 +142,7 @@ pub struct ReportOutput {
     pub out_dir: PathBuf,
     /// Seconds spent reading the database.
     pub load_s: f64,
-    /// The fits over all samples (lower bound 0).
+    /// The fits over all samples (lower bound 0), then above each `--lower-bound`.
     pub fits: Vec<FitLine>,
     /// Excluded samples per reason.
     pub excluded_by_reason: BTreeMap<String, usize>,
@@ -141,19 +163,26 @@ fn input_error(path: &Path, e: LoadError) -> anyhow::Error {
     }
 }
 
-/// The rows at lower bound 0 and the exclusion reasons, read back from the
-/// `fits.json` just written (the one source of the numbers).
-fn read_back(fits_json: &Path) -> anyhow::Result<(Vec<FitLine>, BTreeMap<String, usize>)> {
+/// The rows at lower bound 0 and at each of `bounds`, and the exclusion
+/// reasons, read back from the `fits.json` just written (the one source of
+/// the numbers).
+fn read_back(
+    fits_json: &Path,
+    bounds: &[f64],
+) -> anyhow::Result<(Vec<FitLine>, BTreeMap<String, usize>)> {
     let text = std::fs::read_to_string(fits_json)?;
     let v: serde_json::Value = serde_json::from_str(&text)?;
     let f = |x: &serde_json::Value| x.as_f64();
     let s = |x: &serde_json::Value| x.as_str().unwrap_or_default().to_string();
-    let fits = v["rows"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter(|r| r["lower_bound"].as_f64() == Some(0.0))
+    let rows = v["rows"].as_array().cloned().unwrap_or_default();
+    let fits = std::iter::once(0.0)
+        .chain(bounds.iter().copied())
+        .flat_map(|lb| {
+            rows.iter()
+                .filter(move |r| r["lower_bound"].as_f64() == Some(lb))
+        })
         .map(|r| FitLine {
+            lower_bound: f(&r["lower_bound"]).unwrap_or(0.0),
             quantity: s(&r["quantity"]),
             exponent_name: s(&r["exponent_name"]),
             exponent: f(&r["exponent"]),
@@ -168,6 +197,33 @@ fn read_back(fits_json: &Path) -> anyhow::Result<(Vec<FitLine>, BTreeMap<String,
         *reasons.entry(s(&e["reason"])).or_insert(0) += 1;
     }
     Ok((fits, reasons))
+}
+
+/// One bound's fits as a text table.
+fn fit_table<'a>(
+    fits: impl Iterator<Item = &'a FitLine>,
+    opt: impl Fn(Option<f64>) -> String,
+) -> String {
+    let rows: Vec<Vec<String>> = fits
+        .map(|f| {
+            vec![
+                f.quantity.clone(),
+                f.exponent_name.clone(),
+                opt(f.exponent),
+                match (f.ci95_low, f.ci95_high) {
+                    (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 4), sig(b, 4)),
+                    _ => "null".into(),
+                },
+                f.n.to_string(),
+                f.note.clone(),
+            ]
+        })
+        .collect();
+    table(
+        &["quantity", "exponent", "value", "95% CI", "n", "note"],
+        &rows,
+        &[false, false, true, false, true, false],
+    )
 }
 
 /// The summary as text.
@@ -192,30 +248,20 @@ pub fn render(o: &ReportOutput) -> String {
     if let Some(m) = &o.message {
         out.push_str(&format!("note: {m}\n"));
     }
-    out.push_str("\nfits over all samples (1/eps > 0):\n");
     let opt = |x: Option<f64>| x.map(|v| sig(v, 4)).unwrap_or_else(|| "null".into());
-    let rows: Vec<Vec<String>> = o
-        .fits
-        .iter()
-        .map(|f| {
-            vec![
-                f.quantity.clone(),
-                f.exponent_name.clone(),
-                opt(f.exponent),
-                match (f.ci95_low, f.ci95_high) {
-                    (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 4), sig(b, 4)),
-                    _ => "null".into(),
-                },
-                f.n.to_string(),
-                f.note.clone(),
-            ]
-        })
-        .collect();
-    out.push_str(&table(
-        &["quantity", "exponent", "value", "95% CI", "n", "note"],
-        &rows,
-        &[false, false, true, false, true, false],
-    ));
+    let mut bounds: Vec<f64> = o.fits.iter().map(|f| f.lower_bound).collect();
+    bounds.dedup();
+    for lb in bounds {
+        out.push_str(&if lb == 0.0 {
+            "\nfits over all samples (1/eps > 0):\n".to_string()
+        } else {
+            format!("\nfits over 1/eps > {} (--lower-bound):\n", sig(lb, 4))
+        });
+        out.push_str(&fit_table(
+            o.fits.iter().filter(|f| f.lower_bound == lb),
+            opt,
+        ));
+    }
     out.push_str(&format!(
         "\nnt_boundary: {}\nalpha_0 (free fit, all samples): {}\n",
         s.nt_boundary.map_or_else(
@@ -260,10 +306,11 @@ fn scaling_report(
             seed: args.seed,
         },
         title: title(args),
+        lower_bounds: args.lower_bounds.clone(),
         ..Default::default()
     };
     let summary = report::write_report(samples, &args.out, &opts)?;
-    let (fits, excluded_by_reason) = read_back(&summary.fits_json)?;
+    let (fits, excluded_by_reason) = read_back(&summary.fits_json, &args.lower_bounds)?;
     let what = match &args.campaign {
         Some(c) => format!("campaign `{c}`"),
         None => "the database".to_string(),

@@ -76,6 +76,11 @@ pub struct ReportOptions {
     pub nt_min_points: usize,
     /// Threshold subtracted in the `alpha_c` law (`alpha_0 = 24`).
     pub alpha_0: f64,
+    /// Lower bounds on `1/eps` the user asked for (`--lower-bound`): each is
+    /// added to the scan and gets its `alpha_0`-free fit; the first sets
+    /// the thresholded-fit figure instead of `nt_boundary`.
+    #[serde(default)]
+    pub lower_bounds: Vec<f64>,
     /// Title of the HTML page.
     pub title: String,
 }
@@ -88,6 +93,7 @@ impl Default for ReportOptions {
             max_lower_bounds: 40,
             nt_min_points: NT_MIN_POINTS,
             alpha_0: 24.0,
+            lower_bounds: Vec::new(),
             title: "ribbon report".to_string(),
         }
     }
@@ -204,7 +210,7 @@ pub fn write_report(
     let nt_full = nt_boundary(&scan, opts.nt_min_points);
     let nt = nt_full.value;
     let t_scan = t0.elapsed().as_secs_f64();
-    let threshold_index = nt_full.index.unwrap_or(scan.lower_bounds.len() / 2);
+    let (threshold_index, threshold_why) = threshold_choice(&scan, &nt_full, opts);
     let threshold_lb = scan
         .lower_bounds
         .get(threshold_index)
@@ -225,6 +231,7 @@ pub fn write_report(
             threshold: &threshold_free,
             nt_boundary: nt,
             threshold_index,
+            threshold_why: &threshold_why,
             alpha_0: opts.alpha_0,
         },
         out_dir,
@@ -283,17 +290,37 @@ pub fn write_report(
     })
 }
 
-/// The `alpha_0`-free fits: over all samples, and over those above the
-/// thresholded figure's lower bound (`nt_boundary` when there is one), where
-/// the law is expected to hold near threshold.
+/// The scan index of the thresholded-fit figure's lower bound, and why it
+/// is that one: the first `--lower-bound` given, else `nt_boundary`, else the
+/// middle of the scan.
+fn threshold_choice(scan: &Scan, nt: &NtBoundary, opts: &ReportOptions) -> (usize, String) {
+    let asked = opts
+        .lower_bounds
+        .first()
+        .and_then(|&x| scan.lower_bounds.iter().position(|&lb| lb == x));
+    match (asked, nt.index) {
+        (Some(k), _) => (k, "the lower bound asked for (--lower-bound)".to_string()),
+        (None, Some(k)) => (k, "the near-threshold boundary nt_boundary".to_string()),
+        (None, None) => (
+            scan.lower_bounds.len() / 2,
+            "the middle of the scan (nt_boundary is null)".to_string(),
+        ),
+    }
+}
+
+/// The `alpha_0`-free fits: over all samples, over those above the
+/// thresholded figure's lower bound (where the law is expected to hold near
+/// threshold), and above every lower bound asked for.
 fn threshold_free_fits(
     used: &[&SampleRecord],
     threshold_lb: f64,
     opts: &ReportOptions,
 ) -> Vec<ThresholdFree> {
     let mut bounds = vec![0.0];
-    if threshold_lb > 0.0 {
-        bounds.push(threshold_lb);
+    for &lb in std::iter::once(&threshold_lb).chain(&opts.lower_bounds) {
+        if lb > 0.0 && !bounds.contains(&lb) {
+            bounds.push(lb);
+        }
     }
     bounds
         .into_iter()

@@ -522,7 +522,14 @@ impl Scan {
 /// samples (see [`partition`]).
 pub fn run_scan(used: &[&SampleRecord], opts: &ReportOptions) -> Scan {
     let inv: Vec<f64> = used.iter().map(|s| s.inv_eps).collect();
-    let lbs = lower_bounds(&inv, opts.min_points, opts.max_lower_bounds);
+    let mut lbs = lower_bounds(&inv, opts.min_points, opts.max_lower_bounds);
+    // The bounds asked for, whether or not the scan would have chosen them.
+    for &x in &opts.lower_bounds {
+        if !lbs.contains(&x) {
+            lbs.push(x);
+        }
+    }
+    lbs.sort_by(f64::total_cmp);
     // Samples by decreasing 1/eps: every lower bound selects a prefix.
     let mut order: Vec<usize> = (0..used.len()).collect();
     order.sort_by(|&a, &b| used[b].inv_eps.total_cmp(&used[a].inv_eps));

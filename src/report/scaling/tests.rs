@@ -611,3 +611,42 @@ fn axis_ranges_and_ticks_for_few_points() {
     let (lo, hi) = range_of(v.into_iter(), true);
     assert!(lo < 3.0 && hi > 120.0);
 }
+
+#[test]
+fn asked_lower_bounds_are_fitted_and_set_the_thresholded_figure() {
+    let s = synthetic_campaign(3, 120, &SyntheticLaws::default());
+    let (used, _) = partition(&s);
+    // A bound between the campaign's distinct 1/eps, which the scan alone
+    // would not choose.
+    let asked = 17.25;
+    assert!(used.iter().all(|s| s.inv_eps != asked));
+    let o = ReportOptions {
+        lower_bounds: vec![asked],
+        ..opts(200)
+    };
+    let scan = run_scan(&used, &o);
+    let k = scan.lower_bounds.iter().position(|&x| x == asked).unwrap();
+    assert_eq!(scan.lower_bounds[0], 0.0);
+    assert!(scan.lower_bounds.windows(2).all(|w| w[0] < w[1]));
+    let above = used
+        .iter()
+        .filter(|s| s.inv_eps > asked && s.alpha_c.is_some())
+        .count();
+    let r = scan.row(Quantity::AlphaC, k).unwrap();
+    assert_eq!(r.lower_bound, asked);
+    assert_eq!(r.n, above);
+    // The synthetic law is alpha_c - 24 = A eps^0.5 at every 1/eps.
+    assert!(
+        (r.exponent.unwrap() - 0.5).abs() < 4.0 * r.stderr.unwrap(),
+        "{r:?}"
+    );
+    // The first bound asked for sets the thresholded figure, whatever
+    // nt_boundary is, and gets its alpha_0-free fit.
+    let nt = nt_boundary(&scan, o.nt_min_points);
+    let (index, why) = threshold_choice(&scan, &nt, &o);
+    assert_eq!(index, k);
+    assert!(why.contains("--lower-bound"), "{why}");
+    let free = threshold_free_fits(&used, scan.lower_bounds[index], &o);
+    let bounds: Vec<f64> = free.iter().map(|t| t.lower_bound).collect();
+    assert_eq!(bounds, vec![0.0, asked]);
+}

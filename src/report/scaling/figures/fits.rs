@@ -198,10 +198,7 @@ pub(super) fn thresholded_fits(cx: &Ctx<'_>) -> Figure {
         });
         panels.push(p);
     }
-    let why = match cx.inp.nt_boundary {
-        Some(_) => "the near-threshold boundary nt_boundary".to_string(),
-        None => "the middle of the scan (nt_boundary is null)".to_string(),
-    };
+    let why = cx.inp.threshold_why;
     Figure::new(
         "thresholded_fits",
         "Thresholded fits",

@@ -42,6 +42,8 @@ pub(crate) struct FigureInput<'a> {
     pub(crate) nt_boundary: Option<f64>,
     /// Index into `scan.lower_bounds` of the thresholded-fit figure.
     pub(crate) threshold_index: usize,
+    /// Why that lower bound (for the caption).
+    pub(crate) threshold_why: &'a str,
     /// Threshold subtracted from `alpha_c`.
     pub(crate) alpha_0: f64,
 }
