@@ -8,7 +8,7 @@ use ribbon::experiment::SampleParams;
 /// The reference ribbon (h/W 0.01, T 0.002, 1/eps 20) on a coarse
 /// structured CST mesh, against the continuum (`lsa`): phase equal,
 /// `alpha_c` and the onset wavelength within the discretisation's error law
-/// at that mesh (`resolution::STRUCTURED_CST`, measured by the accuracy
+/// at that mesh (`resolution::STRUCTURED_CST_HINGE`, measured by the accuracy
 /// study) plus the gap the finite length and clamps leave to the infinite
 /// strip (the study's converged values: `alpha_c` +0.39 %, `lambda` -1.72 %
 /// from the continuum).
@@ -31,7 +31,7 @@ fn coarse_reference_ribbon_wrinkles_as_the_continuum_predicts() {
     let [lo, hi] = res.alpha_c_bracket.unwrap();
     assert_eq!(continuum.phase, "longitudinal");
     assert_eq!(res.phase.as_str(), continuum.phase);
-    let law = resolution::STRUCTURED_CST;
+    let law = resolution::STRUCTURED_CST_HINGE;
     let points = resolution::resolved_length(&continuum)
         / resolution::lattice_spacing(res.nodes, p.length / p.width);
     let alpha_tolerance = law.alpha_c.error(points) + 0.0039;

@@ -13,7 +13,7 @@
 //! Which element: the shell ([`STRUCTURED_CST_SHELL`]) converges
 //! monotonically at order 2.5 to 3.4 on every ribbon measured (1/eps 2.5 to
 //! 80) and has the plate's bending Poisson ratio; the hinge
-//! ([`STRUCTURED_CST`]) needs about half the nodes for a target on thin
+//! ([`STRUCTURED_CST_HINGE`]) needs about half the nodes for a target on thin
 //! ribbons but converges at order 0.8 at 1/eps = 2.5, so `auto` sizes it
 //! only from 1/eps = 20 and refuses below. The shipped sweeps that use
 //! `auto` choose the shell.
@@ -111,7 +111,7 @@ const TRANSVERSE: ErrorLaw = ErrorLaw {
 /// (+3.4 % at 1 586 nodes, +0.87 % at 45 552 from a Richardson limit 1.2 %
 /// below the continuum): no node count promises a target there, so these
 /// laws hold from 1/eps = 20.
-pub const STRUCTURED_CST: ErrorModel = ErrorModel {
+pub const STRUCTURED_CST_HINGE: ErrorModel = ErrorModel {
     alpha_c: ErrorLaw {
         coefficient: 0.62,
         order: 2.7,
@@ -145,9 +145,9 @@ pub const STRUCTURED_CST: ErrorModel = ErrorModel {
 /// demo's two `1/eps = 10` ribbons 2.8 and 2.9 % off at a 2 % target
 /// (against their own series to 45 000 nodes); at 3.5 one of them was still
 /// 2.01 % off, and at 3.6 all nine demo ribbons are within 2 % (lambda
-/// at most 1.84 %, `alpha_c` 0.24 %; README "Automatic meshes"). The shell needs about twice the
-/// nodes of the hinge for a target and costs 1.4 times as much per node,
-/// but its law holds over the whole range.
+/// at most 1.84 %, `alpha_c` 0.24 %; README "Automatic meshes"). The shell
+/// needs about twice the nodes of the hinge for a target and costs 1.4
+/// times as much per node, but its law holds over the whole range.
 pub const STRUCTURED_CST_SHELL: ErrorModel = ErrorModel {
     alpha_c: ErrorLaw {
         coefficient: 3.6,
@@ -169,7 +169,7 @@ pub fn error_model(
     bend: BendModel,
 ) -> Result<ErrorModel, String> {
     match (mesh, stretch, bend) {
-        (MeshKind::Structured, StretchModel::Cst, BendModel::Hinge) => Ok(STRUCTURED_CST),
+        (MeshKind::Structured, StretchModel::Cst, BendModel::Hinge) => Ok(STRUCTURED_CST_HINGE),
         (MeshKind::Structured, StretchModel::Cst, BendModel::Shell) => Ok(STRUCTURED_CST_SHELL),
         (mesh, stretch, _) => Err(format!(
             "nodes = \"auto\" needs a discretisation whose error law was measured: mesh = \"structured\" with stretch = \"cst\" (got mesh = \"{mesh}\", stretch = \"{stretch}\"; random meshes and springs converge too slowly and irregularly for a node count to promise an accuracy)"
