@@ -117,6 +117,7 @@ fn sample(i: usize, inv_eps: f64, alpha_c: f64, lambda: f64, sigma: f64) -> Samp
         width: 0.0254,
         length: 0.457,
         tension: inv_eps * 1e-4,
+        poisson: 1.0 / 3.0,
         inv_eps,
         alpha_c: Some(alpha_c),
         lambda_over_l: Some(lambda),

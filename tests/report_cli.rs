@@ -193,6 +193,17 @@ fn report_on_a_small_real_campaign() {
     );
     assert_eq!(v["options"]["bootstrap"]["resamples"], 200);
     assert_eq!(v["bootstrap"]["resamples"], 200);
+    // Every sample beside its infinite strip.
+    let continuum = v["continuum"].as_array().unwrap();
+    assert_eq!(continuum.len(), 5);
+    for c in continuum {
+        assert!(c["continuum_alpha_c"].as_f64().unwrap() > 0.0, "{c}");
+        if let Some(a) = c["alpha_c"].as_f64() {
+            let ratio = a / c["continuum_alpha_c"].as_f64().unwrap();
+            assert!((c["ratio"].as_f64().unwrap() - ratio).abs() < 1e-12, "{c}");
+        }
+    }
+    assert!(r.stdout.contains("alpha_c / continuum"), "{}", r.stdout);
     let rows = v["rows"].as_array().unwrap();
     for q in ["alpha_c", "lambda", "sigma_c", "sigma_res"] {
         let row = rows

@@ -270,6 +270,25 @@ pub fn render(o: &ReportOutput) -> String {
         ),
         opt(s.alpha_0_free),
     ));
+    let c = &s.continuum;
+    if let (Some(lo), Some(mean), Some(hi)) = (c.ratio_min, c.ratio_mean, c.ratio_max) {
+        out.push_str(&format!(
+            "alpha_c / continuum (ribbon onset, same h/W, T, nu, L/W) over {} samples: min {}, mean {}, max {}; phase differs from the strip's on {}{}\n",
+            c.n,
+            sig(lo, 4),
+            sig(mean, 4),
+            sig(hi, 4),
+            c.phase_disagreements.len(),
+            match c.phase_disagreements.len() {
+                0 => String::new(),
+                n => format!(
+                    " ({}{}; all in fits.json, `continuum`)",
+                    c.phase_disagreements[..n.min(5)].join(", "),
+                    if n > 5 { ", ..." } else { "" }
+                ),
+            }
+        ));
+    }
     out.push_str(&format!(
         "time: load {:.2} s, report {:.2} s\n",
         o.load_s, s.timings.total

@@ -45,7 +45,8 @@ impl From<rusqlite::Error> for LoadError {
 const SAMPLES_QUERY: &str = "
 SELECT j.seq, j.id, j.h_over_w, j.width, j.length, j.tension,
        r.inv_eps, r.alpha_c, r.lambda_over_l, r.sigma_c_over_t, r.phase,
-       s.alpha, s.sigma0_over_t, s.buckled
+       s.alpha, s.sigma0_over_t, s.buckled,
+       json_extract(j.params_json, '$.poisson')
   FROM results r
   JOIN jobs j ON j.id = r.job_id
   LEFT JOIN stress_points s ON s.job_id = r.job_id
@@ -127,6 +128,7 @@ pub fn load_samples(
                 width: r.get(3)?,
                 length: r.get(4)?,
                 tension: r.get(5)?,
+                poisson: r.get(14)?,
                 inv_eps: r.get(6)?,
                 alpha_c: r.get(7)?,
                 lambda_over_l: r.get(8)?,

@@ -8,7 +8,8 @@
 //!   seeded (Poisson) bootstrap; the threshold law with `alpha_0` free.
 //! * [`scan`]: the four laws against `eps` for a scan of lower bounds on
 //!   `1/eps`, exclusions, and the near-threshold boundary.
-//! * [`figures`]: the nine figures, one function each.
+//! * [`figures`]: the figures, one function each.
+//! * [`continuum`]: each sample against its infinite strip (`lsa`).
 //! * [`html`]: the self-contained `report.html`.
 //! * [`synthetic`]: campaigns drawn from known laws, for tests and benchmarks.
 
@@ -17,6 +18,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+pub mod continuum;
 pub(crate) mod figures;
 pub mod fit;
 pub(crate) mod html;
@@ -47,6 +49,9 @@ pub struct SampleRecord {
     pub length: f64,
     /// Tensional strain `T`.
     pub tension: f64,
+    /// Poisson's ratio (what the continuum onset of the sample needs).
+    #[serde(default = "default_poisson")]
+    pub poisson: f64,
     /// Bendability `1/eps = T (W/h)^2`.
     pub inv_eps: f64,
     /// Critical confinement at onset (stability criterion).
@@ -59,6 +64,11 @@ pub struct SampleRecord {
     pub stress: Vec<StressPoint>,
     /// Phase of the first instability (`"longitudinal"` enters the fits).
     pub phase: String,
+}
+
+/// The reference material's Poisson ratio, for records written without one.
+fn default_poisson() -> f64 {
+    1.0 / 3.0
 }
 
 /// Settings of a report. Every one of them is written to `fits.json`.
@@ -110,7 +120,7 @@ residual stress and are counted as missing for that fit.";
 pub struct Timings {
     /// The lower-bound scan (all four quantities, with bootstrap).
     pub scan: f64,
-    /// The `alpha_0`-free fits (with bootstrap).
+    /// The `alpha_0`-free fits (with bootstrap) and the samples' strips.
     pub threshold_fits: f64,
     pub figures: f64,
     pub html: f64,
@@ -141,8 +151,42 @@ pub struct ReportSummary {
     pub alpha_0_free: Option<f64>,
     /// Number of scan rows that are null.
     pub null_fits: usize,
+    /// The samples against their infinite strips.
+    pub continuum: ContinuumSummary,
     /// Stage timings.
     pub timings: Timings,
+}
+
+/// The samples against their infinite strips, in brief (every row is in
+/// `fits.json`, `continuum`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContinuumSummary {
+    /// Samples compared (the strip solved, an onset found).
+    pub n: usize,
+    /// Smallest, mean and largest `alpha_c / alpha_c(continuum)`.
+    pub ratio_min: Option<f64>,
+    pub ratio_mean: Option<f64>,
+    pub ratio_max: Option<f64>,
+    /// Samples whose phase the strip calls otherwise, by job id.
+    pub phase_disagreements: Vec<String>,
+}
+
+impl ContinuumSummary {
+    fn of(rows: &[continuum::ContinuumRow]) -> Self {
+        let ratios: Vec<f64> = rows.iter().filter_map(|r| r.ratio).collect();
+        let n = ratios.len();
+        ContinuumSummary {
+            n,
+            ratio_min: ratios.iter().copied().reduce(f64::min),
+            ratio_mean: (n > 0).then(|| ratios.iter().sum::<f64>() / n as f64),
+            ratio_max: ratios.iter().copied().reduce(f64::max),
+            phase_disagreements: rows
+                .iter()
+                .filter(|r| !r.phase_agrees)
+                .map(|r| r.job_id.clone())
+                .collect(),
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -188,6 +232,8 @@ struct FitsJson<'a> {
     alpha0_free: Vec<Alpha0Free<'a>>,
     nt_boundary: &'a NtBoundary,
     thresholded_figure_lower_bound: f64,
+    continuum: &'a [continuum::ContinuumRow],
+    continuum_unsolved: &'a [(String, String)],
     figures: Vec<String>,
 }
 
@@ -217,6 +263,7 @@ pub fn write_report(
         .copied()
         .unwrap_or(0.0);
     let threshold_free = threshold_free_fits(&used, threshold_lb, opts);
+    let (continuum_rows, continuum_unsolved) = continuum::compare(samples);
     let t_fits = t0.elapsed().as_secs_f64();
 
     let others: Vec<&SampleRecord> = samples
@@ -233,6 +280,7 @@ pub fn write_report(
             threshold_index,
             threshold_why: &threshold_why,
             alpha_0: opts.alpha_0,
+            continuum: &continuum_rows,
         },
         out_dir,
     )?;
@@ -248,6 +296,8 @@ pub fn write_report(
             nt: &nt_full,
             threshold_lb,
             threshold_free: &threshold_free,
+            continuum: &continuum_rows,
+            continuum_unsolved: &continuum_unsolved,
         },
         opts,
         &figs,
@@ -279,6 +329,7 @@ pub fn write_report(
         nt_boundary_reason: nt_full.reason.clone(),
         alpha_0_free: threshold_free[0].result.as_ref().ok().map(|t| t.alpha_0),
         null_fits: scan.rows.iter().filter(|r| r.exponent.is_none()).count(),
+        continuum: ContinuumSummary::of(&continuum_rows),
         figures: figs,
         timings: Timings {
             scan: t_scan,
@@ -348,6 +399,8 @@ struct Fitted<'a> {
     nt: &'a NtBoundary,
     threshold_lb: f64,
     threshold_free: &'a [ThresholdFree],
+    continuum: &'a [continuum::ContinuumRow],
+    continuum_unsolved: &'a [(String, String)],
 }
 
 /// Write `fits.json` into `out_dir`.
@@ -391,6 +444,8 @@ fn write_fits_json(
             .collect(),
         nt_boundary: f.nt,
         thresholded_figure_lower_bound: f.threshold_lb,
+        continuum: f.continuum,
+        continuum_unsolved: f.continuum_unsolved,
         figures: figs.iter().map(|f| f.name.clone()).collect(),
     };
     let fits_json = out_dir.join("fits.json");

@@ -140,6 +140,7 @@ pub fn synthetic_campaign(seed: u64, n: usize, laws: &SyntheticLaws) -> Vec<Samp
                 width,
                 length,
                 tension,
+                poisson: 1.0 / 3.0,
                 inv_eps,
                 alpha_c: Some(alpha_c),
                 lambda_over_l,

@@ -1,4 +1,4 @@
-//! The nine figures of the scaling report, one function each, drawn with
+//! The figures of the scaling report, one function each, drawn with
 //! the report's plotting toolkit.
 //!
 //! Conventions: every quantity is dimensionless (stresses in units of `E h`,
@@ -10,11 +10,13 @@ use std::path::Path;
 
 use plotters::style::RGBColor;
 
+use super::continuum::ContinuumRow;
 use super::scan::{Scan, ScanRow};
 use super::{SampleRecord, ThresholdFree};
 use crate::report::plot::{ensure_font, render, FigureFile, Layer, Panel};
 use crate::report::ReportError;
 
+mod continuum;
 mod fits;
 mod groups;
 mod measured;
@@ -46,6 +48,8 @@ pub(crate) struct FigureInput<'a> {
     pub(crate) threshold_why: &'a str,
     /// Threshold subtracted from `alpha_c`.
     pub(crate) alpha_0: f64,
+    /// Every sample beside its infinite strip.
+    pub(crate) continuum: &'a [ContinuumRow],
 }
 
 /// One figure before it is drawn: its file stem, title, caption and panels.
@@ -98,10 +102,10 @@ pub(crate) fn write_figures(
         thresholded_fits,
     ];
     let mut files = Vec::new();
-    let all = figures
-        .iter()
-        .map(|f| Some(f(&cx)))
-        .chain([alpha_c_threshold_free(&cx)]);
+    let all = figures.iter().map(|f| Some(f(&cx))).chain([
+        alpha_c_threshold_free(&cx),
+        continuum::alpha_c_over_continuum(&cx),
+    ]);
     for fig in all.flatten() {
         let (png, svg) = render(out_dir, fig.name, &fig.panels)?;
         files.push(FigureFile {
