@@ -8,6 +8,9 @@
 //! an error. Only the onset is compared; the strip has no post-buckling
 //! quantities.
 
+use std::collections::BTreeMap;
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -39,10 +42,7 @@ pub struct ContinuumRow {
 /// The strip of every sample whose parameters the strip takes; a sample it
 /// cannot solve (parameters outside its range) is left out with the reason.
 pub fn compare(samples: &[SampleRecord]) -> (Vec<ContinuumRow>, Vec<(String, String)>) {
-    let solved: Vec<_> = samples
-        .par_iter()
-        .map(|s| (s, lsa::onset(&strip_of(s), &settings())))
-        .collect();
+    let solved: Vec<_> = samples.par_iter().map(|s| (s, strip_onset(s))).collect();
     let mut rows = Vec::new();
     let mut failed = Vec::new();
     for (s, onset) in solved {
@@ -59,10 +59,41 @@ pub fn compare(samples: &[SampleRecord]) -> (Vec<ContinuumRow>, Vec<(String, Str
                 continuum_phase: o.phase,
                 phase_agrees: (s.phase == "longitudinal") == (o.phase == "longitudinal"),
             }),
-            Err(e) => failed.push((s.job_id.clone(), e.to_string())),
+            Err(e) => failed.push((s.job_id.clone(), e)),
         }
     }
     (rows, failed)
+}
+
+/// The strip's onset: `alpha_c` and phase.
+#[derive(Debug, Clone, Copy)]
+struct StripOnset {
+    alpha_c: f64,
+    phase: &'static str,
+}
+
+/// Strips solved in this process, by their parameters' bits. The dashboard
+/// redraws a campaign's report each time a sample finishes; a sample's strip
+/// never changes, so each is solved once.
+static SOLVED: Mutex<BTreeMap<[u64; 4], Result<StripOnset, String>>> = Mutex::new(BTreeMap::new());
+
+/// The onset of a sample's strip, from [`SOLVED`] or solved now.
+fn strip_onset(s: &SampleRecord) -> Result<StripOnset, String> {
+    let spec = strip_of(s);
+    let key = [spec.h_over_w, spec.tension, spec.poisson, spec.aspect].map(f64::to_bits);
+    if let Some(known) = SOLVED.lock().ok().and_then(|m| m.get(&key).cloned()) {
+        return known;
+    }
+    let onset = lsa::onset(&spec, &settings())
+        .map(|o| StripOnset {
+            alpha_c: o.alpha_c,
+            phase: o.phase,
+        })
+        .map_err(|e| e.to_string());
+    if let Ok(mut m) = SOLVED.lock() {
+        m.insert(key, onset.clone());
+    }
+    onset
 }
 
 /// The strip of a sample.
