@@ -71,8 +71,11 @@ pub struct ErrorModel {
     pub lambda: ErrorLaw,
     /// `alpha_c` of a transverse mode, whose resolved length is the width.
     pub transverse: ErrorLaw,
-    /// Smallest `1/eps` the laws were measured at: below it `auto` refuses.
+    /// Smallest `1/eps` the laws hold at: below it `auto` refuses, saying
+    /// [`ErrorModel::below_range`].
     pub min_inv_eps: f64,
+    /// Why the laws do not hold below `min_inv_eps`, and what does.
+    pub below_range: &'static str,
 }
 
 /// A predicted *transverse* mode (the cross-sections bow): `alpha_c`
@@ -122,6 +125,7 @@ pub const STRUCTURED_CST_HINGE: ErrorModel = ErrorModel {
     },
     transverse: TRANSVERSE,
     min_inv_eps: 20.0,
+    below_range: "below it the hinge converges at order 0.8 and no node count promises a target: use bend = \"shell\", whose laws hold from 1/eps = 2.5",
 };
 
 /// Structured lattice, constant-strain triangles, shell bending: the same
@@ -160,6 +164,7 @@ pub const STRUCTURED_CST_SHELL: ErrorModel = ErrorModel {
     transverse: TRANSVERSE,
     // Measured from 1/eps = 2.5 to 80 without a failure of the law.
     min_inv_eps: 0.0,
+    below_range: "",
 };
 
 /// The measured error model of a discretisation, or why there is none.
@@ -257,8 +262,8 @@ pub fn auto_nodes(p: &SampleParams, target: f64) -> Result<AutoResolution, Strin
     let inv_eps = crate::units::inv_eps(p.h_over_w, p.tension);
     if inv_eps < model.min_inv_eps * (1.0 - 1e-9) {
         return Err(format!(
-            "nodes = \"auto\" with bend = \"{}\" is sized by error laws measured from 1/eps = {} (this sample: 1/eps = {inv_eps:.3}); below it the hinge converges at order 0.8 and no node count promises a target: use bend = \"shell\", whose laws hold from 1/eps = 2.5",
-            p.bend, model.min_inv_eps
+            "nodes = \"auto\" with bend = \"{}\" is sized by error laws measured from 1/eps = {} (this sample: 1/eps = {inv_eps:.3}); {}",
+            p.bend, model.min_inv_eps, model.below_range
         ));
     }
     let mode = predict_mode(p)?;
