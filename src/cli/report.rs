@@ -174,7 +174,7 @@ fn read_back(
     let v: serde_json::Value = serde_json::from_str(&text)?;
     let f = |x: &serde_json::Value| x.as_f64();
     let s = |x: &serde_json::Value| x.as_str().unwrap_or_default().to_string();
-    let rows = v["rows"].as_array().cloned().unwrap_or_default();
+    let rows = v["rows"].as_array().map(Vec::as_slice).unwrap_or_default();
     let fits = std::iter::once(0.0)
         .chain(bounds.iter().copied())
         .flat_map(|lb| {

@@ -278,7 +278,7 @@ pub fn write_report(
             threshold: &threshold_free,
             nt_boundary: nt,
             threshold_index,
-            threshold_why: &threshold_why,
+            threshold_why,
             alpha_0: opts.alpha_0,
             continuum: &continuum_rows,
         },
@@ -344,17 +344,17 @@ pub fn write_report(
 /// The scan index of the thresholded-fit figure's lower bound, and why it
 /// is that one: the first `--lower-bound` given, else `nt_boundary`, else the
 /// middle of the scan.
-fn threshold_choice(scan: &Scan, nt: &NtBoundary, opts: &ReportOptions) -> (usize, String) {
+fn threshold_choice(scan: &Scan, nt: &NtBoundary, opts: &ReportOptions) -> (usize, &'static str) {
     let asked = opts
         .lower_bounds
         .first()
         .and_then(|&x| scan.lower_bounds.iter().position(|&lb| lb == x));
     match (asked, nt.index) {
-        (Some(k), _) => (k, "the lower bound asked for (--lower-bound)".to_string()),
-        (None, Some(k)) => (k, "the near-threshold boundary nt_boundary".to_string()),
+        (Some(k), _) => (k, "the lower bound asked for (--lower-bound)"),
+        (None, Some(k)) => (k, "the near-threshold boundary nt_boundary"),
         (None, None) => (
             scan.lower_bounds.len() / 2,
-            "the middle of the scan (nt_boundary is null)".to_string(),
+            "the middle of the scan (nt_boundary is null)",
         ),
     }
 }

@@ -45,7 +45,7 @@ pub(crate) struct FigureInput<'a> {
     /// Index into `scan.lower_bounds` of the thresholded-fit figure.
     pub(crate) threshold_index: usize,
     /// Why that lower bound (for the caption).
-    pub(crate) threshold_why: &'a str,
+    pub(crate) threshold_why: &'static str,
     /// Threshold subtracted from `alpha_c`.
     pub(crate) alpha_0: f64,
     /// Every sample beside its infinite strip.
