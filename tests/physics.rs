@@ -33,9 +33,9 @@ fn cst_is_exact_and_springs_lie_between_their_reuss_and_voigt_bounds() {
         // alone (Reuss below, the laterally constrained Voigt above).
         let raw = measure_stretch(&mesh, StretchModel::Springs, 1.0 / 3.0, 1.0).unwrap();
         let b = validate::stretch::spring_bounds(&mesh);
-        assert!((b.area_fraction - 1.0).abs() < 1e-3, "{kind}: {b:?}");
+        assert!(b.covers_free_length(), "{kind}: {b:?}");
         assert!(
-            b.lower * (1.0 - 1e-3) <= raw.modulus && raw.modulus <= b.upper * (1.0 + 1e-3),
+            b.admit(raw.modulus),
             "{kind}: springs modulus {} outside {b:?}",
             raw.modulus
         );

@@ -32,6 +32,18 @@ pub struct SpringBounds {
     pub area_fraction: f64,
 }
 
+impl SpringBounds {
+    /// Whether the triangles averaged over fill the free length (to the slack).
+    pub fn covers_free_length(&self) -> bool {
+        (self.area_fraction - 1.0).abs() < BOUND_SLACK
+    }
+
+    /// Whether `modulus` lies between the bounds (to the slack).
+    pub fn admit(&self, modulus: f64) -> bool {
+        self.lower * (1.0 - BOUND_SLACK) <= modulus && modulus <= self.upper * (1.0 + BOUND_SLACK)
+    }
+}
+
 /// Bounds on the springs' modulus from the triangles' own stiffnesses.
 /// Triangle `T` gives each of its edges `A_T / l^2`, so its share of the
 /// energy is `A_T / 2 sum_i (n_i . eps n_i)^2`: a constant-strain element
@@ -83,9 +95,7 @@ pub fn run(nodes: usize) -> Result<CheckReport, String> {
         let raw = measure_stretch(&mesh, StretchModel::Springs, nu, 1.0)?;
         let bounds = spring_bounds(&mesh);
         let cst_ok = (cst.modulus - 1.0).abs() < 0.01 && (cst.poisson - nu).abs() < 0.01 * nu;
-        let springs_ok = (bounds.area_fraction - 1.0).abs() < BOUND_SLACK
-            && bounds.lower * (1.0 - BOUND_SLACK) <= raw.modulus
-            && raw.modulus <= bounds.upper * (1.0 + BOUND_SLACK);
+        let springs_ok = bounds.covers_free_length() && bounds.admit(raw.modulus);
         pass &= cst_ok && springs_ok;
         figures.insert(
             kind.to_string(),
