@@ -42,8 +42,8 @@ fn check_outputs(dir: &Path, summary: &ribbon::report::ReportSummary) -> serde_j
 const FIGURES: [&str; 10] = [
     "alpha_c_vs_T",
     "alpha_c_minus_24_vs_eps",
-    "lambda_over_sqrt_hw_vs_T",
-    "lambda_over_l_vs_eps",
+    "lambda_vs_T",
+    "lambda_vs_eps",
     "sigma_c_vs_WhT",
     "sigma_c_over_t_vs_eps",
     "stress_vs_eps",
@@ -74,7 +74,8 @@ fn report_on_a_synthetic_campaign() {
     assert_eq!(v["excluded"].as_array().unwrap().len(), s.n_excluded);
     let rows = v["rows"].as_array().unwrap();
     let nlb = v["lower_bounds"].as_array().unwrap().len();
-    assert_eq!(rows.len(), 4 * nlb);
+    // alpha_c, three wavelength normalisations, sigma_c, sigma_res
+    assert_eq!(rows.len(), 6 * nlb);
     for key in [
         "quantity",
         "lower_bound",
@@ -82,14 +83,33 @@ fn report_on_a_synthetic_campaign() {
         "stderr",
         "ci95_low",
         "ci95_high",
+        "block_ci95_low",
+        "block_ci95_high",
         "prefactor",
         "n",
+        "samples",
+        "ribbons",
         "note",
     ] {
         assert!(rows[0].get(key).is_some(), "{key}");
     }
     let gamma = rows[0]["exponent"].as_f64().unwrap();
     assert!((gamma - 0.5).abs() < 0.1, "{gamma}");
+    // both intervals contain the estimate, the block one over six ribbons
+    let (lo, hi) = (
+        rows[0]["ci95_low"].as_f64().unwrap(),
+        rows[0]["ci95_high"].as_f64().unwrap(),
+    );
+    let (blo, bhi) = (
+        rows[0]["block_ci95_low"].as_f64().unwrap(),
+        rows[0]["block_ci95_high"].as_f64().unwrap(),
+    );
+    assert!(lo < gamma && gamma < hi && blo < gamma && gamma < bhi);
+    assert_eq!(rows[0]["ribbons"], 6);
+    for key in ["residual_stress_by_confinement", "wavelength_vs_tension"] {
+        assert!(!v[key].as_array().unwrap().is_empty(), "{key}");
+    }
+    assert_eq!(v["wavelength_collapse"]["best"], "lambda_over_w");
     let a0 = v["alpha0_free"][0]["fit"]["alpha_0"].as_f64().unwrap();
     assert_eq!(v["alpha0_free"][0]["lower_bound"], 0.0);
     assert!((a0 - 24.0).abs() < 2.0, "{a0}");
@@ -166,7 +186,13 @@ fn degenerate_campaigns_give_null_fits_and_valid_json() {
     ];
     for (name, samples) in cases {
         let dir = tempfile::tempdir().unwrap();
-        let s = write_report(&samples, dir.path(), &opts(200))
+        // Six samples: below the default 8 points a fit needs, so the
+        // degeneracy, not the count, must be what nulls them.
+        let degenerate_opts = ReportOptions {
+            min_points: 4,
+            ..opts(200)
+        };
+        let s = write_report(&samples, dir.path(), &degenerate_opts)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         let v = check_outputs(dir.path(), &s);
         let rows = v["rows"].as_array().unwrap();

@@ -87,8 +87,8 @@ fn run_all(db: &Path) -> usize {
 const ALWAYS_DRAWN: [&str; 9] = [
     "alpha_c_vs_T",
     "alpha_c_minus_24_vs_eps",
-    "lambda_over_sqrt_hw_vs_T",
-    "lambda_over_l_vs_eps",
+    "lambda_vs_T",
+    "lambda_vs_eps",
     "sigma_c_vs_WhT",
     "sigma_c_over_t_vs_eps",
     "stress_vs_eps",
@@ -240,11 +240,11 @@ fn report_on_a_small_real_campaign() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
     assert_eq!(j["summary"]["n_samples"], 5);
-    // Four fits over all samples, then four over 1/eps > 1.5.
+    // Six fits over all samples, then six over 1/eps > 1.5.
     let fits = j["fits"].as_array().unwrap();
-    assert_eq!(fits.len(), 8);
-    assert!(fits[..4].iter().all(|f| f["lower_bound"] == 0.0));
-    assert!(fits[4..].iter().all(|f| f["lower_bound"] == 1.5));
+    assert_eq!(fits.len(), 12);
+    assert!(fits[..6].iter().all(|f| f["lower_bound"] == 0.0));
+    assert!(fits[6..].iter().all(|f| f["lower_bound"] == 1.5));
     let v2 = fits_json(&out2);
     assert_eq!(v2["bootstrap"]["seed"], 3);
     assert_eq!(v2["options"]["lower_bounds"][0], 1.5);
@@ -255,6 +255,44 @@ fn report_on_a_small_real_campaign() {
         assert_eq!(r.code, 2, "--lower-bound {bad}: {}", r.stderr);
         assert!(r.stderr.contains("--lower-bound"), "{}", r.stderr);
     }
+    // A database against itself: the same points on both sides (at most
+    // five, below the 8 a fit needs, so the fits are null on both).
+    let cmp = dir.path().join("cmp");
+    let args = [
+        "report",
+        "--compare",
+        db_s,
+        db_s,
+        "--resamples",
+        "50",
+        "--out",
+    ];
+    let r = run(&[&args[..], &[cmp.to_str().unwrap()]].concat(), dir.path());
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stdout.contains("| law | 1/ε | A | B | B − A |"),
+        "{}",
+        r.stdout
+    );
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cmp.join("compare.json")).unwrap()).unwrap();
+    for row in c["exponents"].as_array().unwrap() {
+        assert_eq!(row["a"]["n"], row["b"]["n"], "{row}");
+        assert!(
+            row["difference"].is_null() || row["difference"] == 0.0,
+            "{row}"
+        );
+    }
+    assert_eq!(c["exponents"][0]["a"]["n"], v["rows"][0]["n"]);
+    assert_eq!(c["matched"].as_array().unwrap().len(), 5);
+    assert!(cmp.join("compare_vs_continuum.png").is_file());
+    // A side that is neither a database nor a campaign of --db.
+    let r = run(
+        &["report", "--db", db_s, "--compare", "nope", db_s],
+        dir.path(),
+    );
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("nope"), "{}", r.stderr);
 }
 
 #[test]

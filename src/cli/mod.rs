@@ -9,6 +9,7 @@ pub mod enqueue;
 pub mod onset;
 pub mod plan;
 pub mod report;
+pub mod report_compare;
 pub mod run;
 pub mod serve;
 pub mod simulate;

@@ -63,6 +63,8 @@ const STUDY_HELP: &str = "Studies (--study KIND):
 
 Examples:
   ribbon report --out report/
+  ribbon report --db paper.sqlite --compare paper paper-converged --lower-bound 20 --out cmp/
+  ribbon report --compare published.sqlite converged.sqlite:paper-converged --out cmp/
   ribbon report --db accuracy.sqlite --campaign accuracy --study accuracy --out report/";
 
 /// Arguments of `ribbon report`.
@@ -92,8 +94,16 @@ pub struct ReportArgs {
     #[arg(long)]
     pub json: bool,
     /// Add a study to the report (its files in --out, its section in report.html; see below).
-    #[arg(long, value_name = "KIND", value_enum)]
+    #[arg(long, value_name = "KIND", value_enum, conflicts_with = "compare")]
     pub study: Option<StudyKind>,
+    /// Compare two campaigns: each side is CAMPAIGN (in --db), a database PATH, or
+    /// PATH:CAMPAIGN. Writes each side's report into --out/<side>/, then compare.md (the
+    /// exponents of A and B side by side with both intervals, and B - A with its interval,
+    /// over all samples and above each --lower-bound), compare.json and
+    /// compare_vs_continuum.png (each sample's alpha_c, lambda and sigma_c over the
+    /// continuum strip's, against 1/eps).
+    #[arg(long, num_args = 2, value_names = ["A", "B"], conflicts_with = "campaign")]
+    pub compare: Option<Vec<String>>,
 }
 
 /// A `--lower-bound`: a finite positive `1/eps`.
@@ -122,11 +132,16 @@ pub struct FitLine {
     pub exponent_name: String,
     /// Fitted exponent (null if degenerate).
     pub exponent: Option<f64>,
-    /// Bootstrap 95 % interval.
+    /// Bootstrap 95 % interval, resampling samples.
     pub ci95_low: Option<f64>,
     pub ci95_high: Option<f64>,
+    /// Bootstrap 95 % interval, resampling ribbons.
+    pub block_ci95_low: Option<f64>,
+    pub block_ci95_high: Option<f64>,
     /// Points in the fit.
     pub n: u64,
+    /// Samples they come from.
+    pub samples: u64,
     /// `"ok"` or why the fit is null.
     pub note: String,
 }
@@ -188,7 +203,10 @@ fn read_back(
             exponent: f(&r["exponent"]),
             ci95_low: f(&r["ci95_low"]),
             ci95_high: f(&r["ci95_high"]),
+            block_ci95_low: f(&r["block_ci95_low"]),
+            block_ci95_high: f(&r["block_ci95_high"]),
             n: r["n"].as_u64().unwrap_or(0),
+            samples: r["samples"].as_u64().unwrap_or(0),
             note: s(&r["note"]),
         })
         .collect();
@@ -204,25 +222,37 @@ fn fit_table<'a>(
     fits: impl Iterator<Item = &'a FitLine>,
     opt: impl Fn(Option<f64>) -> String,
 ) -> String {
+    let ci = |lo: Option<f64>, hi: Option<f64>| match (lo, hi) {
+        (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 4), sig(b, 4)),
+        _ => "null".into(),
+    };
     let rows: Vec<Vec<String>> = fits
         .map(|f| {
             vec![
                 f.quantity.clone(),
                 f.exponent_name.clone(),
                 opt(f.exponent),
-                match (f.ci95_low, f.ci95_high) {
-                    (Some(a), Some(b)) => format!("[{}, {}]", sig(a, 4), sig(b, 4)),
-                    _ => "null".into(),
-                },
+                ci(f.ci95_low, f.ci95_high),
+                ci(f.block_ci95_low, f.block_ci95_high),
                 f.n.to_string(),
+                f.samples.to_string(),
                 f.note.clone(),
             ]
         })
         .collect();
     table(
-        &["quantity", "exponent", "value", "95% CI", "n", "note"],
+        &[
+            "quantity",
+            "exponent",
+            "value",
+            "95% CI samples",
+            "95% CI ribbons",
+            "n",
+            "samples",
+            "note",
+        ],
         &rows,
-        &[false, false, true, false, true, false],
+        &[false, false, true, false, false, true, true, false],
     )
 }
 
@@ -270,6 +300,12 @@ pub fn render(o: &ReportOutput) -> String {
         ),
         opt(s.alpha_0_free),
     ));
+    if let Some(best) = s.wavelength_collapse_best {
+        out.push_str(&format!(
+            "wavelength normalisation with the least scatter across ribbons: {best} (fits.json, \
+             `wavelength_collapse`)\n"
+        ));
+    }
     let c = &s.continuum;
     if let (Some(lo), Some(mean), Some(hi)) = (c.ratio_min, c.ratio_mean, c.ratio_max) {
         out.push_str(&format!(
@@ -435,6 +471,9 @@ fn run_accuracy(args: &ReportArgs) -> anyhow::Result<()> {
 
 /// Run `ribbon report`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
+    if let Some(sides) = &args.compare {
+        return super::report_compare::run(args, sides);
+    }
     match args.study {
         None => {
             let (samples, load_s) = load(args)?;

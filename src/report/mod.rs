@@ -8,12 +8,14 @@
 //! * [`html`]: the page every report writes into.
 //! * [`scaling`]: the scaling-law fits, the `1/eps` scan, their figures and
 //!   page (`ribbon report`).
+//! * [`compare`]: two campaigns side by side (`ribbon report --compare`).
 //! * [`accuracy`]: the accuracy study (`ribbon report --study accuracy`).
 //! * [`stability`]: the stability study (`ribbon report --study stability`).
 
 use std::path::{Path, PathBuf};
 
 pub mod accuracy;
+pub mod compare;
 pub(crate) mod html;
 pub mod load;
 pub(crate) mod plot;

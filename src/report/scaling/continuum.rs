@@ -5,8 +5,10 @@
 //!
 //! The strip has no clamps and no finite length (docs/model.md): a ratio
 //! within a few per cent of 1 on a converged mesh is the finite ribbon, not
-//! an error. Only the onset is compared; the strip has no post-buckling
-//! quantities.
+//! an error. Only the onset is compared: `alpha_c`, the onset wavelength,
+//! and the centre stress at onset, which on the helicoid is
+//! `sigma_c(0)/T = 1 - alpha_c/24` (the strip has no post-buckling
+//! quantities).
 
 use std::collections::BTreeMap;
 use std::sync::Mutex;
@@ -32,6 +34,15 @@ pub struct ContinuumRow {
     pub continuum_alpha_c: f64,
     /// `alpha_c / continuum_alpha_c`.
     pub ratio: Option<f64>,
+    /// The sample's `lambda / L`, the strip's, and their ratio.
+    pub lambda_over_l: Option<f64>,
+    pub continuum_lambda_over_l: f64,
+    pub lambda_ratio: Option<f64>,
+    /// The sample's `sigma_c(0)/T`, the helicoid's at the strip's onset
+    /// (`1 - continuum_alpha_c / 24`), and their ratio.
+    pub sigma_c_over_t: Option<f64>,
+    pub continuum_sigma_c_over_t: f64,
+    pub sigma_c_ratio: Option<f64>,
     /// The sample's phase and the strip's (`longitudinal` or `transverse`).
     pub phase: String,
     pub continuum_phase: &'static str,
@@ -55,6 +66,14 @@ pub fn compare(samples: &[SampleRecord]) -> (Vec<ContinuumRow>, Vec<(String, Str
                 alpha_c: s.alpha_c,
                 continuum_alpha_c: o.alpha_c,
                 ratio: s.alpha_c.map(|a| a / o.alpha_c),
+                lambda_over_l: s.lambda_over_l,
+                continuum_lambda_over_l: o.lambda_over_l,
+                lambda_ratio: s.lambda_over_l.map(|l| l / o.lambda_over_l),
+                sigma_c_over_t: s.sigma_c_over_t,
+                continuum_sigma_c_over_t: helicoid_centre_stress(o.alpha_c),
+                sigma_c_ratio: s
+                    .sigma_c_over_t
+                    .map(|v| v / helicoid_centre_stress(o.alpha_c)),
                 phase: s.phase.clone(),
                 continuum_phase: o.phase,
                 phase_agrees: (s.phase == "longitudinal") == (o.phase == "longitudinal"),
@@ -65,10 +84,17 @@ pub fn compare(samples: &[SampleRecord]) -> (Vec<ContinuumRow>, Vec<(String, Str
     (rows, failed)
 }
 
-/// The strip's onset: `alpha_c` and phase.
+/// The helicoid's centreline stress over the tension at confinement
+/// `alpha` (docs/model.md): `1 - alpha/24`.
+fn helicoid_centre_stress(alpha: f64) -> f64 {
+    1.0 - alpha / 24.0
+}
+
+/// The strip's onset: `alpha_c`, wavelength and phase.
 #[derive(Debug, Clone, Copy)]
 struct StripOnset {
     alpha_c: f64,
+    lambda_over_l: f64,
     phase: &'static str,
 }
 
@@ -87,6 +113,7 @@ fn strip_onset(s: &SampleRecord) -> Result<StripOnset, String> {
     let onset = lsa::onset(&spec, &settings())
         .map(|o| StripOnset {
             alpha_c: o.alpha_c,
+            lambda_over_l: o.lambda_over_l,
             phase: o.phase,
         })
         .map_err(|e| e.to_string());

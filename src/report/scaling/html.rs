@@ -7,8 +7,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::fit::CI_LEVEL;
+use super::laws::SideFit;
 use super::scan::{phase_reason, Exclusion, NtBoundary, Quantity, Scan, ScanRow};
-use super::{ReportOptions, SampleRecord, ThresholdFree, RESIDUAL_STRESS_RULE};
+use super::{ReportOptions, SampleRecord, SideFits, ThresholdFree, RESIDUAL_STRESS_RULE};
 use crate::report::html::{figure_html, page_start, PAGE_END};
 use crate::report::plot::FigureFile;
 use crate::report::text::{esc, num};
@@ -25,6 +26,7 @@ pub(crate) struct HtmlInput<'a> {
     pub(crate) scan: &'a Scan,
     pub(crate) threshold: &'a [ThresholdFree],
     pub(crate) nt_boundary: &'a NtBoundary,
+    pub(crate) side: &'a SideFits,
     pub(crate) figures: &'a [FigureFile],
 }
 
@@ -57,7 +59,8 @@ fn row_html(r: &ScanRow, out: &mut String) {
     let _ = writeln!(
         out,
         "<tr{cls}><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>[{}, {}]</td>\
-         <td>{}</td><td>{}</td><td>{}</td><td class=\"note\">{}</td></tr>",
+         <td>[{}, {}]</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
+         <td class=\"note\">{}</td></tr>",
         esc(r.quantity),
         esc(r.exponent_name),
         num(Some(r.lower_bound), 3),
@@ -65,15 +68,20 @@ fn row_html(r: &ScanRow, out: &mut String) {
         num(r.stderr, 4),
         num(r.ci95_low, 4),
         num(r.ci95_high, 4),
+        num(r.block_ci95_low, 4),
+        num(r.block_ci95_high, 4),
         num(r.prefactor, 4),
         r.n,
+        r.samples,
+        r.ribbons,
         r.dropped + r.missing,
         esc(&r.note)
     );
 }
 
 const ROW_HEAD: &str = "<tr><th>quantity</th><th>exponent</th><th>(1/ε)<sub>lb</sub></th>\
-<th>value</th><th>std. error</th><th>95 % interval</th><th>prefactor A</th><th>n</th>\
+<th>value</th><th>std. error</th><th>95 % interval (samples)</th>\
+<th>95 % interval (ribbons)</th><th>prefactor A</th><th>n</th><th>samples</th><th>ribbons</th>\
 <th>left out</th><th>note</th></tr>";
 
 /// Per phase: how many samples were left out, why, and how many of them the
@@ -114,9 +122,11 @@ fn intro(inp: &HtmlInput<'_>, h: &mut String) {
         "<p>{} samples; {} in the longitudinal phase enter the fits; {} excluded{} \
          (listed below). Every power law <code>y = A ε<sup>p</sup></code> is fitted by least \
          squares on <code>(ln ε, ln y)</code>; the standard errors are the least-squares ones; \
-         the {:.0} % intervals are percentile intervals of a seeded Poisson bootstrap over \
-         samples ({} resamples, ChaCha8 seed {}; each sample weighted by an independent \
-         Poisson(1) draw per resample, the same weights for every quantity and lower bound). \
+         the {:.0} % intervals are percentile intervals of a seeded Poisson bootstrap ({} \
+         resamples, ChaCha8 seed {}; the same weights for every quantity and lower bound), \
+         once over samples (each sample weighted by an independent Poisson(1) draw per \
+         resample) and once over ribbons (a block bootstrap: each ribbon h/W, W, L weighted by \
+         one draw, carried by all its samples, whose errors share a mesh and a calibration). \
          The threshold of the α<sub>c</sub> law is α<sub>0</sub> = {}.</p>",
         inp.n_samples,
         inp.n_used,
@@ -209,6 +219,64 @@ fn threshold_free_section(inp: &HtmlInput<'_>, h: &mut String) {
     }
 }
 
+/// One side fit as a table row.
+fn side_row(f: &SideFit, h: &mut String) {
+    let ci =
+        |c: Option<(f64, f64)>| c.map_or("null".to_string(), |(a, b)| format!("[{a:.4}, {b:.4}]"));
+    let fit = f.fit.as_ref();
+    let _ = writeln!(
+        h,
+        "<tr><td class=\"l\"><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
+         <td>{}</td><td class=\"note\">{}</td></tr>",
+        esc(&f.law),
+        num(fit.map(|p| p.exponent), 4),
+        num(fit.map(|p| p.exponent_stderr), 4),
+        ci(fit.and_then(|p| p.exponent_ci95)),
+        num(fit.map(|p| p.prefactor), 4),
+        fit.map_or(0, |p| p.n),
+        esc(f.error.as_deref().unwrap_or("ok"))
+    );
+}
+
+/// The fits beside the scan: residual stress per confinement, wavelength
+/// against tension, and the wavelength collapse.
+fn side_fits_section(inp: &HtmlInput<'_>, h: &mut String) {
+    const HEAD: &str = "<table><tr><th>law</th><th>exponent</th><th>std. error</th>\
+        <th>95 % interval (samples)</th><th>prefactor</th><th>n</th><th>note</th></tr>";
+    h.push_str("<h2>Residual stress at each confinement alone</h2>\n");
+    h.push_str(HEAD);
+    for f in &inp.side.residual_by_confinement {
+        side_row(f, h);
+    }
+    h.push_str("</table>\n<h2>Wavelength against the tension</h2>\n");
+    h.push_str(HEAD);
+    for f in &inp.side.wavelength_vs_tension {
+        side_row(f, h);
+    }
+    let c = &inp.side.collapse;
+    let _ = writeln!(
+        h,
+        "</table>\n<h2>Which wavelength normalisation collapses the ribbons</h2>\n\
+         <p>Scatter within ribbons (a power law per ribbon, {} ribbons): {}. Best: <b>{}</b>.</p>\
+         <table><tr><th>quantity</th><th>exponent</th><th>residual std. of ln y</th>\
+         <th>collapse ratio</th></tr>",
+        c.ribbons,
+        num(c.within_ribbon_std, 4),
+        c.best.unwrap_or("none")
+    );
+    for r in &c.rows {
+        let _ = writeln!(
+            h,
+            "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            r.quantity,
+            num(r.exponent, 4),
+            num(r.residual_std, 4),
+            num(r.collapse_ratio, 3)
+        );
+    }
+    let _ = writeln!(h, "</table><p class=\"rule\">{}</p>", esc(c.rule));
+}
+
 /// The null fits of the scan and those without an interval.
 fn degenerate_section(inp: &HtmlInput<'_>, h: &mut String) {
     let nulls: Vec<&ScanRow> = inp
@@ -250,8 +318,8 @@ fn degenerate_section(inp: &HtmlInput<'_>, h: &mut String) {
 fn scan_section(inp: &HtmlInput<'_>, h: &mut String) {
     let _ = writeln!(
         h,
-        "<h2>Lower-bound scan</h2>\n<p>{} lower bounds (0, then distinct 1/ε values while at \
-         least {} samples remain above; at most {} non-zero bounds, at evenly spaced ranks).</p>\
+        "<h2>Lower-bound scan</h2>\n<p>{} lower bounds (0, then every distinct 1/ε value with at \
+         least {} samples above it; beyond {} such values, that many at evenly spaced ranks).</p>\
          <details><summary>Full table ({} rows)</summary><table>{ROW_HEAD}",
         inp.scan.lower_bounds.len(),
         inp.opts.min_points,
@@ -309,6 +377,7 @@ pub(crate) fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<PathBuf,
         headline_fits,
         nt_section,
         threshold_free_section,
+        side_fits_section,
         degenerate_section,
         scan_section,
         exclusions_section,

@@ -22,12 +22,16 @@ pub mod continuum;
 pub(crate) mod figures;
 pub mod fit;
 pub(crate) mod html;
+pub mod laws;
 pub mod scan;
 pub mod synthetic;
 
 use super::plot::FigureFile;
 use super::ReportError;
 use fit::{fit_threshold_power_law, BootstrapOptions, FitFailure, ThresholdFit};
+use laws::{
+    residual_by_confinement, wavelength_collapse, wavelength_vs_tension, Collapse, SideFit,
+};
 use scan::{nt_boundary, partition, run_scan, Exclusion, NtBoundary, Scan, ScanRow, NT_MIN_POINTS};
 
 /// The centreline stress recorded at one chosen confinement: the
@@ -66,6 +70,14 @@ pub struct SampleRecord {
     pub phase: String,
 }
 
+impl SampleRecord {
+    /// The ribbon this sample belongs to, `(h/W, W, L)`: the samples of a
+    /// campaign that differ only in tension.
+    pub fn ribbon(&self) -> (f64, f64, f64) {
+        (self.h_over_w, self.width, self.length)
+    }
+}
+
 /// The reference material's Poisson ratio, for records written without one.
 fn default_poisson() -> f64 {
     1.0 / 3.0
@@ -99,8 +111,8 @@ impl Default for ReportOptions {
     fn default() -> Self {
         ReportOptions {
             bootstrap: BootstrapOptions::default(),
-            min_points: 4,
-            max_lower_bounds: 40,
+            min_points: NT_MIN_POINTS,
+            max_lower_bounds: MAX_LOWER_BOUNDS,
             nt_min_points: NT_MIN_POINTS,
             alpha_0: 24.0,
             lower_bounds: Vec::new(),
@@ -109,11 +121,18 @@ impl Default for ReportOptions {
     }
 }
 
-/// How the residual stress of a sample is chosen (printed in the report).
-pub const RESIDUAL_STRESS_RULE: &str = "sigma_res(0)/T of a sample is the recorded \
-sigma_yy(0)/T at the largest confinement alpha among its stress points marked buckled (the \
-point deepest into the wrinkled branch); samples with no buckled stress point have no \
-residual stress and are counted as missing for that fit.";
+/// Default of [`ReportOptions::max_lower_bounds`]: high enough that the
+/// scan visits every distinct `1/eps` of a campaign of hundreds of samples,
+/// bounded so that one of tens of thousands stays a few seconds.
+pub const MAX_LOWER_BOUNDS: usize = 1000;
+
+/// How the residual stress is measured (printed in the report).
+pub const RESIDUAL_STRESS_RULE: &str = "the sigma_res fit (gamma'_res) takes every recorded \
+stress point marked buckled, at every recorded confinement alpha, as one point \
+(-sigma_yy(0)/T, eps): n counts points and `samples` the samples they come from; the \
+bootstrap resamples samples (or ribbons), so a sample's points move together. Each \
+confinement is also fitted alone (`residual_stress_by_confinement`), which shows whether the \
+law depends on alpha. Samples with no buckled stress point are counted as missing.";
 
 /// Wall time of the stages of [`write_report`], in seconds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -153,6 +172,9 @@ pub struct ReportSummary {
     pub null_fits: usize,
     /// The samples against their infinite strips.
     pub continuum: ContinuumSummary,
+    /// The wavelength normalisation that collapses the ribbons best (see
+    /// [`laws::Collapse`]).
+    pub wavelength_collapse_best: Option<&'static str>,
     /// Stage timings.
     pub timings: Timings,
 }
@@ -232,6 +254,9 @@ struct FitsJson<'a> {
     alpha0_free: Vec<Alpha0Free<'a>>,
     nt_boundary: &'a NtBoundary,
     thresholded_figure_lower_bound: f64,
+    residual_stress_by_confinement: &'a [SideFit],
+    wavelength_vs_tension: &'a [SideFit],
+    wavelength_collapse: &'a Collapse,
     continuum: &'a [continuum::ContinuumRow],
     continuum_unsolved: &'a [(String, String)],
     figures: Vec<String>,
@@ -263,6 +288,11 @@ pub fn write_report(
         .copied()
         .unwrap_or(0.0);
     let threshold_free = threshold_free_fits(&used, threshold_lb, opts);
+    let side = SideFits {
+        residual_by_confinement: residual_by_confinement(&used, opts),
+        wavelength_vs_tension: wavelength_vs_tension(&used, opts),
+        collapse: wavelength_collapse(&used, &scan),
+    };
     let (continuum_rows, continuum_unsolved) = continuum::compare(samples);
     let t_fits = t0.elapsed().as_secs_f64();
 
@@ -281,6 +311,7 @@ pub fn write_report(
             threshold_why,
             alpha_0: opts.alpha_0,
             continuum: &continuum_rows,
+            side: &side,
         },
         out_dir,
     )?;
@@ -296,6 +327,7 @@ pub fn write_report(
             nt: &nt_full,
             threshold_lb,
             threshold_free: &threshold_free,
+            side: &side,
             continuum: &continuum_rows,
             continuum_unsolved: &continuum_unsolved,
         },
@@ -314,6 +346,7 @@ pub fn write_report(
             scan: &scan,
             threshold: &threshold_free,
             nt_boundary: &nt_full,
+            side: &side,
             figures: &figs,
         },
         out_dir,
@@ -330,6 +363,7 @@ pub fn write_report(
         alpha_0_free: threshold_free[0].result.as_ref().ok().map(|t| t.alpha_0),
         null_fits: scan.rows.iter().filter(|r| r.exponent.is_none()).count(),
         continuum: ContinuumSummary::of(&continuum_rows),
+        wavelength_collapse_best: side.collapse.best,
         figures: figs,
         timings: Timings {
             scan: t_scan,
@@ -389,6 +423,13 @@ fn threshold_free_fits(
         .collect()
 }
 
+/// The fits beside the scan (see [`laws`]).
+pub(crate) struct SideFits {
+    pub(crate) residual_by_confinement: Vec<SideFit>,
+    pub(crate) wavelength_vs_tension: Vec<SideFit>,
+    pub(crate) collapse: Collapse,
+}
+
 /// What the fits found, as `fits.json` records it.
 struct Fitted<'a> {
     n_samples: usize,
@@ -399,6 +440,7 @@ struct Fitted<'a> {
     nt: &'a NtBoundary,
     threshold_lb: f64,
     threshold_free: &'a [ThresholdFree],
+    side: &'a SideFits,
     continuum: &'a [continuum::ContinuumRow],
     continuum_unsolved: &'a [(String, String)],
 }
@@ -422,7 +464,7 @@ fn write_fits_json(
         }),
         options: opts,
         bootstrap: BootstrapInfo {
-            method: "poisson (independent Poisson(1) weight per sample and resample, shared by all quantities and lower bounds)",
+            method: "poisson: ci95_* give every sample an independent Poisson(1) weight per resample; block_ci95_* give every ribbon (h/W, W, L) one, carried by all its samples; both shared by all quantities and lower bounds",
             interval: "percentile",
             confidence: fit::CI_LEVEL,
             resamples: opts.bootstrap.resamples,
@@ -444,6 +486,9 @@ fn write_fits_json(
             .collect(),
         nt_boundary: f.nt,
         thresholded_figure_lower_bound: f.threshold_lb,
+        residual_stress_by_confinement: &f.side.residual_by_confinement,
+        wavelength_vs_tension: &f.side.wavelength_vs_tension,
+        wavelength_collapse: &f.side.collapse,
         continuum: f.continuum,
         continuum_unsolved: f.continuum_unsolved,
         figures: figs.iter().map(|f| f.name.clone()).collect(),

@@ -19,7 +19,8 @@
 use serde::Serialize;
 
 use super::fit::{
-    assemble_fit, joint_bootstrap, ols_line, BootSeries, Draw, FailureKind, FitFailure,
+    assemble_fit, interval_gate, joint_bootstrap, ols_line, percentile_interval, BootSeries, Draw,
+    FailureKind, FitFailure, Resampled,
 };
 use super::{ReportOptions, SampleRecord};
 
@@ -39,8 +40,9 @@ pub const NT_MIN_POINTS: usize = 8;
 pub fn nt_rule(min_points: usize) -> String {
     format!(
         "nt_boundary is the smallest lower bound (1/eps)_lb of the scan such that \
-(a) the gamma fit (alpha_c - 24 ~ eps^gamma) and the delta fit (lambda/L ~ eps^delta) on \
-1/eps > (1/eps)_lb each have at least {min_points} points and a bootstrap 95 % interval, and \
+(a) the gamma fit (alpha_c - 24 ~ eps^gamma) and the delta fit (lambda/W ~ eps^delta_w: the \
+wavelength scales with the width, so lambda/W is the normalisation that does not mix ribbons \
+of different widths; with one width it has the exponent of lambda/L) on 1/eps > (1/eps)_lb each have at least {min_points} points and a bootstrap 95 % interval, and \
 these intervals contain 1/2 and 1/4 respectively; and (b) 1/2 and 1/4 stay consistent at \
 every larger lower bound: over all gamma and delta fits at lower bounds >= (1/eps)_lb with \
 at least {min_points} points and an interval, each |exponent - NT value| <= c s, where \
@@ -124,7 +126,7 @@ struct TailWalk {
 fn gamma_delta_rows(scan: &Scan) -> [&[ScanRow]; 2] {
     [
         scan.rows_of(Quantity::AlphaC),
-        scan.rows_of(Quantity::Lambda),
+        scan.rows_of(Quantity::LambdaW),
     ]
 }
 
@@ -143,7 +145,7 @@ fn walk_tail(scan: &Scan, min_points: usize) -> TailWalk {
             .unwrap_or(0),
         Quantity::ALL
             .iter()
-            .position(|&q| q == Quantity::Lambda)
+            .position(|&q| q == Quantity::LambdaW)
             .unwrap_or(1),
     ];
     // (estimate, s) of a fit that enters the rule
@@ -274,29 +276,43 @@ fn nt_reason(scan: &Scan, w: &TailWalk, min_points: usize) -> String {
 pub enum Quantity {
     /// `alpha_c - alpha_0 ~ eps^gamma` (`alpha_0 = 24` unless set otherwise).
     AlphaC,
-    /// `lambda_over_l ~ eps^delta`.
+    /// `lambda / L ~ eps^delta` (the published normalisation).
     Lambda,
+    /// `lambda / W ~ eps^delta_w`: the width sets the wavelength, so this is
+    /// the normalisation that can collapse ribbons of different widths at
+    /// one length; it is the `delta` of the near-threshold rule.
+    LambdaW,
+    /// `lambda / sqrt(h W) ~ eps^delta_hw` (the tension-field scale).
+    LambdaHw,
     /// `-sigma_c_over_t ~ eps^gamma_prime`.
     SigmaC,
-    /// `-sigma0_over_t` at the largest buckled stress confinement
-    /// `~ eps^gamma_prime_res` (see [`residual_stress_point`]).
+    /// `-sigma0_over_t ~ eps^gamma_prime_res` over every buckled stress
+    /// point of every sample (see [`residual_stress_points`]).
     SigmaRes,
 }
 
 impl Quantity {
     /// All quantities, in report order.
-    pub const ALL: [Quantity; 4] = [
+    pub const ALL: [Quantity; 6] = [
         Quantity::AlphaC,
         Quantity::Lambda,
+        Quantity::LambdaW,
+        Quantity::LambdaHw,
         Quantity::SigmaC,
         Quantity::SigmaRes,
     ];
+
+    /// The wavelength normalisations, compared by [`super::collapse`].
+    pub const WAVELENGTHS: [Quantity; 3] =
+        [Quantity::Lambda, Quantity::LambdaW, Quantity::LambdaHw];
 
     /// Name used in `fits.json`.
     pub fn name(self) -> &'static str {
         match self {
             Quantity::AlphaC => "alpha_c",
             Quantity::Lambda => "lambda",
+            Quantity::LambdaW => "lambda_over_w",
+            Quantity::LambdaHw => "lambda_over_sqrt_hw",
             Quantity::SigmaC => "sigma_c",
             Quantity::SigmaRes => "sigma_res",
         }
@@ -307,6 +323,8 @@ impl Quantity {
         match self {
             Quantity::AlphaC => "gamma",
             Quantity::Lambda => "delta",
+            Quantity::LambdaW => "delta_w",
+            Quantity::LambdaHw => "delta_hw",
             Quantity::SigmaC => "gamma_prime",
             Quantity::SigmaRes => "gamma_prime_res",
         }
@@ -317,32 +335,40 @@ impl Quantity {
         match self {
             Quantity::AlphaC => "alpha_c - 24 ~ eps^gamma",
             Quantity::Lambda => "lambda/L ~ eps^delta",
+            Quantity::LambdaW => "lambda/W ~ eps^delta_w",
+            Quantity::LambdaHw => "lambda/sqrt(hW) ~ eps^delta_hw",
             Quantity::SigmaC => "-sigma_c(0)/T ~ eps^gamma'",
             Quantity::SigmaRes => "-sigma_res(0)/T ~ eps^gamma'_res",
         }
     }
 
-    /// The fitted `y` of one sample (before the fitter drops non-positive
-    /// values), `None` when the sample has no such measurement.
-    pub fn value(self, s: &SampleRecord, alpha_0: f64) -> Option<f64> {
-        match self {
+    /// The fitted `y`s of one sample (before the fitter drops non-positive
+    /// values): one for every quantity but the residual stress, which has
+    /// one per buckled stress point; empty when the sample has no such
+    /// measurement.
+    pub fn values(self, s: &SampleRecord, alpha_0: f64) -> Vec<f64> {
+        let lambda = || s.lambda_over_l.map(|l| l * s.length);
+        let one = match self {
             Quantity::AlphaC => s.alpha_c.map(|a| a - alpha_0),
             Quantity::Lambda => s.lambda_over_l,
+            Quantity::LambdaW => lambda().map(|l| l / s.width),
+            Quantity::LambdaHw => lambda().map(|l| l / (s.h_over_w * s.width * s.width).sqrt()),
             Quantity::SigmaC => s.sigma_c_over_t.map(|v| -v),
-            Quantity::SigmaRes => residual_stress_point(s).map(|p| -p.sigma0_over_t),
-        }
+            Quantity::SigmaRes => {
+                return residual_stress_points(s)
+                    .map(|p| -p.sigma0_over_t)
+                    .collect()
+            }
+        };
+        one.into_iter().collect()
     }
 }
 
-/// The stress point that defines the residual stress of a sample: among the
-/// recorded stress points with `buckled == true` and a finite `alpha`, the
-/// one with the largest confinement `alpha` (the deepest into the wrinkled
-/// branch). `None` if the sample has no buckled stress point.
-pub fn residual_stress_point(s: &SampleRecord) -> Option<&super::StressPoint> {
-    s.stress
-        .iter()
-        .filter(|p| p.buckled && p.alpha.is_finite())
-        .max_by(|a, b| a.alpha.total_cmp(&b.alpha))
+/// The stress points that measure the residual stress of a sample: every
+/// recorded point with `buckled == true` and a finite `alpha` (each is a
+/// state on the wrinkled branch, and the law is fitted over all of them).
+pub fn residual_stress_points(s: &SampleRecord) -> impl Iterator<Item = &super::StressPoint> + '_ {
+    s.stress.iter().filter(|p| p.buckled && p.alpha.is_finite())
 }
 
 /// A sample left out of the longitudinal fits.
@@ -458,9 +484,15 @@ pub struct ScanRow {
     pub exponent: Option<f64>,
     /// Least-squares standard error of the exponent.
     pub stderr: Option<f64>,
-    /// Bootstrap percentile 95 % interval of the exponent.
+    /// Bootstrap percentile 95 % interval of the exponent, resampling
+    /// samples.
     pub ci95_low: Option<f64>,
     pub ci95_high: Option<f64>,
+    /// The same, resampling whole ribbons (block bootstrap: a ribbon's
+    /// samples share mesh, material and calibration, so their errors are
+    /// correlated; with few ribbons this interval is wide, as it should be).
+    pub block_ci95_low: Option<f64>,
+    pub block_ci95_high: Option<f64>,
     /// Prefactor `A` of `y = A eps^p`.
     pub prefactor: Option<f64>,
     /// Bootstrap percentile 95 % interval of the prefactor.
@@ -472,12 +504,18 @@ pub struct ScanRow {
     pub residual_std: Option<f64>,
     /// Points in the fit.
     pub n: usize,
+    /// Samples the points come from (fewer than `n` for the residual
+    /// stress, which has a point per buckled confinement).
+    pub samples: usize,
+    /// Ribbons `(h/W, W, L)` the points come from.
+    pub ribbons: usize,
     /// Samples in range whose value could not be logged (dropped).
     pub dropped: usize,
     /// Samples in range without this measurement.
     pub missing: usize,
-    /// Valid bootstrap resamples.
+    /// Valid bootstrap resamples (samples; ribbons).
     pub bootstrap_valid: usize,
+    pub block_bootstrap_valid: usize,
     /// `"ok"`, or what is degenerate / was dropped.
     pub note: String,
 }
@@ -543,18 +581,39 @@ pub fn run_scan(used: &[&SampleRecord], opts: &ReportOptions) -> Scan {
         .iter()
         .map(|&q| series_of(q, &sorted, &sample_ends, opts.alpha_0))
         .unzip();
-    let draws = joint_bootstrap(sorted.len(), &series, &opts.bootstrap);
+    let draws = joint_bootstrap(&Resampled::Items(sorted.len()), &series, &opts.bootstrap);
+    let (blocks, n_blocks) = ribbon_blocks(&sorted);
+    let block_draws = joint_bootstrap(
+        &Resampled::Blocks {
+            blocks: &blocks,
+            n_blocks,
+        },
+        &series,
+        &opts.bootstrap,
+    );
 
     let mut rows = Vec::with_capacity(Quantity::ALL.len() * lbs.len());
     for (qi, &q) in Quantity::ALL.iter().enumerate() {
         for (k, &lb) in lbs.iter().enumerate() {
+            let n = series[qi].ends[k];
             let at = Prefix {
                 lower_bound: lb,
-                n: series[qi].ends[k],
+                n,
+                samples: distinct(&series[qi].rank[..n]),
+                ribbons: distinct_blocks(&series[qi].rank[..n], &blocks),
                 dropped: counts[qi].dropped[k],
                 missing: counts[qi].missing[k],
             };
-            rows.push(scan_row(q, &at, &series[qi], &draws[qi][k], opts));
+            let mut row = scan_row(q, &at, &series[qi], &draws[qi][k], opts);
+            if row.exponent.is_some() {
+                let mut slopes: Vec<f64> = block_draws[qi][k].iter().map(|d| d.slope).collect();
+                row.block_bootstrap_valid = slopes.len();
+                if interval_gate(slopes.len(), opts.bootstrap.resamples).is_none() {
+                    (row.block_ci95_low, row.block_ci95_high) =
+                        percentile_interval(&mut slopes).unzip();
+                }
+            }
+            rows.push(row);
         }
     }
     let exponent_draws = draws
@@ -602,14 +661,16 @@ fn series_of(
     let mut point_end = Vec::with_capacity(sorted.len() + 1);
     point_end.push(0);
     for (r, s) in sorted.iter().enumerate() {
-        match q.value(s, alpha_0) {
-            None => missing += 1,
-            Some(y) if y.is_finite() && y > 0.0 => {
+        let ys = q.values(s, alpha_0);
+        missing += usize::from(ys.is_empty());
+        for y in ys {
+            if y.is_finite() && y > 0.0 {
                 series.rank.push(r);
                 series.lx.push((1.0 / s.inv_eps).ln());
                 series.ly.push(y.ln());
+            } else {
+                dropped += 1;
             }
-            Some(_) => dropped += 1,
         }
         dropped_at.push(dropped);
         missing_at.push(missing);
@@ -629,6 +690,8 @@ fn series_of(
 struct Prefix {
     lower_bound: f64,
     n: usize,
+    samples: usize,
+    ribbons: usize,
     dropped: usize,
     missing: usize,
 }
@@ -645,6 +708,8 @@ fn scan_row(
     let Prefix {
         lower_bound: lb,
         n: e,
+        samples,
+        ribbons,
         dropped,
         missing,
     } = *at;
@@ -662,15 +727,20 @@ fn scan_row(
         stderr: None,
         ci95_low: None,
         ci95_high: None,
+        block_ci95_low: None,
+        block_ci95_high: None,
         prefactor: None,
         prefactor_ci95_low: None,
         prefactor_ci95_high: None,
         ln_prefactor_stderr: None,
         residual_std: None,
         n: e,
+        samples,
+        ribbons,
         dropped,
         missing,
         bootstrap_valid: 0,
+        block_bootstrap_valid: 0,
         note: String::new(),
     };
     let result = if e == 0 {
@@ -724,4 +794,34 @@ fn scan_row(
         notes.join("; ")
     };
     row
+}
+
+/// The ribbon `(h/W, W, L)` of each sample, as block indices (in order of
+/// first appearance), and the number of ribbons.
+fn ribbon_blocks(sorted: &[&SampleRecord]) -> (Vec<usize>, usize) {
+    let mut keys: Vec<(f64, f64, f64)> = Vec::new();
+    let blocks = sorted
+        .iter()
+        .map(|s| {
+            let key = s.ribbon();
+            keys.iter().position(|&k| k == key).unwrap_or_else(|| {
+                keys.push(key);
+                keys.len() - 1
+            })
+        })
+        .collect();
+    (blocks, keys.len())
+}
+
+/// Distinct values of an ascending index list.
+fn distinct(ranks: &[usize]) -> usize {
+    ranks.windows(2).filter(|w| w[0] != w[1]).count() + usize::from(!ranks.is_empty())
+}
+
+/// Distinct blocks of the samples `ranks`.
+fn distinct_blocks(ranks: &[usize], blocks: &[usize]) -> usize {
+    let mut seen: Vec<usize> = ranks.iter().map(|&r| blocks[r]).collect();
+    seen.sort_unstable();
+    seen.dedup();
+    seen.len()
 }

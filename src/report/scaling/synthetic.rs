@@ -20,7 +20,7 @@ pub struct SyntheticLaws {
     /// `alpha_c - 24 = amp_alpha * eps^gamma`.
     pub gamma: f64,
     pub amp_alpha: f64,
-    /// `lambda / L = amp_lambda * eps^delta`.
+    /// `lambda / W = amp_lambda * eps^delta` (`lambda / L` is that times `W / L`).
     pub delta: f64,
     pub amp_lambda: f64,
     /// `-sigma_c(0)/T = amp_sigma_c * eps^gamma_prime`.
@@ -132,8 +132,9 @@ pub fn synthetic_campaign(seed: u64, n: usize, laws: &SyntheticLaws) -> Vec<Samp
             } else {
                 "longitudinal"
             };
-            let lambda_over_l =
-                (rng.random::<f64>() >= laws.missing_lambda_fraction).then_some(lambda);
+            // The law is in lambda/W, as the wavelength scales with the width.
+            let lambda_over_l = (rng.random::<f64>() >= laws.missing_lambda_fraction)
+                .then_some(lambda * width / length);
             SampleRecord {
                 job_id: format!("synth-{seed}-{i:05}"),
                 h_over_w,

@@ -308,9 +308,9 @@ fn partition_and_residual_point() {
         ],
         ..s[0].clone()
     };
-    let p = residual_stress_point(&r).unwrap();
-    assert_eq!(p.alpha, 50.0);
-    assert_eq!(Quantity::SigmaRes.value(&r, 24.0), Some(0.1));
+    let alphas: Vec<f64> = residual_stress_points(&r).map(|p| p.alpha).collect();
+    assert_eq!(alphas, [50.0, 40.0]);
+    assert_eq!(Quantity::SigmaRes.values(&r, 24.0), [0.1, 0.2]);
 }
 
 fn opts(resamples: usize) -> ReportOptions {
@@ -326,11 +326,13 @@ fn scan_recovers_laws() {
     let (used, _) = partition(&s);
     let scan = run_scan(&used, &opts(500));
     let m = scan.lower_bounds.len();
-    assert_eq!(scan.rows.len(), 4 * m);
+    assert_eq!(scan.rows.len(), Quantity::ALL.len() * m);
     assert_eq!(scan.lower_bounds[0], 0.0);
     for (q, p) in [
         (Quantity::AlphaC, 0.5),
-        (Quantity::Lambda, 0.25),
+        // (lambda/L is left out: its two widths lie on two curves and
+        // the thin ribbons, at larger 1/eps, are the wide ones.)
+        (Quantity::LambdaW, 0.25),
         (Quantity::SigmaC, 0.5),
         (Quantity::SigmaRes, 0.35),
     ] {
@@ -346,8 +348,13 @@ fn scan_recovers_laws() {
     // the last lower bound still has at least min_points samples for alpha_c
     assert!(scan.rows_of(Quantity::AlphaC)[m - 1].n >= 4);
     // sigma_res: samples with alpha_c above every stress confinement have no value
+    // and the others one point per buckled confinement
     let r = scan.row(Quantity::SigmaRes, 0).unwrap();
-    assert_eq!(r.n + r.missing + r.dropped, used.len());
+    assert_eq!(r.dropped, 0);
+    assert_eq!(r.samples + r.missing, used.len());
+    let points: usize = used.iter().map(|s| residual_stress_points(s).count()).sum();
+    assert_eq!(r.n, points);
+    assert!(r.n > r.samples);
 }
 
 /// The simultaneous part of the rule, checked from the rows: every gamma
@@ -356,7 +363,7 @@ fn scan_recovers_laws() {
 fn assert_tail_in_band(scan: &Scan, nt: &NtBoundary) {
     let (k0, c) = (nt.index.unwrap(), nt.band_critical.unwrap());
     for k in k0..scan.lower_bounds.len() {
-        for (q, v) in [(Quantity::AlphaC, NT_GAMMA), (Quantity::Lambda, NT_DELTA)] {
+        for (q, v) in [(Quantity::AlphaC, NT_GAMMA), (Quantity::LambdaW, NT_DELTA)] {
             let r = scan.row(q, k).unwrap();
             if let (Some(e), Some((lo, hi))) = (r.exponent, r.interval()) {
                 if r.n >= nt.min_points {
@@ -367,7 +374,7 @@ fn assert_tail_in_band(scan: &Scan, nt: &NtBoundary) {
         }
     }
     // and pointwise at the boundary itself
-    for (q, v) in [(Quantity::AlphaC, NT_GAMMA), (Quantity::Lambda, NT_DELTA)] {
+    for (q, v) in [(Quantity::AlphaC, NT_GAMMA), (Quantity::LambdaW, NT_DELTA)] {
         let r = scan.row(q, k0).unwrap();
         let (lo, hi) = r.interval().unwrap();
         assert!(lo <= v && v <= hi && r.n >= nt.min_points, "{r:?}");
@@ -498,7 +505,7 @@ fn hand_scan(gamma: [(f64, usize); 3], delta: [(f64, usize); 3]) -> Scan {
     for q in Quantity::ALL {
         let fits = match q {
             Quantity::AlphaC => gamma,
-            Quantity::Lambda => delta,
+            Quantity::LambdaW => delta,
             _ => [(1.0, 50); 3],
         };
         let mut per_q = Vec::new();
@@ -517,15 +524,20 @@ fn hand_scan(gamma: [(f64, usize); 3], delta: [(f64, usize); 3]) -> Scan {
                 stderr: Some(sd),
                 ci95_low: Some(e - 0.1),
                 ci95_high: Some(e + 0.1),
+                block_ci95_low: None,
+                block_ci95_high: None,
                 prefactor: Some(1.0),
                 prefactor_ci95_low: None,
                 prefactor_ci95_high: None,
                 ln_prefactor_stderr: None,
                 residual_std: None,
                 n,
+                samples: n,
+                ribbons: 1,
                 dropped: 0,
                 missing: 0,
                 bootstrap_valid: 400,
+                block_bootstrap_valid: 0,
                 note: "ok".into(),
             });
         }
@@ -649,4 +661,49 @@ fn asked_lower_bounds_are_fitted_and_set_the_thresholded_figure() {
     let free = threshold_free_fits(&used, scan.lower_bounds[index], &o);
     let bounds: Vec<f64> = free.iter().map(|t| t.lower_bound).collect();
     assert_eq!(bounds, vec![0.0, asked]);
+}
+
+/// Six ribbons over overlapping ranges of 1/eps, each with its own
+/// prefactor (an error shared by a ribbon's samples, as a calibration bias
+/// would be), and little noise within a ribbon. The pooled slope's error
+/// comes from six offsets: resampling samples treats them as 90
+/// independent residuals, resampling ribbons as six, an interval about
+/// sqrt(90/6) ~ 4 times wider.
+#[test]
+fn block_bootstrap_sees_an_error_shared_by_a_ribbon() {
+    let mut samples = Vec::new();
+    let offsets: [f64; 6] = [0.1, -0.1, -0.1, 0.1, 0.1, -0.1];
+    for (r, off) in offsets.iter().enumerate() {
+        let h_over_w = 0.005 * (1 + r) as f64;
+        for i in 0..15usize {
+            let inv_eps = 2.0 * 1.3f64.powi(i as i32) * 2f64.powi(r as i32);
+            let wiggle = 1.0 + 0.005 * ((i * 5 + r) % 3) as f64;
+            let alpha = 24.0 + 30.0 * inv_eps.powf(-0.5) * off.exp() * wiggle;
+            samples.push(SampleRecord {
+                job_id: format!("{r}-{i}"),
+                h_over_w,
+                width: 0.0254,
+                length: 0.457,
+                tension: inv_eps * h_over_w * h_over_w,
+                poisson: 1.0 / 3.0,
+                inv_eps,
+                alpha_c: Some(alpha),
+                lambda_over_l: None,
+                sigma_c_over_t: None,
+                stress: vec![],
+                phase: "longitudinal".into(),
+            });
+        }
+    }
+    let (used, _) = partition(&samples);
+    let scan = run_scan(&used, &opts(1000));
+    let r = scan.row(Quantity::AlphaC, 0).unwrap();
+    assert_eq!((r.n, r.samples, r.ribbons), (90, 90, 6));
+    let (lo, hi) = r.interval().unwrap();
+    let (blo, bhi) = (r.block_ci95_low.unwrap(), r.block_ci95_high.unwrap());
+    assert!(
+        bhi - blo > 2.0 * (hi - lo),
+        "block [{blo}, {bhi}], samples [{lo}, {hi}]"
+    );
+    assert!(blo < 0.5 && 0.5 < bhi, "block [{blo}, {bhi}]");
 }

@@ -14,7 +14,7 @@ pub(super) struct Ribbons {
 }
 
 pub(super) fn ribbon_of(s: &SampleRecord) -> (f64, f64, f64) {
-    (s.h_over_w, s.width, s.length)
+    s.ribbon()
 }
 
 impl Ribbons {

@@ -7,7 +7,7 @@ use super::{
     FIT_COLOR, NT_COLOR,
 };
 use crate::report::plot::{fmt_num, range_of, Layer, Marker, Panel, Shape, GREY, PALETTE, SHAPES};
-use crate::report::scaling::scan::{Quantity, NT_DELTA, NT_GAMMA};
+use crate::report::scaling::scan::{Quantity, NT_GAMMA};
 use crate::report::scaling::SampleRecord;
 
 /// α_c against T with the threshold α₀.
@@ -99,96 +99,6 @@ pub(super) fn alpha_c_minus_24_vs_eps(cx: &Ctx<'_>) -> Figure {
     )
 }
 
-/// λ/√(hW) against T.
-pub(super) fn lambda_over_sqrt_hw_vs_t(cx: &Ctx<'_>) -> Figure {
-    let used = cx.inp.used;
-    let rib = &cx.rib;
-    let oth = &cx.oth;
-    let all = |_: &SampleRecord| true;
-    let mut p = Panel::new(
-        "Wavelength against tension (older normalisation)",
-        "T = F/(E h W) (dimensionless)",
-        "λ/√(hW) (dimensionless)",
-        true,
-        true,
-    );
-    let f = |s: &SampleRecord| {
-        let lam = s.lambda_over_l? * s.length;
-        let h = s.h_over_w * s.width;
-        Some((pos(s.tension)?, pos(lam / (h * s.width).sqrt())?))
-    };
-    let (mut layers, note) = oth.layers(f, "a wavelength");
-    layers.extend(rib.layers(used, f, true, all));
-    p.layers = layers;
-    p.empty_note = oth.empty_note("a wavelength");
-    Figure::new(
-        "lambda_over_sqrt_hw_vs_T",
-        "λ/√(hW) against T",
-        "Longitudinal wrinkle wavelength λ normalised by √(hW), the scale of the classical \
-         tension-field estimate, against the tension T (log–log), one marker per ribbon."
-            .to_string()
-            + &note,
-        vec![p],
-    )
-}
-
-/// λ/L against ε with its fit, the near-threshold and the adjusted slopes.
-pub(super) fn lambda_over_l_vs_eps(cx: &Ctx<'_>) -> Figure {
-    let scan = cx.inp.scan;
-    let used = cx.inp.used;
-    let rib = &cx.rib;
-    let oth = &cx.oth;
-    let all = |_: &SampleRecord| true;
-    let row0 = |q| scan.row(q, 0);
-    let mut p = Panel::new(
-        "Wavelength against ε",
-        EPS_LABEL,
-        "λ/L (dimensionless)",
-        true,
-        true,
-    );
-    let f = |s: &SampleRecord| Some((pos(eps_of(s))?, pos(s.lambda_over_l?)?));
-    let (mut layers, note) = oth.layers(f, "a wavelength");
-    layers.extend(rib.layers(used, f, true, all));
-    p.layers = layers;
-    p.empty_note = oth.empty_note("a wavelength");
-    let pts_l: Vec<(f64, f64)> = used
-        .iter()
-        .filter_map(|s| Some((eps_of(s), pos(s.lambda_over_l?)?)))
-        .collect();
-    let (e_lo, e_hi) = x_range(&pts_l);
-    if let Some(r) = row0(Quantity::Lambda) {
-        if let Some(l) = fit_line(r, e_lo, e_hi, format!("fit: δ = {}", ci_text(r)), FIT_COLOR) {
-            p.layers.push(l);
-        }
-    }
-    if let Some(l) = slope_line(&pts_l, NT_DELTA, "NT: δ = 1/4".into(), NT_COLOR) {
-        p.layers.push(l);
-    }
-    let gamma0 = row0(Quantity::AlphaC).and_then(|r| r.exponent);
-    if let Some(g) = gamma0 {
-        if let Some(l) = slope_line(
-            &pts_l,
-            g / 2.0,
-            format!("adjusted: δ = γ/2 = {:.3}", g / 2.0),
-            ADJ_COLOR,
-        ) {
-            p.layers.push(l);
-        }
-    }
-    Figure::new(
-        "lambda_over_l_vs_eps",
-        "λ/L against ε",
-        "Wavelength over length against ε (log–log). Solid: power-law fit over all samples. \
-         Dashed red: near-threshold prediction δ = 1/4; dashed purple: the adjusted exponent \
-         δ = γ/2 with γ fitted from α_c − 24; both are drawn through the centroid of the \
-         longitudinal points."
-            .to_string()
-            + &note,
-        vec![p],
-    )
-}
-
 /// −σ_c(0) against (W/h)T.
 pub(super) fn sigma_c_vs_wht(cx: &Ctx<'_>) -> Figure {
     let used = cx.inp.used;
@@ -260,11 +170,26 @@ pub(super) fn sigma_c_over_t_vs_eps(cx: &Ctx<'_>) -> Figure {
             p.layers.push(l);
         }
     }
+    // The helicoid's centre stress 1 - alpha/24 at the onset: the onset
+    // fit A eps^gamma, divided by 24, predicts this law outright.
+    if let Some(r) = row0(Quantity::AlphaC) {
+        let mut from_onset = r.clone();
+        from_onset.prefactor = r.prefactor.map(|a| a / cx.inp.alpha_0);
+        let label = format!("onset fit / 24: γ = {}", ci_text(r));
+        if let Some(mut l) = fit_line(&from_onset, e_lo, e_hi, label, ADJ_COLOR) {
+            if let crate::report::plot::Layer::Line { dashed, .. } = &mut l {
+                *dashed = true;
+            }
+            p.layers.push(l);
+        }
+    }
     Figure::new(
         "sigma_c_over_t_vs_eps",
         "−σ_c(0)/T against ε",
         "Critical centreline stress over tension against ε (log–log), with the power-law fit \
-         over all samples."
+         over all samples (solid) and, dashed, the law the onset fit implies if the centre \
+         stress at onset is the helicoid's, σ_c(0)/T = 1 − α_c/24: (α_c − 24)/24 = (A/24) ε^γ. \
+         The two agree where the centre is still on the helicoid at onset."
             .to_string()
             + &note,
         vec![p],
@@ -306,17 +231,62 @@ pub(super) fn stress_vs_eps(cx: &Ctx<'_>) -> Figure {
             pts: vec![],
         });
     }
+    let residual = residual_panel(cx, &alphas);
     Figure::new(
         "stress_vs_eps",
-        "Stress at the four confinements against ε",
-        "Centreline longitudinal stress σ_yy(0)/T at each recorded confinement α (colour), \
-         against ε, one colour and marker shape per confinement. Open markers: the ribbon had not buckled yet (helicoid value 1 − α/24); \
-         filled markers: after buckling, the residual stress. The residual-stress fit uses, for \
-         each sample, the buckled point at the largest α."
+        "Stress at the recorded confinements against ε",
+        "Left: centreline longitudinal stress σ_yy(0)/T at each recorded confinement α \
+         (colour), against ε, one colour and marker shape per confinement. Open markers: the \
+         ribbon had not buckled yet (helicoid value 1 − α/24); filled markers: after buckling, \
+         the residual stress. Right: −σ_res(0)/T of every buckled point (log–log), with the \
+         fit over all of them (one point per sample and confinement)."
             .to_string()
             + &note,
-        vec![p],
+        vec![p, residual],
     )
+}
+
+/// −σ_res/T of every buckled point against ε, one colour per confinement,
+/// with the pooled fit.
+fn residual_panel(cx: &Ctx<'_>, alphas: &[f64]) -> Panel {
+    let mut p = Panel::new(
+        "Residual stress after buckling",
+        EPS_LABEL,
+        "−σ_res(0)/T (dimensionless)",
+        true,
+        true,
+    );
+    let mut layers = Vec::new();
+    stress_by_confinement(cx.inp.used, alphas, &mut layers);
+    for l in layers.iter_mut() {
+        if let Layer::Points { pts, marker, .. } = l {
+            if !marker.filled {
+                pts.clear();
+            }
+            pts.retain_mut(|q| {
+                q.1 = -q.1;
+                q.1 > 0.0
+            });
+        }
+    }
+    p.layers = layers;
+    let pts: Vec<(f64, f64)> = p
+        .layers
+        .iter()
+        .flat_map(|l| match l {
+            Layer::Points { pts, .. } => pts.clone(),
+            _ => Vec::new(),
+        })
+        .collect();
+    let (lo, hi) = x_range(&pts);
+    if let Some(r) = cx.inp.scan.row(Quantity::SigmaRes, 0) {
+        let label = format!("fit: γ′_res = {} (n = {})", ci_text(r), r.n);
+        if let Some(l) = fit_line(r, lo, hi, label, FIT_COLOR) {
+            p.layers.push(l);
+        }
+    }
+    p.empty_note = "no buckled stress point".into();
+    p
 }
 
 /// The left-out samples' stress points, drawn first (underneath): light

@@ -11,8 +11,9 @@ use std::path::Path;
 use plotters::style::RGBColor;
 
 use super::continuum::ContinuumRow;
+use super::fit::PowerLawFit;
 use super::scan::{Scan, ScanRow};
-use super::{SampleRecord, ThresholdFree};
+use super::{SampleRecord, SideFits, ThresholdFree};
 use crate::report::plot::{ensure_font, render, FigureFile, Layer, Panel};
 use crate::report::ReportError;
 
@@ -20,13 +21,14 @@ mod continuum;
 mod fits;
 mod groups;
 mod measured;
+mod wavelength;
 
 use fits::{alpha_c_threshold_free, exponents_vs_lower_bound, thresholded_fits};
 use groups::{Others, Ribbons};
 use measured::{
-    alpha_c_minus_24_vs_eps, alpha_c_vs_t, lambda_over_l_vs_eps, lambda_over_sqrt_hw_vs_t,
-    sigma_c_over_t_vs_eps, sigma_c_vs_wht, stress_vs_eps,
+    alpha_c_minus_24_vs_eps, alpha_c_vs_t, sigma_c_over_t_vs_eps, sigma_c_vs_wht, stress_vs_eps,
 };
+use wavelength::{lambda_vs_eps, lambda_vs_t};
 
 /// Everything the figures draw.
 pub(crate) struct FigureInput<'a> {
@@ -50,6 +52,8 @@ pub(crate) struct FigureInput<'a> {
     pub(crate) alpha_0: f64,
     /// Every sample beside its infinite strip.
     pub(crate) continuum: &'a [ContinuumRow],
+    /// The fits beside the scan.
+    pub(crate) side: &'a SideFits,
 }
 
 /// One figure before it is drawn: its file stem, title, caption and panels.
@@ -93,8 +97,8 @@ pub(crate) fn write_figures(
     let figures: [fn(&Ctx<'_>) -> Figure; 9] = [
         alpha_c_vs_t,
         alpha_c_minus_24_vs_eps,
-        lambda_over_sqrt_hw_vs_t,
-        lambda_over_l_vs_eps,
+        lambda_vs_t,
+        lambda_vs_eps,
         sigma_c_vs_wht,
         sigma_c_over_t_vs_eps,
         stress_vs_eps,
@@ -135,6 +139,23 @@ fn fit_line(row: &ScanRow, x_lo: f64, x_hi: f64, label: String, color: RGBColor)
         width: 2,
         dashed: false,
         pts: vec![(x_lo, a * x_lo.powf(p)), (x_hi, a * x_hi.powf(p))],
+    })
+}
+
+/// A fitted power law drawn over `[x_lo, x_hi]`.
+fn power_line(
+    fit: &PowerLawFit,
+    x_lo: f64,
+    x_hi: f64,
+    label: &str,
+    color: RGBColor,
+) -> Option<Layer> {
+    (x_lo.is_finite() && x_hi.is_finite()).then(|| Layer::Line {
+        label: Some(format!("{label}: exponent {:.3}", fit.exponent)),
+        color,
+        width: 2,
+        dashed: false,
+        pts: vec![(x_lo, fit.eval(x_lo)), (x_hi, fit.eval(x_hi))],
     })
 }
 

@@ -300,7 +300,7 @@ pub fn fit_power_law(
         ly,
         ends: vec![n],
     };
-    let draws = joint_bootstrap(n, std::slice::from_ref(&series), boot);
+    let draws = joint_bootstrap(&Resampled::Items(n), std::slice::from_ref(&series), boot);
     Ok(assemble_fit(line, n, dropped, &draws[0][0], boot.resamples))
 }
 
@@ -424,11 +424,48 @@ pub(crate) struct Draw {
 /// Valid draws per series and per prefix end.
 pub(crate) type Draws = Vec<Vec<Vec<Draw>>>;
 
-/// Poisson bootstrap shared by several series over the same `n_items`
-/// samples. Returns, per series and per prefix end, the valid draws in
-/// resample order.
+/// What one Poisson weight is drawn for.
+pub(crate) enum Resampled<'a> {
+    /// Each of `n` items (samples) independently.
+    Items(usize),
+    /// Each block: `blocks[i]` is the block of item `i` (`0..n_blocks`), and
+    /// every item of a block carries its block's weight (a block, or
+    /// cluster, bootstrap: samples of one ribbon share its mesh, material
+    /// and calibration, so their errors are not independent).
+    Blocks {
+        blocks: &'a [usize],
+        n_blocks: usize,
+    },
+}
+
+impl Resampled<'_> {
+    fn n_items(&self) -> usize {
+        match self {
+            Resampled::Items(n) => *n,
+            Resampled::Blocks { blocks, .. } => blocks.len(),
+        }
+    }
+
+    /// Draw the weights of resample `rng` into `w` (one per item).
+    fn draw<R: Rng>(&self, rng: &mut R, w: &mut [f64], block_w: &mut Vec<f64>) {
+        match self {
+            Resampled::Items(_) => w.iter_mut().for_each(|wi| *wi = poisson1(rng) as f64),
+            Resampled::Blocks { blocks, n_blocks } => {
+                block_w.clear();
+                block_w.extend((0..*n_blocks).map(|_| poisson1(rng) as f64));
+                for (wi, &b) in w.iter_mut().zip(blocks.iter()) {
+                    *wi = block_w[b];
+                }
+            }
+        }
+    }
+}
+
+/// Poisson bootstrap shared by several series over the same items (see
+/// [`Resampled`]). Returns, per series and per prefix end, the valid draws
+/// in resample order.
 pub(crate) fn joint_bootstrap(
-    n_items: usize,
+    items: &Resampled<'_>,
     series: &[BootSeries],
     boot: &BootstrapOptions,
 ) -> Draws {
@@ -441,12 +478,11 @@ pub(crate) fn joint_bootstrap(
                 .iter()
                 .map(|s| vec![Vec::with_capacity(CHUNK); s.ends.len()])
                 .collect();
-            let mut w = vec![0.0f64; n_items];
+            let mut w = vec![0.0f64; items.n_items()];
+            let mut block_w = Vec::new();
             for b in c * CHUNK..((c + 1) * CHUNK).min(boot.resamples) {
                 let mut rng = resample_rng(boot.seed, b);
-                for wi in w.iter_mut() {
-                    *wi = poisson1(&mut rng) as f64;
-                }
+                items.draw(&mut rng, &mut w, &mut block_w);
                 for (s, o) in series.iter().zip(out.iter_mut()) {
                     prefix_fits(s, &w, b as u32, o);
                 }

@@ -1,0 +1,275 @@
+//! Fits beside the scan, over all longitudinal samples: the residual stress
+//! at each recorded confinement alone (does the law depend on `alpha`?),
+//! the wavelength against the tension (the older variable), and which
+//! wavelength normalisation collapses the ribbons.
+
+use serde::Serialize;
+
+use super::fit::{fit_power_law, ols_line, PowerLawFit};
+use super::scan::{residual_stress_points, Quantity, Scan};
+use super::{ReportOptions, SampleRecord};
+
+/// A power law fitted beside the scan: what against what, and the fit or
+/// why there is none.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SideFit {
+    /// The law, as printed.
+    pub law: String,
+    /// The confinement, for a residual-stress fit at one confinement.
+    pub alpha: Option<f64>,
+    /// Points offered to the fit (before non-positive values are dropped).
+    pub offered: usize,
+    /// The fit (with a sample bootstrap), or `None`.
+    pub fit: Option<PowerLawFit>,
+    /// Why there is no fit.
+    pub error: Option<String>,
+}
+
+impl SideFit {
+    fn new(law: String, alpha: Option<f64>, x: &[f64], y: &[f64], opts: &ReportOptions) -> Self {
+        let result = fit_power_law(x, y, &opts.bootstrap);
+        SideFit {
+            law,
+            alpha,
+            offered: x.len(),
+            error: result.as_ref().err().map(|e| e.to_string()),
+            fit: result.ok(),
+        }
+    }
+}
+
+/// The residual stress at each distinct recorded confinement, fitted alone
+/// against `eps` over the samples buckled there.
+pub fn residual_by_confinement(used: &[&SampleRecord], opts: &ReportOptions) -> Vec<SideFit> {
+    let mut alphas: Vec<f64> = used
+        .iter()
+        .flat_map(|s| residual_stress_points(s).map(|p| p.alpha))
+        .collect();
+    alphas.sort_by(f64::total_cmp);
+    alphas.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs().max(1.0));
+    alphas
+        .into_iter()
+        .map(|alpha| {
+            let (x, y): (Vec<f64>, Vec<f64>) = used
+                .iter()
+                .flat_map(|s| {
+                    residual_stress_points(s)
+                        .filter(move |p| (p.alpha - alpha).abs() <= 1e-9 * alpha.abs().max(1.0))
+                        .map(move |p| (1.0 / s.inv_eps, -p.sigma0_over_t))
+                })
+                .unzip();
+            let law = format!("-sigma_yy(0)/T at alpha = {alpha} ~ eps^gamma'_res");
+            SideFit::new(law, Some(alpha), &x, &y, opts)
+        })
+        .collect()
+}
+
+/// The wavelength against the tension `T`: `lambda/L` and `lambda/sqrt(hW)`,
+/// each `~ T^p`.
+pub fn wavelength_vs_tension(used: &[&SampleRecord], opts: &ReportOptions) -> Vec<SideFit> {
+    [
+        (Quantity::Lambda, "lambda/L ~ T^p"),
+        (Quantity::LambdaHw, "lambda/sqrt(hW) ~ T^p"),
+    ]
+    .into_iter()
+    .map(|(q, law)| {
+        let (x, y): (Vec<f64>, Vec<f64>) = used
+            .iter()
+            .flat_map(|s| {
+                q.values(s, opts.alpha_0)
+                    .into_iter()
+                    .map(|y| (s.tension, y))
+            })
+            .unzip();
+        SideFit::new(law.to_string(), None, &x, &y, opts)
+    })
+    .collect()
+}
+
+/// How well one wavelength normalisation collapses the ribbons onto one
+/// power law of `eps`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CollapseRow {
+    /// `lambda`, `lambda_over_w` or `lambda_over_sqrt_hw`.
+    pub quantity: &'static str,
+    /// Exponent of the pooled fit (all samples).
+    pub exponent: Option<f64>,
+    /// Residual standard deviation of `ln y` about the pooled fit: the
+    /// scatter of the samples about one law.
+    pub residual_std: Option<f64>,
+    /// `residual_std / within_ribbon_std`: 1 when one law fits the ribbons
+    /// together as well as each ribbon's own law fits it; above 1 the
+    /// ribbons lie on separate curves.
+    pub collapse_ratio: Option<f64>,
+}
+
+/// The wavelength collapse: the scatter about each normalisation's pooled
+/// fit against the scatter within ribbons (the same for every
+/// normalisation, which differ only by a constant factor per ribbon).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Collapse {
+    /// What the figure of merit is.
+    pub rule: &'static str,
+    /// Residual standard deviation of `ln lambda` about a separate power law
+    /// per ribbon (ribbons with at least 3 samples), pooled.
+    pub within_ribbon_std: Option<f64>,
+    /// Ribbons in it.
+    pub ribbons: usize,
+    pub rows: Vec<CollapseRow>,
+    /// The normalisation with the smallest scatter.
+    pub best: Option<&'static str>,
+}
+
+/// The rule of [`Collapse`], as printed.
+pub const COLLAPSE_RULE: &str = "collapse_ratio = residual_std / within_ribbon_std: the scatter \
+of ln(y) about one power law of eps over all samples, over the scatter about a separate power law \
+per ribbon (h/W, W, L). Near 1 the normalisation collapses the ribbons; well above 1 they lie on \
+separate curves.";
+
+/// Compare the wavelength normalisations over all samples (the scan's
+/// rows at lower bound 0).
+pub fn wavelength_collapse(used: &[&SampleRecord], scan: &Scan) -> Collapse {
+    let (within, ribbons) = within_ribbon_std(used);
+    let rows: Vec<CollapseRow> = Quantity::WAVELENGTHS
+        .iter()
+        .map(|&q| {
+            let row = scan.row(q, 0);
+            let residual_std = row.and_then(|r| r.residual_std);
+            CollapseRow {
+                quantity: q.name(),
+                exponent: row.and_then(|r| r.exponent),
+                residual_std,
+                collapse_ratio: residual_std.zip(within).map(|(r, w)| r / w),
+            }
+        })
+        .collect();
+    let best = rows
+        .iter()
+        .filter_map(|r| Some((r.quantity, r.residual_std?)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|b| b.0);
+    Collapse {
+        rule: COLLAPSE_RULE,
+        within_ribbon_std: within,
+        ribbons,
+        rows,
+        best,
+    }
+}
+
+/// Pooled residual standard deviation of `ln lambda` about one OLS line in
+/// `ln eps` per ribbon, and the ribbons that entered.
+fn within_ribbon_std(used: &[&SampleRecord]) -> (Option<f64>, usize) {
+    let mut keys: Vec<(f64, f64, f64)> = used.iter().map(|s| s.ribbon()).collect();
+    keys.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    keys.dedup();
+    let (mut ssr, mut dof, mut ribbons) = (0.0, 0usize, 0);
+    for key in keys {
+        let (lx, ly): (Vec<f64>, Vec<f64>) = used
+            .iter()
+            .filter(|s| s.ribbon() == key)
+            .filter_map(|s| {
+                let l = s.lambda_over_l.filter(|l| *l > 0.0 && l.is_finite())?;
+                Some(((1.0 / s.inv_eps).ln(), l.ln()))
+            })
+            .unzip();
+        if let Ok(line) = ols_line(&lx, &ly) {
+            ssr += line.residual_std.powi(2) * (lx.len() - 2) as f64;
+            dof += lx.len() - 2;
+            ribbons += 1;
+        }
+    }
+    ((dof > 0).then(|| (ssr / dof as f64).sqrt()), ribbons)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::scaling::scan::{partition, run_scan};
+    use crate::report::scaling::StressPoint;
+
+    /// Two widths at one length, as in the published campaign (the wide
+    /// ribbon thinner): `lambda = c W eps^(1/4)` up to a small deterministic
+    /// wiggle, so `lambda/W` collapses, `lambda/L` (a factor 2 between the
+    /// widths) does not, nor `lambda/sqrt(hW)` (a factor `sqrt(2)`).
+    fn two_widths() -> Vec<SampleRecord> {
+        let mut v = Vec::new();
+        for (k, &(w, h_over_w)) in [(0.0254, 0.01), (0.0508, 0.005)].iter().enumerate() {
+            for i in 0..10usize {
+                let t = 1e-4 * 1.5f64.powi(i as i32);
+                let inv_eps = t / (h_over_w * h_over_w);
+                let wiggle = 1.0 + 0.01 * ((i * 7 + k * 3) % 5) as f64;
+                let lambda = 0.8 * w * inv_eps.powf(-0.25) * wiggle;
+                v.push(SampleRecord {
+                    job_id: format!("{k}-{i}"),
+                    h_over_w,
+                    width: w,
+                    length: 0.457,
+                    tension: t,
+                    poisson: 1.0 / 3.0,
+                    inv_eps,
+                    alpha_c: Some(24.0 + 30.0 / inv_eps.sqrt()),
+                    lambda_over_l: Some(lambda / 0.457),
+                    sigma_c_over_t: Some(-1.0),
+                    stress: vec![
+                        StressPoint {
+                            alpha: 60.0,
+                            sigma0_over_t: -2.0 * inv_eps.powf(-0.5) * wiggle,
+                            buckled: true,
+                        },
+                        StressPoint {
+                            alpha: 80.0,
+                            sigma0_over_t: -3.0 * inv_eps.powf(-0.5) * wiggle,
+                            buckled: true,
+                        },
+                    ],
+                    phase: "longitudinal".into(),
+                });
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn lambda_over_w_collapses_two_widths_and_lambda_over_l_does_not() {
+        let samples = two_widths();
+        let (used, _) = partition(&samples);
+        let opts = ReportOptions::default();
+        let scan = run_scan(&used, &opts);
+        let c = wavelength_collapse(&used, &scan);
+        assert_eq!(c.ribbons, 2);
+        assert_eq!(c.best, Some("lambda_over_w"));
+        let ratio = |name| {
+            c.rows
+                .iter()
+                .find(|r| r.quantity == name)
+                .and_then(|r| r.collapse_ratio)
+                .unwrap()
+        };
+        // ln 2 between the two curves against a ~1 % wiggle.
+        assert!(ratio("lambda") > 10.0, "{}", ratio("lambda"));
+        assert!(
+            ratio("lambda_over_sqrt_hw") > 5.0,
+            "{}",
+            ratio("lambda_over_sqrt_hw")
+        );
+        assert!(ratio("lambda_over_w") < 1.5, "{}", ratio("lambda_over_w"));
+    }
+
+    #[test]
+    fn residual_stress_is_fitted_at_each_confinement_with_its_own_prefactor() {
+        let samples = two_widths();
+        let (used, _) = partition(&samples);
+        let fits = residual_by_confinement(&used, &ReportOptions::default());
+        assert_eq!(fits.len(), 2);
+        for (f, a) in fits.iter().zip([2.0, 3.0]) {
+            let fit = f.fit.as_ref().expect("a fit");
+            assert_eq!(fit.n, 20);
+            // Exponent 1/2 in eps, prefactors 2 and 3, up to the wiggle
+            // (at most 4 % in y over a factor 38 in eps: <= 0.02 in the
+            // slope, <= 5 % in the prefactor).
+            assert!((fit.exponent - 0.5).abs() < 0.02, "{}", fit.exponent);
+            assert!((fit.prefactor / a - 1.0).abs() < 0.05, "{}", fit.prefactor);
+        }
+    }
+}
