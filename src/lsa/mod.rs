@@ -341,17 +341,20 @@ fn assemble(spec: &StripSpec, k: f64, elements: usize, transverse: bool) -> Form
 /// Largest confinement searched for an instability at one `k`.
 const ALPHA_CEILING: f64 = 1e4;
 
-/// `alpha(k)` and its mode: the smallest positive `alpha` at which
-/// `Q(alpha)` stops being positive definite, `None` below [`ALPHA_CEILING`].
+/// `alpha(k)`: the smallest positive `alpha` at which `Q(alpha)` stops
+/// being positive definite, `None` below [`ALPHA_CEILING`].
 ///
 /// Found by bracketing (doubling from 8) and bisection on the success of a
 /// Cholesky factorisation, to a relative `1e-12`: robust whatever the
 /// `alpha`-dependence, and cheap on a `2 (elements + 1)` square matrix.
+/// The mode is left to [`critical_mode`], at the minimum only: the scan
+/// and the refinement need the values alone, and an eigen-decomposition per
+/// evaluation cost as much as the bisection.
 fn critical_alpha(
     spec: &StripSpec,
     k: f64,
     settings: &LsaSettings,
-) -> Result<Option<(f64, DVector<f64>)>, LsaError> {
+) -> Result<Option<f64>, LsaError> {
     let f = assemble(spec, k, settings.elements, settings.transverse_prestress);
     let stable = |alpha: f64| f.at(alpha).cholesky().is_some();
     if !stable(0.0) {
@@ -373,8 +376,13 @@ fn critical_alpha(
             hi = mid;
         }
     }
-    let alpha = 0.5 * (lo + hi);
-    // The mode: the eigenvector of the eigenvalue of Q(alpha) nearest zero.
+    Ok(Some(0.5 * (lo + hi)))
+}
+
+/// The mode at `(k, alpha)`: the eigenvector of the eigenvalue of
+/// `Q(alpha)` nearest zero.
+fn critical_mode(spec: &StripSpec, k: f64, alpha: f64, settings: &LsaSettings) -> DVector<f64> {
+    let f = assemble(spec, k, settings.elements, settings.transverse_prestress);
     let eig = f.at(alpha).symmetric_eigen();
     let imin = (0..eig.eigenvalues.len())
         .min_by(|&a, &b| {
@@ -383,7 +391,7 @@ fn critical_alpha(
                 .total_cmp(&eig.eigenvalues[b].abs())
         })
         .expect("nonempty");
-    Ok(Some((alpha, eig.eigenvectors.column(imin).into_owned())))
+    eig.eigenvectors.column(imin).into_owned()
 }
 
 /// The onset of the infinite strip: the minimum over `k` of `alpha(k)`.
@@ -400,7 +408,7 @@ pub fn onset(spec: &StripSpec, settings: &LsaSettings) -> Result<LsaOnset, LsaEr
     let mut evaluations = 0;
     let mut eval = |k: f64| -> Result<f64, LsaError> {
         evaluations += 1;
-        Ok(critical_alpha(spec, k, settings)?.map_or(f64::INFINITY, |r| r.0))
+        Ok(critical_alpha(spec, k, settings)?.unwrap_or(f64::INFINITY))
     };
     let ks: Vec<f64> = (0..settings.scan_points)
         .map(|i| k_lo * (k_hi / k_lo).powf(i as f64 / (settings.scan_points - 1) as f64))
@@ -434,8 +442,9 @@ pub fn onset(spec: &StripSpec, settings: &LsaSettings) -> Result<LsaOnset, LsaEr
         )?
         .exp()
     };
-    let (alpha_c, z) = critical_alpha(spec, k, settings)?.ok_or(LsaError::Stable)?;
+    let alpha_c = critical_alpha(spec, k, settings)?.ok_or(LsaError::Stable)?;
     evaluations += 1;
+    let z = critical_mode(spec, k, alpha_c, settings);
     // Node values are the even entries (odd ones are slopes).
     let mut mode: Vec<f64> = z.iter().step_by(2).copied().collect();
     let peak = mode.iter().fold(0.0f64, |m, v| m.max(v.abs()));
