@@ -169,6 +169,13 @@ fn newton(a: &NewtonBenchArgs) -> anyhow::Result<ExitCode> {
 /// equilibrium (positive definite: every factorisation runs to the end).
 fn sample(a: &SampleBenchArgs) -> anyhow::Result<ExitCode> {
     let p = a.sample.params()?;
+    if p.method == crate::experiment::Method::Continuum {
+        // Its unit is a factorisation of the sample's mesh, which the strip has not.
+        return Err(super::UsageError(
+            "bench sample states a sample's cost in factorisations of its mesh's Hessian; --method continuum builds no mesh (time it with ribbon onset --json, wall_s)".into(),
+        )
+        .into());
+    }
     if a.repeat == 0 {
         return Err(super::UsageError("--repeat must be at least 1".into()).into());
     }

@@ -7,7 +7,7 @@ use rusqlite::OptionalExtension;
 use serde::Serialize;
 
 use super::{human_duration, sig, table};
-use crate::experiment::SampleParams;
+use crate::experiment::{Method, SampleParams};
 use crate::runner::cost::{CostModel, COST_MODEL};
 use crate::store::{self, JobState};
 use crate::sweep::{self, Sweep};
@@ -173,10 +173,19 @@ pub fn render(plan: &Plan) -> String {
                 sig(j.width, 4),
                 sig(j.tension, 4),
                 sig(j.inv_eps, 4),
-                j.nodes.to_string(),
+                // A continuum job builds no mesh: its node count is unused.
+                if j.params.method == Method::Continuum {
+                    "-".to_string()
+                } else {
+                    j.nodes.to_string()
+                },
                 j.seed.to_string(),
                 j.steps.to_string(),
-                format!("{:.0}", j.est_seconds),
+                if j.est_seconds < 1.0 {
+                    sig(j.est_seconds, 2)
+                } else {
+                    format!("{:.0}", j.est_seconds)
+                },
             ];
             if with_state {
                 row.push(j.state.map_or("new".to_string(), |s| s.to_string()));

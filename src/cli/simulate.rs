@@ -5,7 +5,9 @@ use std::io::Write;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Arg, ArgAction, ArgMatches, Args, Command, FromArgMatches};
 
-use crate::experiment::params::{Domain, Flag, Param, SampleParams, Value, MAX_NODES, PARAMS};
+use crate::experiment::params::{
+    continuum_refuses, Domain, Flag, Method, Param, SampleParams, Value, MAX_NODES, PARAMS,
+};
 use crate::experiment::resolution;
 use crate::experiment::run_sample;
 use crate::experiment::StepRecord;
@@ -22,6 +24,9 @@ pub struct SampleArgs {
     auto_nodes: bool,
     /// `--target-error`, which sizes automatic meshes only.
     target_error: Option<f64>,
+    /// The parameters whose flags were given on the command line (so a
+    /// flag `--method continuum` would ignore is refused even at its default).
+    given_flags: Vec<&'static str>,
 }
 
 /// What one flag's value says.
@@ -109,6 +114,7 @@ impl FromArgMatches for SampleArgs {
             given: SampleParams::default(),
             auto_nodes: false,
             target_error: None,
+            given_flags: Vec::new(),
         };
         args.update_from_arg_matches(m)?;
         Ok(args)
@@ -116,6 +122,9 @@ impl FromArgMatches for SampleArgs {
 
     fn update_from_arg_matches(&mut self, m: &ArgMatches) -> Result<(), clap::Error> {
         for param in flagged() {
+            if m.value_source(param.name) == Some(clap::parser::ValueSource::CommandLine) {
+                self.given_flags.push(param.name);
+            }
             if param.spec.flag == Flag::Negated {
                 if m.get_flag(param.name) {
                     (param.set)(&mut self.given, &Value::Bool(false));
@@ -158,6 +167,7 @@ impl SampleArgs {
     /// The validated sample parameters (bad values are usage errors naming the flag).
     pub fn params(&self) -> anyhow::Result<SampleParams> {
         let p = self.given.clone();
+        self.continuum_flags(&p)?;
         p.validate().map_err(super::flag_error)?;
         let p = match (self.auto_nodes, self.target_error) {
             (true, target) => {
@@ -185,6 +195,28 @@ impl SampleArgs {
             p.with_method(method)
         };
         Ok(p)
+    }
+
+    /// With `--method continuum`, refuse a flag the strip would ignore
+    /// (`--nodes auto` included), given at any value.
+    fn continuum_flags(&self, p: &SampleParams) -> anyhow::Result<()> {
+        if p.method != Method::Continuum {
+            return Ok(());
+        }
+        let ignored = self
+            .given_flags
+            .iter()
+            .filter_map(|name| Param::named(name))
+            .find(|q| !q.spec.continuum);
+        match ignored {
+            Some(q) => Err(super::UsageError(format!(
+                "invalid value for --{}: {} (with --method continuum)",
+                q.flag(),
+                continuum_refuses()
+            ))
+            .into()),
+            None => Ok(()),
+        }
     }
 }
 
@@ -271,11 +303,23 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         writeln!(lock)?;
         return Ok(());
     }
-    println!(
-        "ribbon h/W = {}, W = {} m, L = {} m, T = {}, 1/eps = {:.4}; {} mesh ~{} nodes, {} stretching, {}",
-        p.h_over_w, p.width, p.length, p.tension, p.inv_eps(), p.mesh, p.nodes, p.stretch, p.method
+    let ribbon = format!(
+        "ribbon h/W = {}, W = {} m, L = {} m, T = {}, 1/eps = {:.4}",
+        p.h_over_w,
+        p.width,
+        p.length,
+        p.tension,
+        p.inv_eps()
     );
-    println!("step branch        eta    alpha   E_stretch      E_bend  itn  lambda_min amp[h]  sigma0/T  wall_s");
+    if p.method == Method::Continuum {
+        println!("{ribbon}; continuum (the infinite strip's onset, no mesh)");
+    } else {
+        println!(
+            "{ribbon}; {} mesh ~{} nodes, {} stretching, {}",
+            p.mesh, p.nodes, p.stretch, p.method
+        );
+        println!("step branch        eta    alpha   E_stretch      E_bend  itn  lambda_min amp[h]  sigma0/T  wall_s");
+    }
     let res = run_sample(&p, |s| print_row(&mut std::io::stdout().lock(), s))
         .map_err(|e| anyhow::anyhow!("sample failed: {e}"))?;
     println!();
@@ -309,6 +353,15 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         );
     }
     println!("sigma_c(0)/T         {}", opt(res.sigma_c_over_t));
+    if let Some(c) = &res.continuum {
+        println!(
+            "continuum            {} elements, lambda/W {}, mode half-width {} W; not computed: {}",
+            c.elements,
+            opt(c.lambda_over_w),
+            opt(c.mode_half_width),
+            c.not_computed.join(", ")
+        );
+    }
     for s in &res.stress {
         println!(
             "sigma(0)/T at {:>5.1}  {:.6}  ({})",

@@ -59,6 +59,10 @@ pub enum SampleError {
     /// Calibration failed.
     #[error("calibration: {0}")]
     Calibration(String),
+    /// The strip's analysis (`method = "continuum"`) found no onset it
+    /// could trust (`crate::lsa::LsaError`).
+    #[error("continuum: {0}")]
+    Continuum(String),
     /// A resumed state does not belong to this sample.
     #[error("resume: {0}")]
     Resume(String),

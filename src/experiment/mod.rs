@@ -1,9 +1,11 @@
 //! One sample: parameters, the mesh and calibrated model, the methods that
 //! take it through its onset (quasi-static equilibria, time integration,
-//! probes), observables and results.
+//! probes, or the infinite strip's onset without a mesh), observables and
+//! results.
 //!
 //! Modules and their arrows (each uses only those after it; no file
-//! imports one before it): this dispatcher; the methods, `quasistatic`
+//! imports one before it): this dispatcher; `continuum` (the strip's
+//! onset from `crate::lsa` as a sample, no mesh); the methods, `quasistatic`
 //! (with its `onset` refinement), `probe` (which times explicit steps of
 //! `dynamic`), `twist` and `dynamic`; `onset`; `stepper` (equilibria,
 //! stability, records); `observer` (what a running sample tells its
@@ -14,6 +16,7 @@
 //! `calibration`, `observables`, `wrinkles`.
 
 pub mod calibration;
+pub mod continuum;
 pub mod dynamic;
 pub mod error;
 pub mod observables;
@@ -36,7 +39,7 @@ pub use error::SampleError;
 pub use observer::{OnStep, SampleObserver};
 pub use params::{Method, Observe, SampleParams};
 pub use progress::SampleProgress;
-pub use result::{SampleResult, SampleTimings, StepRecord, StressPoint};
+pub use result::{ContinuumSummary, SampleResult, SampleTimings, StepRecord, StressPoint};
 pub use stepper::{CHECKPOINT_EVERY_S, CHECKPOINT_EVERY_STEPS};
 
 /// Run the whole sample, calling `on_step` after every equilibrium.
@@ -64,7 +67,10 @@ pub fn run_sample_from(
     if p.probe.is_some() {
         return probe::run_probe(p, resume);
     }
-    if !p.method.is_quasistatic() {
+    if p.method == Method::Continuum {
+        return continuum::run_continuum(p, resume);
+    }
+    if p.method.is_dynamic() {
         return dynamic::run_dynamic(p, resume, observer);
     }
     let start = Instant::now();

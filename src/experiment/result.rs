@@ -143,8 +143,8 @@ pub struct SampleResult {
     pub counts: WorkCounts,
     /// Whether every reported wrinkled state was checked stable.
     pub wrinkled_branch_stable: bool,
-    /// Calibration on the mesh.
-    pub calibration: Calibration,
+    /// Calibration on the mesh (`None`: no mesh, `method = "continuum"`).
+    pub calibration: Option<Calibration>,
     /// Time split.
     pub timings: SampleTimings,
     /// Total wall time.
@@ -155,12 +155,40 @@ pub struct SampleResult {
     /// for quasi-static samples).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dynamics: Option<DynamicSummary>,
-    /// Smallest triangle angle of the mesh, degrees (`mesh::MeshQuality`).
-    pub min_angle_deg: f64,
+    /// Smallest triangle angle of the mesh, degrees (`mesh::MeshQuality`;
+    /// `None`: no mesh).
+    pub min_angle_deg: Option<f64>,
     /// What a probe job measured (absent for samples); its other
     /// observables are `None`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub probe: Option<ProbeResult>,
+    /// What the strip of a `method = "continuum"` sample gave beyond the
+    /// columns, and what it cannot give (absent for other methods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub continuum: Option<ContinuumSummary>,
+}
+
+/// The onset quantities of the infinite strip (`crate::lsa`) that have no
+/// column, and the result's fields the strip has no value for.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContinuumSummary {
+    /// Hermite elements across the width.
+    pub elements: usize,
+    /// Critical wavenumber `k W` (`None`: no onset, as for the rest).
+    pub k: Option<f64>,
+    /// Critical wavelength over the width, `lambda / W`.
+    pub lambda_over_w: Option<f64>,
+    /// Half-width of the critical mode (in `W`): the largest `|x|` where
+    /// its deflection is at least half its maximum.
+    pub mode_half_width: Option<f64>,
+    /// The critical mode across the width at the grid nodes (`x / W` from
+    /// -1/2 to 1/2), unit maximum.
+    pub mode: Vec<f64>,
+    /// Evaluations of `alpha(k)` the search took.
+    pub evaluations: Option<usize>,
+    /// The result's fields the strip has no value for (post-buckling
+    /// quantities and the mesh's onset criteria): `null` or empty.
+    pub not_computed: Vec<&'static str>,
 }
 
 /// What a dynamic sample's time integration used and did.

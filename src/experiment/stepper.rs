@@ -152,13 +152,14 @@ impl<'a> Stepper<'a> {
             eigen_solves: self.eigen_solves,
             counts: self.work(),
             wrinkled_branch_stable: false,
-            calibration,
+            calibration: Some(calibration),
             timings: self.timings,
             wall_s,
             steps: Vec::new(),
             dynamics: None,
-            min_angle_deg: self.ribbon.mesh.quality().min_angle_deg,
+            min_angle_deg: Some(self.ribbon.mesh.quality().min_angle_deg),
             probe: None,
+            continuum: None,
         }
     }
 

@@ -44,7 +44,7 @@ impl From<rusqlite::Error> for LoadError {
 
 const SAMPLES_QUERY: &str = "
 SELECT j.seq, j.id, j.h_over_w, j.width, j.length, j.tension,
-       r.inv_eps, r.alpha_c, r.lambda_over_l, r.sigma_c_over_t, r.phase,
+       r.inv_eps, r.alpha_c, CASE WHEN json_extract(j.params_json, '$.method') = 'continuum' THEN r.lambda_over_l_onset ELSE r.lambda_over_l END, r.sigma_c_over_t, r.phase,
        s.alpha, s.sigma0_over_t, s.buckled,
        json_extract(j.params_json, '$.poisson')
   FROM results r

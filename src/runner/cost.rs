@@ -45,6 +45,9 @@ pub struct CostModel {
     /// Cost of one implicit (backward Euler) time step, in equilibria: a
     /// Newton solve of a few iterations without the stability check.
     pub implicit_step_share: f64,
+    /// Seconds of a `method = "continuum"` job (the strip's onset, no mesh:
+    /// the same whatever the node count).
+    pub continuum_s: f64,
 }
 
 /// The cost model `ribbon plan` uses.
@@ -56,7 +59,11 @@ pub const COST_MODEL: CostModel = CostModel {
     exponent: 1.09,
     explicit_step_share: EXPLICIT_STEP_SHARE,
     implicit_step_share: IMPLICIT_STEP_SHARE,
+    continuum_s: CONTINUUM_S,
 };
+
+/// See [`CostModel::continuum_s`]. PLACEHOLDER
+const CONTINUUM_S: f64 = 0.1;
 
 /// See [`CostModel::explicit_step_share`]. Measured with
 /// `examples/bench_methods` at 800 nodes on 2 shared cores: an equilibrium
@@ -87,7 +94,7 @@ impl CostModel {
     /// twist `theta(alpha_end)` over the twist rate, in steps of the job's
     /// time step; see `runner::dynamic_alpha_end` and [`dynamic_time_step`]).
     pub fn steps(&self, p: &SampleParams) -> u64 {
-        if !p.method.is_quasistatic() {
+        if p.method.is_dynamic() {
             let theta = crate::units::theta_for_alpha(
                 crate::runner::dynamic_alpha_end(p),
                 p.tension,
@@ -111,14 +118,38 @@ impl CostModel {
             (Method::Quasistatic, Observe::Onset) => sample * self.onset_share,
             (Method::Implicit, _) => equilibrium * self.steps(p) as f64 * self.implicit_step_share,
             (Method::Explicit, _) => equilibrium * self.steps(p) as f64 * self.explicit_step_share,
+            (Method::Continuum, _) => self.continuum_s,
         }
     }
 
     /// One-line statement of the model.
     pub fn describe(&self) -> String {
         format!(
-            "a sample ~ {:e} * nodes^{} s ({} of it onset-only), fitted to the demo and paper campaigns on 2 cores; a dynamic time step ~ {} (explicit) or {} (implicit) equilibria of ~ {:e} * nodes^{} s",
-            self.sample_c, self.sample_exponent, self.onset_share, self.explicit_step_share, self.implicit_step_share, self.c_seconds, self.exponent
+            "a sample ~ {:e} * nodes^{} s ({} of it onset-only), fitted to the demo and paper campaigns on 2 cores; a dynamic time step ~ {} (explicit) or {} (implicit) equilibria of ~ {:e} * nodes^{} s; a continuum job {} s",
+            self.sample_c, self.sample_exponent, self.onset_share, self.explicit_step_share, self.implicit_step_share, self.c_seconds, self.exponent, self.continuum_s
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::Method;
+
+    #[test]
+    fn a_continuum_job_costs_the_strip_whatever_its_ribbon() {
+        let p = SampleParams::default().with_method(Method::Continuum);
+        let thin = SampleParams {
+            h_over_w: 1e-4,
+            ..p.clone()
+        };
+        assert_eq!(COST_MODEL.seconds(&p), COST_MODEL.continuum_s);
+        assert_eq!(COST_MODEL.seconds(&thin), COST_MODEL.continuum_s);
+        assert_eq!(COST_MODEL.steps(&p), 0);
+        // Milliseconds against the mesh's seconds: a thousand strips cost
+        // less than a couple of default samples.
+        let sample = COST_MODEL.seconds(&SampleParams::default());
+        assert!(COST_MODEL.continuum_s > 0.0 && 1000.0 * COST_MODEL.continuum_s < 20.0 * sample);
+        assert!(COST_MODEL.describe().contains("continuum"));
     }
 }

@@ -38,10 +38,14 @@ pub const EQUILIBRIA_ONSET: u64 = 6;
 /// plus [`EQUILIBRIA_FULL`] or [`EQUILIBRIA_ONSET`]. Dynamic
 /// samples store their states on the quasi-static confinement grid up to
 /// the end of the twist (`1.25 alpha_c`, taken as 37.5, or the largest
-/// stress confinement, capped by `alpha_max`). A job that stores more steps
-/// than expected shows a full bar until it ends.
+/// stress confinement, capped by `alpha_max`). Continuum samples store
+/// none. A job that stores more steps than expected shows a full bar until
+/// it ends.
 pub fn expected_equilibria(p: &SampleParams) -> u64 {
-    if !p.method.is_quasistatic() {
+    if p.method == crate::experiment::Method::Continuum {
+        return 0;
+    }
+    if p.method.is_dynamic() {
         return ((dynamic_alpha_end(p) / p.alpha_step).ceil() as u64 + 1).max(1);
     }
     let stress = p

@@ -8,9 +8,9 @@ use std::ops::Range;
 
 use super::settings::Settings;
 use super::{axes, job_id, Block, Fixed, Job, Origin, Parser, Point, SweepError, MAX_JOBS};
-use crate::experiment::params::{ParamError, Value};
+use crate::experiment::params::{continuum_refuses, Param, ParamError, Value};
 use crate::experiment::resolution;
-use crate::experiment::SampleParams;
+use crate::experiment::{Method, SampleParams};
 
 /// The node counts `nodes = "auto"` chose so far in one sweep, by the
 /// parameters they depend on (one continuum prediction per ribbon).
@@ -131,6 +131,7 @@ impl Parser<'_> {
         }
         p.seed = fixed.seed + r;
         let axis_origins = point.map(|pt| &pt.origin);
+        self.continuum_keys(&p, variant, fixed)?;
         self.resolve_nodes(&mut p, auto, (variant, &fixed.settings, fixed.auto), sizing)?;
         self.check_job(&p, variant, &fixed.settings, axis_origins)?;
         if !p.method.is_quasistatic() {
@@ -160,6 +161,48 @@ impl Parser<'_> {
             ));
         }
         seen.insert(id.to_string(), here);
+        Ok(())
+    }
+
+    /// Refuse, where it was written, a key a `method = "continuum"` job
+    /// would ignore (even one set to its default), `nodes = "auto"`
+    /// included, and more than one replica: the strip has no mesh, solver,
+    /// protocol or random choice, so none of them may be dropped silently.
+    fn continuum_keys(
+        &self,
+        p: &SampleParams,
+        block: &Settings,
+        fixed: &Fixed,
+    ) -> Result<(), SweepError> {
+        if p.method != Method::Continuum {
+            return Ok(());
+        }
+        let ignored = |s: &Settings| {
+            s.origins
+                .iter()
+                .filter(|(name, _)| Param::named(name).is_some_and(|q| !q.spec.continuum))
+                .min_by_key(|(_, o)| o.span.start)
+                .map(|(name, o)| (*name, o.clone(), s.auto_nodes()))
+        };
+        if let Some((name, o, auto)) = ignored(block).or_else(|| ignored(&fixed.settings)) {
+            let why = if name == "nodes" && auto {
+                " (nodes = \"auto\" sizes a mesh for this very continuum mode)"
+            } else {
+                ""
+            };
+            return Err(self.err(
+                &o.key,
+                Some(&o.span),
+                format!("`{name}` {}{why}, for {}", continuum_refuses(), describe(p)),
+            ));
+        }
+        if fixed.replicas > 1 || fixed.seed != SampleParams::default().seed {
+            return Err(self.err(
+                "fixed",
+                None,
+                "`seed` and `replicas` do not apply to method \"continuum\": the strip's onset has no random choice, so every replica would be the same job; leave them out",
+            ));
+        }
         Ok(())
     }
 

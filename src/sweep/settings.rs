@@ -33,6 +33,11 @@ impl Settings {
         self.values.iter().any(|(p, _)| p.name == name)
     }
 
+    /// Whether these settings give `nodes = "auto"`.
+    pub(super) fn auto_nodes(&self) -> bool {
+        self.values.iter().any(|(_, s)| *s == Set::AutoNodes)
+    }
+
     fn put(&mut self, param: &'static Param, set: Set) {
         self.values.retain(|(p, _)| p.name != param.name);
         self.values.push((param, set));

@@ -722,3 +722,59 @@ fn onset_probe_is_a_key_with_its_domain() {
         "expected a multiple of the continuum onset in (0, 10), got 0",
     );
 }
+
+const CONTINUUM: &str = r#"
+campaign = "strip"
+[fixed]
+method = "continuum"
+poisson = 0.3
+[[ribbon]]
+h_over_w = [0.001, 0.01]
+width = 0.0254
+tension = { logspace = [0.0001, 0.01, 3] }
+"#;
+
+#[test]
+fn continuum_jobs_expand_with_the_strips_parameters_only() {
+    let s = parse_str(CONTINUUM).unwrap();
+    assert_eq!(s.jobs.len(), 6);
+    for j in &s.jobs {
+        assert_eq!(j.params.method, crate::experiment::Method::Continuum);
+        assert_eq!(j.params.poisson, 0.3);
+        let quasistatic = SampleParams {
+            method: crate::experiment::Method::Quasistatic,
+            ..j.params.clone()
+        };
+        assert_ne!(j.id, job_id(&quasistatic));
+        assert!(params_json(&j.params).contains("\"method\":\"continuum\""));
+    }
+    // A key the strip would ignore is refused where it was written, even at
+    // its default, and `nodes = "auto"` says why.
+    refused(
+        &CONTINUUM.replace("poisson = 0.3", "poisson = 0.3\nnodes = 11250"),
+        "fixed.nodes",
+        "does not apply to method \"continuum\"",
+    );
+    refused(
+        &CONTINUUM.replace("poisson = 0.3", "nodes = \"auto\""),
+        "fixed.nodes",
+        "sizes a mesh",
+    );
+    refused(
+        &format!("{CONTINUUM}alpha_max = 60\n"),
+        "ribbon[0].alpha_max",
+        "no mesh",
+    );
+    refused(
+        &CONTINUUM.replace("poisson = 0.3", "replicas = 2"),
+        "fixed",
+        "random choice",
+    );
+    // Mixed with mesh jobs in another block, each method keeps its keys.
+    let mixed = format!(
+        "{CONTINUUM}[[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\ntension = 0.002\nmethod = \"quasistatic\"\nnodes = 3000\n"
+    );
+    let s = parse_str(&mixed).unwrap();
+    assert_eq!(s.jobs.len(), 7);
+    assert_eq!(s.jobs[6].params.nodes, 3000);
+}

@@ -77,6 +77,10 @@ pub enum Method {
     Implicit,
     /// Dynamics, velocity Verlet (gradient only; conditionally stable).
     Explicit,
+    /// The infinite strip's linear stability analysis (`crate::lsa`, what
+    /// `ribbon onset` runs): onset, wavelength and phase without a mesh
+    /// (`experiment::continuum`).
+    Continuum,
 }
 
 impl Method {
@@ -85,12 +89,19 @@ impl Method {
         *self == Method::Quasistatic
     }
 
+    /// Whether this integrates Newton's second law (`implicit`, `explicit`):
+    /// the methods the dynamic parameters apply to.
+    pub fn is_dynamic(&self) -> bool {
+        matches!(self, Method::Implicit | Method::Explicit)
+    }
+
     /// The name as in sweep files and on the command line.
     pub fn as_str(&self) -> &'static str {
         match self {
             Method::Quasistatic => "quasistatic",
             Method::Implicit => "implicit",
             Method::Explicit => "explicit",
+            Method::Continuum => "continuum",
         }
     }
 }
@@ -108,8 +119,9 @@ impl std::str::FromStr for Method {
             "quasistatic" => Ok(Method::Quasistatic),
             "implicit" => Ok(Method::Implicit),
             "explicit" => Ok(Method::Explicit),
+            "continuum" => Ok(Method::Continuum),
             other => Err(format!(
-                "expected \"quasistatic\", \"implicit\" or \"explicit\", got \"{other}\""
+                "expected \"quasistatic\", \"implicit\", \"explicit\" or \"continuum\", got \"{other}\""
             )),
         }
     }

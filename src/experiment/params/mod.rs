@@ -127,6 +127,7 @@ sample_params! {
             domain: Domain::real(Bound::Open(0.0), Bound::Open(1.0)),
             sweep: InSweep::Axis,
             group: Group::Sample,
+            continuum: true,
             ..Spec::BASE
         };
         /// Width `W` in metres.
@@ -138,6 +139,7 @@ sample_params! {
             domain: Domain::POSITIVE,
             sweep: InSweep::Axis,
             group: Group::Sample,
+            continuum: true,
             ..Spec::BASE
         };
         /// Length `L` in metres.
@@ -149,6 +151,7 @@ sample_params! {
             domain: Domain::POSITIVE,
             group: Group::Sample,
             rule: Some(length_exceeds_width),
+            continuum: true,
             ..Spec::BASE
         };
         /// Tensional strain `T = F / (E h W)`.
@@ -159,6 +162,7 @@ sample_params! {
             domain: Domain::real(Bound::Open(0.0), Bound::Open(1.0)),
             sweep: InSweep::Axis,
             group: Group::Sample,
+            continuum: true,
             ..Spec::BASE
         };
         /// Young's modulus `E` in pascals.
@@ -169,6 +173,7 @@ sample_params! {
             what: "a positive modulus in pascals",
             domain: Domain::POSITIVE,
             group: Group::Sample,
+            continuum: true,
             ..Spec::BASE
         };
         /// Poisson's ratio `nu`.
@@ -178,6 +183,7 @@ sample_params! {
             what: "a number in (-1, 0.5)",
             domain: Domain::real(Bound::Open(-1.0), Bound::Open(0.5)),
             group: Group::Sample,
+            continuum: true,
             ..Spec::BASE
         };
         /// Target node count of the mesh (the mesh reports the count it reached).
@@ -304,14 +310,17 @@ sample_params! {
         /// How equilibrium is reached: `quasistatic` (the default: Newton at
         /// each twist step), or time integration of Newton's second law,
         /// `implicit` (backward Euler) or `explicit` (velocity Verlet); see
-        /// `experiment::dynamic`. Left out of the canonical job parameters when
-        /// `quasistatic`, like `observe`, so earlier job ids still hold.
+        /// `experiment::dynamic`; or `continuum`, the infinite strip's
+        /// onset without a mesh (`experiment::continuum`). Left out of the
+        /// canonical job parameters when `quasistatic`, like `observe`, so
+        /// earlier job ids still hold.
         #[serde(default, skip_serializing_if = "Method::is_quasistatic")]
         method: Method = Method::Quasistatic => Spec {
             var: "METHOD",
-            help: "How states are reached: quasistatic (equilibria), or time integration of Newton's second law, implicit (backward Euler) or explicit (velocity Verlet).",
-            domain: Domain::Choice(&["quasistatic", "implicit", "explicit"]),
+            help: "How states are reached: quasistatic (equilibria), time integration of Newton's second law, implicit (backward Euler) or explicit (velocity Verlet), or continuum (the infinite strip's onset, as `ribbon onset`: no mesh, no post-buckling quantities).",
+            domain: Domain::Choice(&["quasistatic", "implicit", "explicit", "continuum"]),
             group: Group::Variant,
+            continuum: true,
             ..Spec::BASE
         };
         /// Time step of the dynamic methods, in `t0 = W sqrt(rho / E)`. `None`:
@@ -516,6 +525,9 @@ impl Param {
     /// Check this parameter of `p`: where it applies, its domain, its rule.
     fn check(&self, p: &SampleParams) -> Result<(), String> {
         let value = (self.get)(p);
+        if p.method == Method::Continuum && !self.spec.continuum && value != self.default_value() {
+            return Err(continuum_refuses());
+        }
         if value.is_some() {
             if let Some(applies) = self.spec.applies {
                 applies(p)?;
@@ -549,6 +561,21 @@ impl Param {
             None => Ok(()),
         }
     }
+}
+
+/// Why a parameter is refused with `method = "continuum"` (after its
+/// name): the strip reads only its own parameters, and a value it would
+/// ignore is refused so that no setting is dropped silently.
+pub fn continuum_refuses() -> String {
+    let reads: Vec<&str> = PARAMS
+        .iter()
+        .filter(|p| p.spec.continuum && p.name != "method")
+        .map(|p| p.name)
+        .collect();
+    format!(
+        "does not apply to method \"continuum\": the infinite strip's onset builds no mesh and runs no solver or twist protocol, and reads only {}; leave it out",
+        reads.join(", ")
+    )
 }
 
 /// The parameters reports group jobs by, `group` (`Sample`: which ribbon;
@@ -587,10 +614,11 @@ impl SampleParams {
     /// (twist rate, damping, imperfection, and the implicit step), so they
     /// are in the job id: a later change of a default then makes new ids.
     /// The explicit step stays `None`, a rule (a fraction of the mesh's
-    /// stiffest-element bound) rather than a number. Quasi-static clears them.
+    /// stiffest-element bound) rather than a number. Quasi-static and
+    /// continuum clear them.
     pub fn with_method(mut self, method: Method) -> Self {
         self.method = method;
-        if method.is_quasistatic() {
+        if !method.is_dynamic() {
             self.time_step = None;
             self.twist_rate = None;
             self.damping = None;

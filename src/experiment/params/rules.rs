@@ -78,7 +78,7 @@ pub(super) fn length_exceeds_width(p: &SampleParams) -> Result<(), String> {
 
 /// Where the dynamic methods' parameters apply.
 pub(super) fn dynamic_only(p: &SampleParams) -> Result<(), String> {
-    if p.method.is_quasistatic() {
+    if !p.method.is_dynamic() {
         return Err("applies only to method \"implicit\" or \"explicit\"".into());
     }
     Ok(())

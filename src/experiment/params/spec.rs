@@ -33,6 +33,11 @@ pub struct Spec {
     pub applies: Option<Check>,
     /// A rule across parameters, checked after the domain.
     pub rule: Option<Check>,
+    /// Read by `method = "continuum"` (the strip: its geometry, material and
+    /// tension). The others must stay at their defaults there: the strip
+    /// has no mesh, solver or twist protocol, and a setting it would ignore
+    /// is refused rather than dropped.
+    pub continuum: bool,
 }
 
 impl Spec {
@@ -49,6 +54,7 @@ impl Spec {
         group: Group::None,
         applies: None,
         rule: None,
+        continuum: false,
     };
 }
 

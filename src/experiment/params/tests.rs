@@ -312,3 +312,87 @@ fn bend_is_in_the_id_only_when_shell() {
     assert_eq!("shell".parse::<BendModel>(), Ok(BendModel::Shell));
     assert!("plate".parse::<BendModel>().is_err());
 }
+
+/// `method = "continuum"` reads only the strip's parameters: any other at
+/// a value of its own is refused by name (a dynamic one with the
+/// continuum's reason, not "applies only to implicit"), its id is new, and
+/// a quasi-static id is what it was.
+#[test]
+fn the_continuum_reads_only_the_strip() {
+    let p = SampleParams::default().with_method(Method::Continuum);
+    p.validate().unwrap();
+    let wider = SampleParams {
+        h_over_w: 0.02,
+        width: 0.05,
+        length: 0.9,
+        tension: 0.01,
+        youngs_modulus: 1e9,
+        poisson: 0.25,
+        ..p.clone()
+    };
+    wider.validate().unwrap();
+    let cases = [
+        (
+            "nodes",
+            SampleParams {
+                nodes: 3000,
+                ..p.clone()
+            },
+        ),
+        (
+            "mesh",
+            SampleParams {
+                mesh: MeshKind::Structured,
+                ..p.clone()
+            },
+        ),
+        (
+            "seed",
+            SampleParams {
+                seed: 2,
+                ..p.clone()
+            },
+        ),
+        (
+            "alpha_max",
+            SampleParams {
+                alpha_max: 60.0,
+                ..p.clone()
+            },
+        ),
+        (
+            "time_step",
+            SampleParams {
+                time_step: Some(1.0),
+                ..p.clone()
+            },
+        ),
+        (
+            "target_error",
+            SampleParams {
+                target_error: Some(0.01),
+                ..p.clone()
+            },
+        ),
+    ];
+    for (name, bad) in cases {
+        let e = bad.validate().unwrap_err();
+        assert_eq!(e.name, name);
+        assert!(
+            e.message.contains("continuum") && e.message.contains("no mesh"),
+            "{e}"
+        );
+    }
+    let json = serde_json::to_value(&p).unwrap();
+    assert_eq!(json["method"], "continuum");
+    assert!(json.get("time_step").is_none());
+    let back: SampleParams = serde_json::from_value(json).unwrap();
+    assert_eq!(back, p);
+    assert_eq!(p.with_method(Method::Quasistatic), SampleParams::default());
+    let e = "lsa".parse::<Method>().unwrap_err();
+    for m in ["quasistatic", "implicit", "explicit", "continuum"] {
+        assert!(e.contains(m), "{e}");
+        assert_eq!(m.parse::<Method>().unwrap().as_str(), m);
+    }
+    assert!(!Method::Continuum.is_dynamic() && !Method::Continuum.is_quasistatic());
+}
