@@ -62,7 +62,11 @@ pub const COST_MODEL: CostModel = CostModel {
     continuum_s: CONTINUUM_S,
 };
 
-/// See [`CostModel::continuum_s`]. PLACEHOLDER
+/// See [`CostModel::continuum_s`]. Measured: `ribbon run
+/// sweeps/continuum.toml` (1000 strips, 697 longitudinal at 58 evaluations
+/// of `alpha(k)` each, 303 transverse at 33) took 99 s of CPU on 2 workers,
+/// 0.10 s a job with the runner's writes (its wall time was twice that, with
+/// another build on both cores).
 const CONTINUUM_S: f64 = 0.1;
 
 /// See [`CostModel::explicit_step_share`]. Measured with
