@@ -8,7 +8,7 @@
 //! and one-dimensional across `x`. This module solves that problem to a
 //! relative `1e-6` in milliseconds, where the triangulated sample takes a
 //! minute; it is the continuum reference the mesh converges to and the
-//! `method = "lsa"` of onset-only jobs.
+//! onset of `method = "continuum"` jobs (`experiment::continuum`).
 //!
 //! # Model (scaled units: lengths in `W`, forces in `E h W`)
 //!
