@@ -502,6 +502,20 @@ fn shipped_sweeps_expand() {
     // From 1/eps ~ 2 up to the edge of the longitudinal phase (about 100
     // for h/W = 0.005 at L/W = 18, 160 for the 5.08 cm ribbons).
     assert!(lo < 3.0 && hi > 100.0, "paper spans {lo}..{hi}");
+
+    let strips = load(&root.join("sweeps/continuum.toml")).unwrap();
+    assert_eq!(strips.jobs.len(), 1000);
+    let inv: Vec<f64> = strips.jobs.iter().map(|j| j.params.inv_eps()).collect();
+    let lo = inv.iter().cloned().fold(f64::MAX, f64::min);
+    let hi = inv.iter().cloned().fold(0.0, f64::max);
+    assert!(
+        (lo - 1.0).abs() < 1e-9 && (hi - 1e4).abs() < 1e-6,
+        "{lo}..{hi}"
+    );
+    assert!(strips
+        .jobs
+        .iter()
+        .all(|j| j.params.method == crate::experiment::Method::Continuum));
 }
 
 #[test]
