@@ -502,6 +502,20 @@ fn shipped_sweeps_expand() {
     // From 1/eps ~ 2 up to the edge of the longitudinal phase (about 100
     // for h/W = 0.005 at L/W = 18, 160 for the 5.08 cm ribbons).
     assert!(lo < 3.0 && hi > 100.0, "paper spans {lo}..{hi}");
+
+    let strips = load(&root.join("sweeps/continuum.toml")).unwrap();
+    assert_eq!(strips.jobs.len(), 1000);
+    let inv: Vec<f64> = strips.jobs.iter().map(|j| j.params.inv_eps()).collect();
+    let lo = inv.iter().cloned().fold(f64::MAX, f64::min);
+    let hi = inv.iter().cloned().fold(0.0, f64::max);
+    assert!(
+        (lo - 1.0).abs() < 1e-9 && (hi - 1e4).abs() < 1e-6,
+        "{lo}..{hi}"
+    );
+    assert!(strips
+        .jobs
+        .iter()
+        .all(|j| j.params.method == crate::experiment::Method::Continuum));
 }
 
 #[test]
@@ -721,4 +735,60 @@ fn onset_probe_is_a_key_with_its_domain() {
         "fixed.onset_probe",
         "expected a multiple of the continuum onset in (0, 10), got 0",
     );
+}
+
+const CONTINUUM: &str = r#"
+campaign = "strip"
+[fixed]
+method = "continuum"
+poisson = 0.3
+[[ribbon]]
+h_over_w = [0.001, 0.01]
+width = 0.0254
+tension = { logspace = [0.0001, 0.01, 3] }
+"#;
+
+#[test]
+fn continuum_jobs_expand_with_the_strips_parameters_only() {
+    let s = parse_str(CONTINUUM).unwrap();
+    assert_eq!(s.jobs.len(), 6);
+    for j in &s.jobs {
+        assert_eq!(j.params.method, crate::experiment::Method::Continuum);
+        assert_eq!(j.params.poisson, 0.3);
+        let quasistatic = SampleParams {
+            method: crate::experiment::Method::Quasistatic,
+            ..j.params.clone()
+        };
+        assert_ne!(j.id, job_id(&quasistatic));
+        assert!(params_json(&j.params).contains("\"method\":\"continuum\""));
+    }
+    // A key the strip would ignore is refused where it was written, even at
+    // its default, and `nodes = "auto"` says why.
+    refused(
+        &CONTINUUM.replace("poisson = 0.3", "poisson = 0.3\nnodes = 11250"),
+        "fixed.nodes",
+        "does not apply to method \"continuum\"",
+    );
+    refused(
+        &CONTINUUM.replace("poisson = 0.3", "nodes = \"auto\""),
+        "fixed.nodes",
+        "sizes a mesh",
+    );
+    refused(
+        &format!("{CONTINUUM}alpha_max = 60\n"),
+        "ribbon[0].alpha_max",
+        "no mesh",
+    );
+    refused(
+        &CONTINUUM.replace("poisson = 0.3", "replicas = 2"),
+        "fixed",
+        "random choice",
+    );
+    // Mixed with mesh jobs in another block, each method keeps its keys.
+    let mixed = format!(
+        "{CONTINUUM}[[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\ntension = 0.002\nmethod = \"quasistatic\"\nnodes = 3000\n"
+    );
+    let s = parse_str(&mixed).unwrap();
+    assert_eq!(s.jobs.len(), 7);
+    assert_eq!(s.jobs[6].params.nodes, 3000);
 }
