@@ -10,7 +10,7 @@ use super::fit::CI_LEVEL;
 use super::laws::SideFit;
 use super::scan::{phase_reason, Exclusion, NtBoundary, Quantity, Scan, ScanRow};
 use super::{ReportOptions, SampleRecord, SideFits, ThresholdFree, RESIDUAL_STRESS_RULE};
-use crate::report::html::{figure_html, page_start, PAGE_END};
+use crate::report::html::{figure_html, page_start, with_contents, PAGE_END};
 use crate::report::plot::FigureFile;
 use crate::report::text::{esc, num};
 use crate::report::ReportError;
@@ -390,6 +390,7 @@ pub(crate) fn write_html(inp: &HtmlInput<'_>, out_dir: &Path) -> Result<PathBuf,
     }
     h.push_str(PAGE_END);
     let path = out_dir.join("report.html");
+    let h = with_contents(&h);
     std::fs::write(&path, h).map_err(|e| ReportError::io(&path, e))?;
     Ok(path)
 }
