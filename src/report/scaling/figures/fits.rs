@@ -28,7 +28,8 @@ pub(super) fn exponents_vs_lower_bound(cx: &Ctx<'_>) -> Figure {
     );
     for (q, color, shift, name) in [
         (Quantity::AlphaC, PALETTE[0], 1.0, "γ (α_c − 24)"),
-        (Quantity::Lambda, PALETTE[5], 1.06, "δ (λ/L)"),
+        // the near-threshold rule's delta: lambda/W, which does not mix widths
+        (Quantity::LambdaW, PALETTE[5], 1.06, "δ_W (λ/W)"),
     ] {
         let rows = scan.rows_of(q);
         let bars: Vec<(f64, f64, f64)> = rows
@@ -82,7 +83,7 @@ pub(super) fn exponents_vs_lower_bound(cx: &Ctx<'_>) -> Figure {
         .chain([0.0, 0.6])
         .collect();
     // label the lower bound 0 above its highest interval
-    let top0 = [Quantity::AlphaC, Quantity::Lambda]
+    let top0 = [Quantity::AlphaC, Quantity::LambdaW]
         .iter()
         .filter_map(|&q| scan.row(q, 0))
         .filter_map(|r| r.ci95_high.or(r.exponent))
@@ -109,7 +110,7 @@ pub(super) fn exponents_vs_lower_bound(cx: &Ctx<'_>) -> Figure {
         "exponents_vs_lower_bound",
         "γ and δ against the lower bound (1/ε)_lb",
         format!(
-            "Fitted exponents γ (α_c − 24 ~ ε^γ) and δ (λ/L ~ ε^δ) using only the samples with \
+            "Fitted exponents γ (α_c − 24 ~ ε^γ) and δ_W (λ/W ~ ε^δ_W, the wavelength normalisation of the near-threshold rule) using only the samples with \
              1/ε > (1/ε)_lb, with bootstrap 95 % intervals (δ drawn slightly to the right for \
              legibility). Dashed: the near-threshold values 1/2 and 1/4. The lower bound 0 \
              (all samples) is drawn at x = {}. The vertical line marks nt_boundary, if any. \
@@ -141,11 +142,11 @@ pub(super) fn thresholded_fits(cx: &Ctx<'_>) -> Figure {
             "γ",
         ),
         (
-            Quantity::Lambda,
-            "λ/L ~ ε^δ",
-            "λ/L (dimensionless)",
-            |s, _| pos(s.lambda_over_l?),
-            "δ",
+            Quantity::LambdaW,
+            "λ/W ~ ε^δ_W",
+            "λ/W (dimensionless)",
+            |s, _| pos(s.lambda_over_l? * s.length / s.width),
+            "δ_W",
         ),
         (
             Quantity::SigmaC,
@@ -203,7 +204,7 @@ pub(super) fn thresholded_fits(cx: &Ctx<'_>) -> Figure {
         "thresholded_fits",
         "Thresholded fits",
         format!(
-            "The fits of α_c − 24, λ/L and −σ_c(0)/T restricted to 1/ε > {} ({why}). Samples \
+            "The fits of α_c − 24, λ/W and −σ_c(0)/T restricted to 1/ε > {} ({why}). Samples \
              below the bound are drawn desaturated and do not enter the fit; the line spans the \
              samples that do.",
             fmt_num(lb)
