@@ -6,8 +6,11 @@
 //!
 //! * [`fit`]: power-law fits in log–log space with standard errors and a
 //!   seeded (Poisson) bootstrap; the threshold law with `alpha_0` free.
-//! * [`scan`]: the four laws against `eps` for a scan of lower bounds on
-//!   `1/eps`, exclusions, and the near-threshold boundary.
+//! * [`scan`]: the six laws (onset, wavelength in three normalisations,
+//!   critical and residual stress) against `eps` for a scan of lower
+//!   bounds on `1/eps`, exclusions, and the near-threshold boundary.
+//! * [`laws`]: fits beside the scan: residual stress per confinement,
+//!   wavelength against tension, the wavelength collapse across widths.
 //! * [`figures`]: the figures, one function each.
 //! * [`continuum`]: each sample against its infinite strip (`lsa`).
 //! * [`html`]: the self-contained `report.html`.

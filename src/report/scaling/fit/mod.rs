@@ -27,6 +27,10 @@
 //! Intervals are percentile intervals (2.5 % and 97.5 % quantiles, linear
 //! interpolation between order statistics).
 //!
+//! The same generator also draws one weight per *block* instead of per
+//! sample ([`Resampled::Blocks`]): the scan's second interval resamples
+//! whole ribbons, whose samples share a mesh, a material and a calibration.
+//!
 //! Degenerate inputs never panic and never produce NaN: they give a
 //! [`FitFailure`] that says what went wrong.
 
