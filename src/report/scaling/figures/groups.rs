@@ -13,16 +13,12 @@ pub(super) struct Ribbons {
     several_lengths: bool,
 }
 
-pub(super) fn ribbon_of(s: &SampleRecord) -> (f64, f64, f64) {
-    s.ribbon()
-}
-
 impl Ribbons {
     pub(super) fn new(used: &[&SampleRecord]) -> Self {
         let mut keys: Vec<(f64, f64, f64)> = Vec::new();
         for s in used {
-            if !keys.contains(&ribbon_of(s)) {
-                keys.push(ribbon_of(s));
+            if !keys.contains(&s.ribbon()) {
+                keys.push(s.ribbon());
             }
         }
         keys.sort_by(|a, b| {
@@ -67,7 +63,7 @@ impl Ribbons {
         for k in 0..self.keys.len() {
             let mut inc = Vec::new();
             let mut exc = Vec::new();
-            for s in used.iter().filter(|s| ribbon_of(s) == self.keys[k]) {
+            for s in used.iter().filter(|s| s.ribbon() == self.keys[k]) {
                 if let Some(p) = f(s) {
                     if keep(s) {
                         inc.push(p);
