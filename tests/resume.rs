@@ -1,7 +1,8 @@
-//! Checkpoint resume of one coarse sample (1000 nodes, about 2 s): a run
-//! stopped mid-way and resumed from its last checkpoint gives exactly the
-//! result of an uninterrupted run, and checkpoints of another job or
-//! format are refused.
+//! Checkpoint resume of coarse samples (quasi-static at 1000 nodes, about
+//! 2 s; implicit and explicit dynamics at 500): a run stopped mid-way and
+//! resumed from its last checkpoint gives exactly the result of an
+//! uninterrupted run, and checkpoints of another job or format are
+//! refused.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -195,4 +196,83 @@ fn checkpoints_of_another_job_or_format_are_refused() {
         checkpoint::decode::<SampleProgress>(&bytes[..bytes.len() / 2], &short).unwrap_err(),
         CheckpointError::Corrupt(_)
     ));
+}
+
+/// Run `p` once collecting its checkpoints, stop a second run at its
+/// second-to-last step, and resume: from the stopped run's last checkpoint
+/// and from every checkpoint of the first, the result is the
+/// uninterrupted one. Returns the uninterrupted result.
+fn resumes_exactly(p: &SampleParams) -> SampleResult {
+    let mut checkpoints: Vec<Vec<u8>> = Vec::new();
+    let reference = run_sample_from(
+        p,
+        None,
+        &mut Calls(
+            |_: &StepRecord| {},
+            |cp: &SampleProgress| checkpoints.push(checkpoint::encode(cp, p)),
+        ),
+    )
+    .unwrap();
+    let n = reference.steps.len();
+    assert!(checkpoints.len() >= 2, "{} checkpoints", checkpoints.len());
+    let stop_at = n - 2;
+    let mut last: Option<Vec<u8>> = None;
+    let stopped = catch_unwind(AssertUnwindSafe(|| {
+        run_sample_from(
+            p,
+            None,
+            &mut Calls(
+                |rec: &StepRecord| assert_ne!(rec.step, stop_at, "stopped"),
+                |cp: &SampleProgress| last = Some(checkpoint::encode(cp, p)),
+            ),
+        )
+    }));
+    assert!(stopped.is_err());
+    for bytes in std::iter::once(last.unwrap()).chain(checkpoints) {
+        let progress = checkpoint::decode::<SampleProgress>(&bytes, p).unwrap();
+        assert_eq!(progress.stage(), "dynamic");
+        let from = progress.steps().len();
+        let (resumed, reported) = resume(p, &bytes);
+        assert_eq!(reported, (from..n).collect::<Vec<_>>());
+        assert_eq!(physics(&resumed), physics(&reference), "resumed at {from}");
+    }
+    reference
+}
+
+/// A dynamic sample (backward Euler) through its amplitude onset and on
+/// to its stress confinement: killed and resumed, the same trajectory.
+#[test]
+fn an_implicit_dynamic_sample_resumes_from_its_checkpoints_to_the_uninterrupted_result() {
+    // Onset by amplitude at about 31 (quasi-static 28.6 on this mesh).
+    let p = SampleParams {
+        nodes: 800,
+        tension: 0.005,
+        alpha_step: 4.0,
+        alpha_max: 40.0,
+        stress_alphas: vec![20.0, 36.0],
+        twist_rate: Some(2e-3),
+        time_step: Some(20.0),
+        ..Default::default()
+    }
+    .with_method(ribbon::experiment::Method::Implicit);
+    let reference = resumes_exactly(&p);
+    assert!(reference.alpha_c_amplitude.is_some(), "the sample wrinkles");
+    assert!(reference.stress.iter().any(|s| s.buckled));
+}
+
+/// Velocity Verlet: its force buffer is rebuilt at the restored state, and
+/// the trajectory goes on bit for bit.
+#[test]
+fn an_explicit_dynamic_sample_resumes_from_its_checkpoints_to_the_uninterrupted_result() {
+    let p = SampleParams {
+        nodes: 500,
+        alpha_step: 0.1,
+        alpha_max: 1.2,
+        stress_alphas: vec![0.5],
+        twist_rate: Some(1e-2),
+        ..Default::default()
+    }
+    .with_method(ribbon::experiment::Method::Explicit);
+    let reference = resumes_exactly(&p);
+    assert!(reference.dynamics.unwrap().time_steps > 100);
 }

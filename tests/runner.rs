@@ -533,6 +533,56 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
     assert_eq!(count(&conn, "SELECT count(*) FROM checkpoints"), 0);
 }
 
+/// One implicit-dynamics job (800 nodes, amplitude onset near 31, about
+/// 12 s): SIGKILLed once it has stored a checkpoint, then run again.
+const DYNAMIC: &str = "campaign = \"dynamic\"\n[fixed]\nmethod = \"implicit\"\nnodes = 800\n\
+alpha_step = 4\nalpha_max = 40\nstress_alphas = [20, 36]\ntwist_rate = 2e-3\ntime_step = 20\n\
+[[ribbon]]\nh_over_w = 0.01\nwidth = 0.0254\ntension = [0.005]\n";
+
+/// A dynamic job killed mid-trajectory continues from its checkpoint: the
+/// steps before it are not computed again and the result and every step
+/// equal an uninterrupted run's.
+#[test]
+fn a_killed_dynamic_job_resumes_from_its_checkpoint_to_the_uninterrupted_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.path();
+    let sweep = write_sweep(dir, "dynamic.toml", DYNAMIC);
+    let sweep = sweep.to_str().unwrap();
+    run_to_end(sweep, "ref.sqlite", dir);
+    let reference = db(&dir.join("ref.sqlite"));
+    let expected = (results(&reference), samples(&reference));
+    assert!(expected.0.values().all(|k| k.1.is_some()), "it wrinkles");
+
+    let mut child = ribbon()
+        .args(["run", sweep, "--db", "crash.sqlite", "--lease-seconds", "1"])
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let crash = dir.join("crash.sqlite");
+    let checkpointed = |path: &Path| {
+        path.exists()
+            && ribbon::store::open_read_only(path)
+                .map(|c| count(&c, "SELECT count(*) FROM checkpoints") > 0)
+                .unwrap_or(false)
+    };
+    while !checkpointed(&crash) {
+        assert!(child.try_wait().unwrap().is_none(), "finished unkilled");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let pinned = checkpointed_steps(&db(&crash));
+    assert!(!pinned.is_empty());
+
+    run_to_end(sweep, "crash.sqlite", dir);
+    let conn = db(&crash);
+    check_steps(&conn);
+    assert_eq!((results(&conn), samples(&conn)), expected);
+    assert_not_recomputed(&conn, &pinned);
+}
+
 #[test]
 fn readers_polling_during_a_run_never_see_a_locked_database() {
     let dir = tempfile::tempdir().unwrap();

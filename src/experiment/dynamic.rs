@@ -60,7 +60,17 @@
 //! (`diverged`: a speed above [`MAX_SPEED`]; `nan`; `stalled` and
 //! `factorization_failed` from the implicit step's Newton).
 //!
-//! Dynamic samples offer no checkpoints: a resumed job starts over.
+//! # Resume
+//!
+//! The twisting loop offers a checkpoint at its sampling points (every
+//! [`CHECKPOINT_EVERY_STEPS`](super::CHECKPOINT_EVERY_STEPS) records, or
+//! after [`CHECKPOINT_EVERY_S`](super::CHECKPOINT_EVERY_S)): positions,
+//! velocities and time, the loop's bookkeeping and the Newton shift
+//! ([`DynamicLeg`]). The rest is rebuilt from the parameters: the mesh,
+//! the imperfection load (seeded), the time step, and Verlet's force at
+//! the restored state (the one the uninterrupted run evaluated there). A
+//! resumed run takes the very time steps the uninterrupted one would have:
+//! its result equals that run's in every field but the wall times.
 
 use std::time::Instant;
 
@@ -68,11 +78,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::error::SampleError;
-use super::observer::SampleObserver;
+use super::observer::{SampleObserver, Shared};
 use super::params::{Method, Observe, SampleParams, DEFAULT_IMPLICIT_STEP, EXPLICIT_SAFETY};
-use super::progress::{Reading, SampleProgress};
+use super::progress::{DynamicLeg, DynamicOnset, Reading, SampleProgress, Stage};
 use super::result::{DynamicSummary, SampleResult, StepRecord, StressPoint};
-use super::stepper::{Stability, Stepper};
+use super::stepper::{Checkpoints, Stability, Stepper};
 use super::wrinkles::{self, Phase};
 use crate::mechanics::assembly::Dof;
 use crate::solver::dynamics::{
@@ -118,8 +128,31 @@ impl<'s, 'p> Run<'s, 'p> {
     /// A run of `p` from the equilibrium `q0` at rest, at zero twist, with
     /// time step `dt` and the method's integrator.
     fn at_rest(r: &'s mut Stepper<'p>, p: &'p SampleParams, dt: f64, q0: Vec<f64>) -> Self {
+        Run::from_state(r, p, dt, State::at_rest(q0, 0.0))
+    }
+
+    /// The run `leg` was taken from, at its state, with its counts (the
+    /// stepper already restored: twist and Newton shift).
+    fn resumed(r: &'s mut Stepper<'p>, p: &'p SampleParams, dt: f64, leg: &DynamicLeg) -> Self {
+        let state = State {
+            q: leg.q.clone(),
+            v: leg.v.clone(),
+            t: leg.t,
+        };
+        let mut run = Run::from_state(r, p, dt, state);
+        run.time_steps = leg.time_steps;
+        run.newton_iterations = leg.newton_iterations;
+        run.since_record = leg.since_record;
+        run.max_speed = leg.max_speed;
+        run
+    }
+
+    /// A run at `state`, the rods at the stepper's twist; the explicit
+    /// integrator's force is evaluated there.
+    fn from_state(r: &'s mut Stepper<'p>, p: &'p SampleParams, dt: f64, state: State) -> Self {
         let imperfection = imperfection_load(r, p);
         let n = r.ribbon.model.n_unknowns;
+        let theta = r.ribbon.theta;
         let mut run = Run {
             r,
             p,
@@ -128,7 +161,7 @@ impl<'s, 'p> Run<'s, 'p> {
             omega: p.twist_rate_or_default(),
             damping: p.damping_or_default(),
             integrator: Integrator::Implicit,
-            state: State::at_rest(q0, 0.0),
+            state,
             imperfection,
             force: vec![0.0; n],
             time_steps: 0,
@@ -136,8 +169,8 @@ impl<'s, 'p> Run<'s, 'p> {
             since_record: (0, 0),
             max_speed: 0.0,
         };
+        run.update_force(theta);
         if p.method == Method::Explicit {
-            run.update_force(0.0);
             let force = (!run.imperfection.is_empty()).then_some(run.force.as_slice());
             let verlet = Verlet::new(&run.r.ribbon.model, &run.state.q, force);
             run.integrator = Integrator::Explicit(Box::new(verlet));
@@ -302,35 +335,45 @@ pub fn time_step_for(p: &SampleParams, estimate: f64) -> f64 {
     })
 }
 
-/// Run a dynamic sample (`p.method` implicit or explicit), telling
-/// `observer` of every sampled state. A `resume` is refused: dynamic
-/// samples offer no checkpoints (yet: the observer is the quasi-static
-/// samples' one, checkpoint event included).
+/// Run a dynamic sample (`p.method` implicit or explicit) from `resume`
+/// (or the start), telling `observer` of every sampled state and offering
+/// it checkpoints at sampling points (see "Resume").
 pub fn run_dynamic(
     p: &SampleParams,
     resume: Option<SampleProgress>,
     observer: &mut dyn SampleObserver,
 ) -> Result<SampleResult, SampleError> {
-    if resume.is_some() {
-        return Err(SampleError::Resume(
-            "dynamic samples offer no checkpoints; run them from the start".into(),
-        ));
-    }
     let start = Instant::now();
     let (mut r, calibration) = Stepper::new(p)?;
+    let observer = Shared::new(observer);
+    let mut cp = Checkpoints::for_run(&observer, &r, resume.as_ref(), start)?;
     let estimate = stable_step_estimate(&r.ribbon.model, &r.mass);
-
-    // 1. The untwisted equilibrium, at rest.
-    let t0 = Instant::now();
-    let helicoid = r.ribbon.helicoid();
-    let (q0, report) = r.solve(0.0, &helicoid)?;
-    let rec = r.record(0.0, &q0, &report, Stability::default(), "dynamic", t0);
-    observer.step(&rec);
-    let mut run = Run::at_rest(&mut r, p, time_step_for(p, estimate), q0);
+    let dt = time_step_for(p, estimate);
+    let (mut run, mut watch) = match resume {
+        None => {
+            // 1. The untwisted equilibrium, at rest.
+            let t0 = Instant::now();
+            let helicoid = r.ribbon.helicoid();
+            let (q0, report) = r.solve(0.0, &helicoid)?;
+            let rec = r.record(0.0, &q0, &report, Stability::default(), "dynamic", t0);
+            observer.step(&rec);
+            (
+                Run::at_rest(&mut r, p, dt, q0),
+                Watch::new(p, rec.amplitude),
+            )
+        }
+        Some(pr) => {
+            let Stage::Dynamic(leg) = r.restore(pr) else {
+                return Err(SampleError::Resume(
+                    "a quasi-static sample's checkpoint cannot resume a dynamic one".into(),
+                ));
+            };
+            (Run::resumed(&mut r, p, dt, &leg), Watch::resumed(p, leg))
+        }
+    };
 
     // 2-3. Turn the rods, sample, watch the amplitude.
-    let mut watch = Watch::new(p, rec.amplitude);
-    watch.twist(&mut run, observer)?;
+    watch.twist(&mut run, &observer, &mut cp)?;
     check_state(&run.state).map_err(|f| run.failure(f, run.state.t, 0.0))?;
     let summary = DynamicSummary {
         method: p.method,
@@ -350,18 +393,36 @@ pub fn run_dynamic(
         0
     };
     r.timings.equilibrium_s += watch.integration_s;
-    let wall_s = start.elapsed().as_secs_f64();
+    Ok(finish(
+        &mut r,
+        calibration,
+        cp.elapsed_s(),
+        watch,
+        summary,
+        implicit_steps,
+    ))
+}
+
+/// The result of a dynamic sample whose twisting loop ended as `watch`.
+fn finish(
+    r: &mut Stepper,
+    calibration: super::setup::Calibration,
+    wall_s: f64,
+    watch: Watch,
+    summary: DynamicSummary,
+    implicit_steps: usize,
+) -> SampleResult {
     let steps = std::mem::take(&mut r.steps);
+    let mut stress = std::mem::take(&mut r.stress);
+    stress.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
     let Watch {
-        mut stress,
         onset,
         reading,
         last_reading,
         ..
     } = watch;
-    stress.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
     let reading = reading.or(last_reading);
-    Ok(SampleResult {
+    SampleResult {
         alpha_c_amplitude: onset.as_ref().map(|o| o.alpha),
         lambda_over_l: reading.map(|x| x.1),
         lambda_alpha: reading.map(|x| x.0),
@@ -376,7 +437,7 @@ pub fn run_dynamic(
         steps,
         dynamics: Some(summary),
         ..r.unmeasured(calibration, wall_s)
-    })
+    }
 }
 
 /// What the twisting loop of a dynamic sample tracks between its samples
@@ -395,7 +456,6 @@ struct Watch<'p> {
     next_record: f64,
     /// The sampling interval past the onset.
     step_after: f64,
-    stress: Vec<StressPoint>,
     onset: Option<DynamicOnset>,
     /// The wavelength reading of the first appreciably wrinkled sample.
     reading: Option<Reading>,
@@ -415,7 +475,6 @@ impl<'p> Watch<'p> {
             alpha_end: p.alpha_max,
             next_record: p.alpha_max,
             step_after: f64::INFINITY,
-            stress: Vec::new(),
             onset: None,
             reading: None,
             last_reading: None,
@@ -423,6 +482,45 @@ impl<'p> Watch<'p> {
         };
         watch.next_record = watch.next_on_schedule(0.0);
         watch
+    }
+
+    /// The loop `leg` was taken from.
+    fn resumed(p: &'p SampleParams, leg: DynamicLeg) -> Self {
+        Watch {
+            p,
+            schedule: sampling_grid(p),
+            alpha: leg.alpha,
+            last: leg.last,
+            alpha_end: leg.alpha_end,
+            next_record: leg.next_record,
+            step_after: leg.step_after,
+            onset: leg.onset,
+            reading: leg.reading,
+            last_reading: leg.last_reading,
+            integration_s: leg.integration_s,
+        }
+    }
+
+    /// The resumable state of the loop and of `run` at a sampling point.
+    fn leg(&self, run: &Run) -> DynamicLeg {
+        DynamicLeg {
+            q: run.state.q.clone(),
+            v: run.state.v.clone(),
+            t: run.state.t,
+            alpha: self.alpha,
+            last: self.last,
+            alpha_end: self.alpha_end,
+            next_record: self.next_record,
+            step_after: self.step_after,
+            onset: self.onset.clone(),
+            reading: self.reading,
+            last_reading: self.last_reading,
+            integration_s: self.integration_s,
+            time_steps: run.time_steps,
+            newton_iterations: run.newton_iterations,
+            since_record: run.since_record,
+            max_speed: run.max_speed,
+        }
     }
 
     /// The first point of the sampling grid past `alpha` (else the end).
@@ -435,11 +533,13 @@ impl<'p> Watch<'p> {
     }
 
     /// Turn the rods to the end: advance in amplitude checks, record at the
-    /// sampling points and where the amplitude first crosses the threshold.
+    /// sampling points and where the amplitude first crosses the threshold,
+    /// offer a checkpoint after each record.
     fn twist(
         &mut self,
         run: &mut Run,
-        observer: &mut dyn SampleObserver,
+        observer: &Shared,
+        cp: &mut Checkpoints,
     ) -> Result<(), SampleError> {
         let p = self.p;
         let monitor_step = p.alpha_step / MONITOR_PER_STEP;
@@ -470,6 +570,7 @@ impl<'p> Watch<'p> {
                 break;
             }
             self.last = (target, amp);
+            cp.offer(run.r, || Stage::Dynamic(self.leg(run)));
         }
         Ok(())
     }
@@ -481,7 +582,7 @@ impl<'p> Watch<'p> {
         let p = self.p;
         let alpha = self.alpha;
         if p.stress_alphas.iter().any(|&s| (s - alpha).abs() < 1e-12) {
-            self.stress.push(StressPoint {
+            run.r.stress.push(StressPoint {
                 alpha,
                 sigma0_over_t: rec.sigma0_over_t,
                 buckled: self.onset.is_some() || crossed,
@@ -520,15 +621,6 @@ impl<'p> Watch<'p> {
 }
 
 /// What the first state past the amplitude threshold says about the onset.
-struct DynamicOnset {
-    /// Threshold crossing, interpolated in `log amplitude`.
-    alpha: f64,
-    lambda_over_l: Option<f64>,
-    phase: Phase,
-    centre_fraction: f64,
-    sigma_c_over_t: f64,
-}
-
 impl DynamicOnset {
     fn at(
         r: &Stepper,

@@ -52,8 +52,8 @@ pub fn run_sample(
 
 /// Run the sample from `resume` (or from the start), telling `observer`
 /// of every new equilibrium ([`SampleObserver::step`]) and offering it
-/// checkpoints at step boundaries ([`SampleObserver::checkpoint`];
-/// quasi-static samples, see `quasistatic`, "Resume"). A resumed run
+/// checkpoints at step boundaries ([`SampleObserver::checkpoint`]; see
+/// `quasistatic`, "Resume", and `dynamic`, "Resume"). A resumed run
 /// reports only the steps after the progress's; its result has all of
 /// them.
 ///
@@ -75,24 +75,8 @@ pub fn run_sample_from(
     }
     let start = Instant::now();
     let (mut r, calibration) = stepper::Stepper::new(p)?;
-    let unknowns = r.ribbon.model.n_unknowns;
-    let before_s = match &resume {
-        Some(pr) if !pr.vectors_fit(unknowns) => {
-            return Err(SampleError::Resume(format!(
-                "the checkpoint's state vectors do not fit this mesh ({unknowns} unknowns)"
-            )))
-        }
-        Some(pr) => pr.elapsed_s,
-        None => 0.0,
-    };
     let observer = observer::Shared::new(observer);
+    let mut cp = stepper::Checkpoints::for_run(&observer, &r, resume.as_ref(), start)?;
     let mut on_step = |rec: &StepRecord| observer.step(rec);
-    let mut cp = stepper::Checkpoints {
-        observer: &observer,
-        steps: resume.as_ref().map_or(0, |pr| pr.steps().len()),
-        at: Instant::now(),
-        before_s,
-        start,
-    };
     quasistatic::run(&mut r, calibration, resume, &mut on_step, &mut cp)
 }

@@ -5,7 +5,8 @@
 //! The events: [`SampleObserver::step`] after every new equilibrium
 //! (quasi-static) or sampled state (dynamic), and
 //! [`SampleObserver::checkpoint`] at a step boundary from which the sample
-//! can be resumed (quasi-static samples; dynamic samples offer none yet).
+//! can be resumed (at a quasi-static stage's iteration head, at a dynamic
+//! sample's sampling point).
 //! An observer may unwind (the runner cancels a job so); nothing the
 //! sample holds is left half-updated by it.
 
@@ -34,9 +35,9 @@ impl<F: FnMut(&StepRecord)> SampleObserver for OnStep<F> {
     }
 }
 
-/// One observer seen through two handles at once: the quasi-static
-/// protocol takes its step callback and its checkpoints (`stepper::
-/// Checkpoints`) as two arguments. The calls never nest (a checkpoint is
+/// One observer seen through two handles at once: the protocols take
+/// their step callback and their checkpoints (`stepper::Checkpoints`) as
+/// two arguments. The calls never nest (a checkpoint is
 /// offered between steps), so the borrow is never contended.
 pub(crate) struct Shared<'o>(RefCell<&'o mut dyn SampleObserver>);
 

@@ -9,6 +9,11 @@
 //! have taken: the state vectors, the Newton regularisation shift and the
 //! Lanczos start vector and shift carry over exactly.
 //!
+//! A dynamic sample (`run_dynamic`) offers one at its sampling points: the
+//! trajectory's state (positions, velocities, time) and what the twisting
+//! loop tracks ([`DynamicLeg`]); the integrator's force buffer and the
+//! imperfection load are recomputed from them, bit for bit.
+//!
 //! The checkpoint bytes (format, version and job checks) are
 //! `store::checkpoint`'s.
 
@@ -54,6 +59,8 @@ pub(crate) enum Stage {
     Helicoid(HelicoidLeg),
     Onset(OnsetLeg),
     Wrinkled(WrinkledLeg),
+    /// A dynamic sample's trajectory (`experiment::dynamic`).
+    Dynamic(DynamicLeg),
 }
 
 /// An equilibrium on the helicoid branch.
@@ -186,6 +193,44 @@ pub(crate) struct WrinkledLeg {
     pub(crate) q_w: Vec<f64>,
 }
 
+/// What the amplitude onset of a dynamic sample established.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct DynamicOnset {
+    /// Threshold crossing, interpolated in `log amplitude`.
+    pub(crate) alpha: f64,
+    pub(crate) lambda_over_l: Option<f64>,
+    pub(crate) phase: Phase,
+    pub(crate) centre_fraction: f64,
+    pub(crate) sigma_c_over_t: f64,
+}
+
+/// A dynamic sample at a sampling point: the trajectory and the twisting
+/// loop's bookkeeping (`experiment::dynamic`, `Watch` and `Run`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct DynamicLeg {
+    /// Unknowns, their velocities, and the time (units of `t0`).
+    pub(crate) q: Vec<f64>,
+    pub(crate) v: Vec<f64>,
+    pub(crate) t: f64,
+    /// The last confinement reached.
+    pub(crate) alpha: f64,
+    /// The last amplitude check, `(alpha, amplitude)`.
+    pub(crate) last: (f64, f64),
+    pub(crate) alpha_end: f64,
+    pub(crate) next_record: f64,
+    pub(crate) step_after: f64,
+    pub(crate) onset: Option<DynamicOnset>,
+    pub(crate) reading: Option<Reading>,
+    pub(crate) last_reading: Option<Reading>,
+    /// Wall time in the time integration, over all runs.
+    pub(crate) integration_s: f64,
+    pub(crate) time_steps: usize,
+    pub(crate) newton_iterations: usize,
+    /// Newton iterations and regularised ones since the last record.
+    pub(crate) since_record: (usize, usize),
+    pub(crate) max_speed: f64,
+}
+
 impl SampleProgress {
     /// The last step recorded before this boundary (`None` before the first).
     pub fn last_step(&self) -> Option<usize> {
@@ -203,12 +248,14 @@ impl SampleProgress {
         &self.steps
     }
 
-    /// Which stage the sample is in: `helicoid`, `onset` or `wrinkled`.
+    /// Which stage the sample is in: `helicoid`, `onset` or `wrinkled`
+    /// (quasi-static), `dynamic` (a trajectory).
     pub fn stage(&self) -> &'static str {
         match self.stage {
             Stage::Helicoid(_) => "helicoid",
             Stage::Onset(_) => "onset",
             Stage::Wrinkled(_) => "wrinkled",
+            Stage::Dynamic(_) => "dynamic",
         }
     }
 
@@ -229,6 +276,7 @@ impl SampleProgress {
                     && w.previous.as_ref().is_none_or(|(_, q)| ok(q))
                     && w.tangent.as_ref().is_none_or(ok)
             }
+            Stage::Dynamic(d) => ok(&d.q) && ok(&d.v),
         }
     }
 }

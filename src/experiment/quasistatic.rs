@@ -119,6 +119,11 @@ pub(crate) fn run(
                 Err(phase) => break End::NoOnset(phase),
             },
             Stage::Wrinkled(leg) => break End::Wrinkled(Box::new(wrinkled(r, leg, on_step, cp)?)),
+            Stage::Dynamic(_) => {
+                return Err(SampleError::Resume(
+                    "a dynamic sample's checkpoint cannot resume a quasi-static one".into(),
+                ))
+            }
         };
     };
     Ok(finish(r, calibration, cp.elapsed_s(), end))

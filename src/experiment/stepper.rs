@@ -654,7 +654,32 @@ pub(crate) struct Checkpoints<'c, 'o> {
     pub(crate) start: Instant,
 }
 
-impl Checkpoints<'_, '_> {
+impl<'c, 'o> Checkpoints<'c, 'o> {
+    /// Checkpoints of a run of `r`'s sample begun at `start`, from `resume`
+    /// (or the start): a progress whose state vectors do not fit `r`'s
+    /// mesh is an error.
+    pub(crate) fn for_run(
+        observer: &'c Shared<'o>,
+        r: &Stepper,
+        resume: Option<&SampleProgress>,
+        start: Instant,
+    ) -> Result<Self, SampleError> {
+        let unknowns = r.ribbon.model.n_unknowns;
+        if let Some(pr) = resume.filter(|pr| !pr.vectors_fit(unknowns)) {
+            return Err(SampleError::Resume(format!(
+                "the checkpoint's state vectors do not fit this mesh ({unknowns} unknowns; stage {})",
+                pr.stage()
+            )));
+        }
+        Ok(Checkpoints {
+            observer,
+            steps: resume.map_or(0, |pr| pr.steps().len()),
+            at: Instant::now(),
+            before_s: resume.map_or(0.0, |pr| pr.elapsed_s),
+            start,
+        })
+    }
+
     /// Wall time of the sample over all its runs.
     pub(crate) fn elapsed_s(&self) -> f64 {
         self.before_s + self.start.elapsed().as_secs_f64()
