@@ -516,6 +516,30 @@ fn shipped_sweeps_expand() {
         .jobs
         .iter()
         .all(|j| j.params.method == crate::experiment::Method::Continuum));
+
+    // Every (ribbon, tension) of the onset-methods study four ways: the
+    // quasi-static protocol and implicit dynamics at three rates.
+    let methods = load(&root.join("sweeps/onset-methods.toml")).unwrap();
+    assert_eq!(methods.jobs.len(), 96);
+    let mut ways: std::collections::BTreeMap<String, Vec<Option<f64>>> = Default::default();
+    for j in &methods.jobs {
+        let p = &j.params;
+        let key = format!("{} {:e}", p.h_over_w, p.tension);
+        let rate = p.method.is_dynamic().then(|| p.twist_rate_or_default());
+        ways.entry(key).or_default().push(rate);
+    }
+    assert_eq!(ways.len(), 24);
+    for (key, mut rates) in ways {
+        rates.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        assert_eq!(rates, [None, Some(2.5e-4), Some(1e-3), Some(4e-3)], "{key}");
+    }
+    let inv: Vec<f64> = methods.jobs.iter().map(|j| j.params.inv_eps()).collect();
+    let lo = inv.iter().cloned().fold(f64::MAX, f64::min);
+    let hi = inv.iter().cloned().fold(0.0, f64::max);
+    assert!(
+        (lo - 2.0).abs() < 1e-9 && (hi - 65.0).abs() < 1e-9,
+        "{lo}..{hi}"
+    );
 }
 
 #[test]
