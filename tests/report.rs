@@ -140,6 +140,8 @@ fn sample(i: usize, inv_eps: f64, alpha_c: f64, lambda: f64, sigma: f64) -> Samp
         poisson: 1.0 / 3.0,
         inv_eps,
         alpha_c: Some(alpha_c),
+        alpha_c_amplitude: None,
+        protocol: Default::default(),
         lambda_over_l: Some(lambda),
         sigma_c_over_t: Some(sigma),
         stress: vec![StressPoint {

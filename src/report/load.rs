@@ -2,7 +2,8 @@
 //! study reads (the reports never run SQL elsewhere):
 //!
 //! * [`load_samples`]: every finished sample as a [`SampleRecord`], with its
-//!   stress points, for the scaling report;
+//!   stress points and its onset [`Protocol`], for the scaling report (a
+//!   dynamic sample's `alpha_c` is its amplitude onset, its only one);
 //! * [`accuracy_jobs`]: every job with its `results` row, for the accuracy
 //!   study;
 //! * [`stability_jobs`]: every job with its step counts, for the stability
@@ -20,8 +21,9 @@ use rusqlite::{Connection, OptionalExtension};
 
 use serde::Serialize;
 
+use super::methods::Protocol;
 use super::{SampleRecord, StressPoint};
-use crate::experiment::params::SampleParams;
+use crate::experiment::params::{Method, SampleParams};
 use crate::solver::FailureClass;
 use crate::store::{self, StoreError};
 
@@ -44,13 +46,21 @@ impl From<rusqlite::Error> for LoadError {
 
 const SAMPLES_QUERY: &str = "
 SELECT j.seq, j.id, j.h_over_w, j.width, j.length, j.tension,
-       r.inv_eps, r.alpha_c,
+       r.inv_eps,
+       -- a dynamic sample computes no eigenvalues: its onset is the amplitude one
+       CASE WHEN json_extract(j.params_json, '$.method') IN ('implicit', 'explicit')
+            THEN r.alpha_c_amplitude ELSE r.alpha_c END,
        -- a continuum sample's only wavelength is its critical mode's
        CASE WHEN json_extract(j.params_json, '$.method') = 'continuum'
             THEN r.lambda_over_l_onset ELSE r.lambda_over_l END,
        r.sigma_c_over_t, r.phase,
        s.alpha, s.sigma0_over_t, s.buckled,
-       json_extract(j.params_json, '$.poisson')
+       json_extract(j.params_json, '$.poisson'),
+       r.alpha_c_amplitude,
+       json_extract(j.params_json, '$.method'),
+       json_extract(j.params_json, '$.twist_rate'),
+       json_extract(j.params_json, '$.time_step'),
+       json_extract(j.params_json, '$.damping')
   FROM results r
   JOIN jobs j ON j.id = r.job_id
   LEFT JOIN stress_points s ON s.job_id = r.job_id
@@ -108,6 +118,19 @@ pub(crate) fn class_name(class: Option<FailureClass>) -> &'static str {
     class.map_or("other", |c| c.as_str())
 }
 
+/// The protocol of a [`SAMPLES_QUERY`] row (columns 16 to 19: the method
+/// and the dynamic parameters of `params_json`). No method is the default,
+/// quasi-static; a word [`Method`] does not know is a corrupt store.
+fn protocol(r: &rusqlite::Row<'_>) -> Result<Protocol, LoadError> {
+    let method = match r.get::<_, Option<String>>(16)? {
+        None => Method::default(),
+        Some(word) => word.parse().map_err(|e| {
+            LoadError::Store(StoreError::Corrupt(format!("params_json method: {e}")))
+        })?,
+    };
+    Ok(Protocol::of(method, r.get(17)?, r.get(18)?, r.get(19)?))
+}
+
 /// Every finished sample of `campaign` (or of the whole database), in
 /// enqueue order, each with its stress points by confinement.
 ///
@@ -135,6 +158,8 @@ pub fn load_samples(
                 poisson: r.get(14)?,
                 inv_eps: r.get(6)?,
                 alpha_c: r.get(7)?,
+                alpha_c_amplitude: r.get(15)?,
+                protocol: protocol(r)?,
                 lambda_over_l: r.get(8)?,
                 sigma_c_over_t: r.get(9)?,
                 phase: r.get(10)?,

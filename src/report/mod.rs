@@ -9,6 +9,9 @@
 //! * [`scaling`]: the scaling-law fits, the `1/eps` scan, their figures and
 //!   page (`ribbon report`).
 //! * [`compare`]: two campaigns side by side (`ribbon report --compare`).
+//! * [`methods`]: one campaign's onset protocols side by side (quasi-static,
+//!   amplitude, dynamic at each rate), the section `ribbon report` adds when
+//!   a campaign holds more than one.
 //! * [`accuracy`]: the accuracy study (`ribbon report --study accuracy`).
 //! * [`stability`]: the stability study (`ribbon report --study stability`).
 
@@ -18,6 +21,7 @@ pub mod accuracy;
 pub mod compare;
 pub(crate) mod html;
 pub mod load;
+pub mod methods;
 pub(crate) mod plot;
 pub(crate) mod scaling;
 pub mod stability;

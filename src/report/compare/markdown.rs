@@ -3,27 +3,9 @@
 
 use std::fmt::Write as _;
 
-use super::{Comparison, ExponentRow, SideExponent};
+use super::{Comparison, ExponentRow};
+use crate::report::scaling::difference::md_interval as interval;
 use crate::report::text::sig;
-
-fn interval(c: Option<(f64, f64)>) -> String {
-    c.map_or("–".into(), |(a, b)| {
-        format!("[{}, {}]", sig(a, 3), sig(b, 3))
-    })
-}
-
-fn side(s: &SideExponent) -> String {
-    match s.exponent {
-        Some(e) => format!(
-            "{} {} {} (n {})",
-            sig(e, 3),
-            interval(s.ci95),
-            interval(s.block_ci95),
-            s.n
-        ),
-        None => format!("no fit (n {})", s.n),
-    }
-}
 
 fn row(r: &ExponentRow) -> String {
     let bound = if r.lower_bound == 0.0 {
@@ -35,8 +17,8 @@ fn row(r: &ExponentRow) -> String {
         "| `{}` | {} | {} | {} | {} {} |",
         r.law,
         bound,
-        side(&r.a),
-        side(&r.b),
+        r.a.cell(),
+        r.b.cell(),
         r.difference.map_or("–".into(), |d| format!("{:+.3}", d)),
         interval(r.difference_ci95)
     )

@@ -14,11 +14,11 @@
 //! A and B are bootstrapped independently: B's weights come from the seed
 //! plus one, so resample `b` of A and resample `b` of B are independent
 //! draws, and `B_b - A_b` over the resamples is the bootstrap distribution
-//! of the difference; its interval is the percentile one (2.5 %, 97.5 %).
-//! Where both campaigns simulate the same ribbons, their errors may be
-//! correlated (same tensions, same clamps); treating them as independent
-//! then makes the interval of the difference wider, not narrower, than a
-//! paired one.
+//! of the difference; its interval is the percentile one (2.5 %, 97.5 %;
+//! `scaling::difference`, shared with the methods section). Where both
+//! campaigns simulate the same ribbons, their errors may be correlated
+//! (same tensions, same clamps); treating them as independent then makes
+//! the interval of the difference wider, not narrower, than a paired one.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -26,8 +26,9 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::scaling::continuum::{self, ContinuumRow};
-use super::scaling::fit::{interval_gate, percentile_interval};
-use super::scaling::scan::{partition, run_scan, Quantity, Scan, ScanRow};
+use super::scaling::difference::paired;
+pub use super::scaling::difference::SideExponent;
+use super::scaling::scan::{partition, run_scan, Quantity, Scan};
 use super::scaling::{write_report, ReportOptions, ReportSummary, SampleRecord};
 use super::{FigureFile, ReportError};
 
@@ -40,31 +41,6 @@ pub struct Side<'a> {
     pub label: String,
     /// Its finished samples.
     pub samples: &'a [SampleRecord],
-}
-
-/// One side's fit of one law at one lower bound.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SideExponent {
-    pub exponent: Option<f64>,
-    /// Interval resampling samples.
-    pub ci95: Option<(f64, f64)>,
-    /// Interval resampling ribbons.
-    pub block_ci95: Option<(f64, f64)>,
-    /// Points and samples in the fit.
-    pub n: usize,
-    pub samples: usize,
-}
-
-impl SideExponent {
-    fn of(r: &ScanRow) -> Self {
-        SideExponent {
-            exponent: r.exponent,
-            ci95: r.ci95_low.zip(r.ci95_high),
-            block_ci95: r.block_ci95_low.zip(r.block_ci95_high),
-            n: r.n,
-            samples: r.samples,
-        }
-    }
 }
 
 /// One law at one lower bound, A beside B.
@@ -150,13 +126,7 @@ pub fn write_comparison(
 ) -> Result<Comparison, ReportError> {
     std::fs::create_dir_all(out_dir).map_err(|e| ReportError::io(out_dir, e))?;
     let (dir_a, dir_b) = side_dirs(&a.label, &b.label);
-    let opts_b = ReportOptions {
-        bootstrap: super::BootstrapOptions {
-            seed: opts.bootstrap.seed.wrapping_add(1),
-            ..opts.bootstrap
-        },
-        ..opts.clone()
-    };
+    let opts_b = opts.offset_seed(1);
     let report_a = write_report(a.samples, &out_dir.join(&dir_a), opts)?;
     let report_b = write_report(b.samples, &out_dir.join(&dir_b), &opts_b)?;
     let (used_a, _) = partition(a.samples);
@@ -224,65 +194,23 @@ fn exponent_rows(a: &Scan, b: &Scan, opts: &ReportOptions) -> Vec<ExponentRow> {
     bounds.extend(opts.lower_bounds.iter().copied().filter(|&x| x > 0.0));
     let mut rows = Vec::new();
     for lb in bounds {
-        let (Some(ka), Some(kb)) = (index_of(a, lb), index_of(b, lb)) else {
-            continue;
-        };
-        for (qi, q) in Quantity::ALL.iter().enumerate() {
-            let (Some(ra), Some(rb)) = (a.row(*q, ka), b.row(*q, kb)) else {
+        for q in Quantity::ALL {
+            let Some(p) = paired(a, b, q, lb, opts.bootstrap.resamples) else {
                 continue;
             };
-            let difference = rb.exponent.zip(ra.exponent).map(|(y, x)| y - x);
-            let difference_ci95 = difference.and_then(|_| {
-                difference_interval(
-                    &a.exponent_draws[qi][ka],
-                    &b.exponent_draws[qi][kb],
-                    opts.bootstrap.resamples,
-                )
-            });
             rows.push(ExponentRow {
                 quantity: q.name(),
                 exponent_name: q.exponent_name(),
                 law: q.law(),
                 lower_bound: lb,
-                a: SideExponent::of(ra),
-                b: SideExponent::of(rb),
-                difference,
-                difference_ci95,
+                a: p.a,
+                b: p.b,
+                difference: p.difference,
+                difference_ci95: p.difference_ci95,
             });
         }
     }
     rows
-}
-
-fn index_of(scan: &Scan, lb: f64) -> Option<usize> {
-    scan.lower_bounds.iter().position(|&x| x == lb)
-}
-
-/// Percentile interval of `B_b - A_b` over the resamples valid in both.
-fn difference_interval(a: &[(u32, f64)], b: &[(u32, f64)], requested: usize) -> Option<(f64, f64)> {
-    let mut diffs = Vec::with_capacity(a.len().min(b.len()));
-    let (mut i, mut j) = (0, 0);
-    while i < a.len() && j < b.len() {
-        match a[i].0.cmp(&b[j].0) {
-            std::cmp::Ordering::Less => i += 1,
-            std::cmp::Ordering::Greater => j += 1,
-            std::cmp::Ordering::Equal => {
-                diffs.push(b[j].1 - a[i].1);
-                i += 1;
-                j += 1;
-            }
-        }
-    }
-    interval_gate(diffs.len(), requested)
-        .is_none()
-        .then(|| percentile_interval(&mut diffs))
-        .flatten()
-}
-
-/// The key that matches samples of the two campaigns: ribbon and tension,
-/// to nine significant digits (the sweeps write them to fewer).
-fn sample_key(s: &SampleRecord) -> [String; 4] {
-    [s.h_over_w, s.width, s.length, s.tension].map(|v| format!("{v:.8e}"))
 }
 
 /// The samples in both campaigns beside the strip, by `1/eps`, and how many
@@ -291,7 +219,7 @@ fn match_samples(a: &[SampleRecord], b: &[SampleRecord]) -> (Vec<SampleRow>, usi
     let by_id = |samples: &[SampleRecord]| -> HashMap<String, [String; 4]> {
         samples
             .iter()
-            .map(|s| (s.job_id.clone(), sample_key(s)))
+            .map(|s| (s.job_id.clone(), s.match_key()))
             .collect()
     };
     let (keys_a, keys_b) = (by_id(a), by_id(b));

@@ -1,4 +1,5 @@
 use super::*;
+use crate::report::scaling::difference::difference_interval;
 use crate::report::scaling::synthetic::{synthetic_campaign, SyntheticLaws};
 use crate::report::BootstrapOptions;
 

@@ -158,6 +158,8 @@ mod tests {
             poisson: 1.0 / 3.0,
             inv_eps: 20.0,
             alpha_c: Some(alpha_c),
+            alpha_c_amplitude: None,
+            protocol: Default::default(),
             lambda_over_l: None,
             sigma_c_over_t: None,
             stress: vec![],

@@ -28,6 +28,9 @@ pub(crate) struct HtmlInput<'a> {
     pub(crate) nt_boundary: &'a NtBoundary,
     pub(crate) side: &'a SideFits,
     pub(crate) figures: &'a [FigureFile],
+    /// Which samples the fits use, when the campaign holds several onset
+    /// protocols (see `report::methods`).
+    pub(crate) main_fits_note: Option<String>,
 }
 
 /// `": 7 stable, 2 edge"`: the excluded samples counted per phase.
@@ -138,6 +141,13 @@ fn intro(inp: &HtmlInput<'_>, h: &mut String) {
         inp.opts.alpha_0
     );
     let _ = writeln!(h, "<p>Residual stress: {}</p>", esc(RESIDUAL_STRESS_RULE));
+    if let Some(note) = &inp.main_fits_note {
+        let _ = writeln!(
+            h,
+            "<p class=\"rule\">{} <a href=\"#methods\">Onset methods</a>.</p>",
+            esc(note)
+        );
+    }
 }
 
 /// The fits over all longitudinal samples and their laws.

@@ -209,6 +209,8 @@ mod tests {
                     poisson: 1.0 / 3.0,
                     inv_eps,
                     alpha_c: Some(24.0 + 30.0 / inv_eps.sqrt()),
+                    alpha_c_amplitude: None,
+                    protocol: Default::default(),
                     lambda_over_l: Some(lambda / 0.457),
                     sigma_c_over_t: Some(-1.0),
                     stress: vec![

@@ -13,6 +13,8 @@
 //!   wavelength against tension, the wavelength collapse across widths.
 //! * [`figures`]: the figures, one function each.
 //! * [`continuum`]: each sample against its infinite strip (`lsa`).
+//! * [`difference`]: one law on two sets of samples and the interval of the
+//!   difference of the exponents (`--compare`, the methods section).
 //! * [`html`]: the self-contained `report.html`.
 //! * [`synthetic`]: campaigns drawn from known laws, for tests and benchmarks.
 
@@ -22,6 +24,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 pub mod continuum;
+pub mod difference;
 pub(crate) mod figures;
 pub mod fit;
 pub(crate) mod html;
@@ -29,6 +32,7 @@ pub mod laws;
 pub mod scan;
 pub mod synthetic;
 
+use super::methods::{self, MethodsSummary, Protocol};
 use super::plot::FigureFile;
 use super::ReportError;
 use fit::{fit_threshold_power_law, BootstrapOptions, FitFailure, ThresholdFit};
@@ -61,8 +65,20 @@ pub struct SampleRecord {
     pub poisson: f64,
     /// Bendability `1/eps = T (W/h)^2`.
     pub inv_eps: f64,
-    /// Critical confinement at onset (stability criterion).
+    /// Critical confinement at onset, the one the fits use: the stability
+    /// criterion (`results.alpha_c`) for a quasi-static or continuum sample;
+    /// for a dynamic one, which computes no eigenvalues, its only onset, the
+    /// amplitude one (`results.alpha_c_amplitude`).
     pub alpha_c: Option<f64>,
+    /// Critical confinement seen by amplitude (`results.alpha_c_amplitude`):
+    /// for a quasi-static sample its amplitude onset on the quasi-static
+    /// branch, for a dynamic one the same as `alpha_c`.
+    #[serde(default)]
+    pub alpha_c_amplitude: Option<f64>,
+    /// How the onset was seen: the method, and the rate, step and damping of
+    /// a dynamic run (the methods section groups samples by it).
+    #[serde(default)]
+    pub protocol: Protocol,
     /// Wrinkle wavelength over the ribbon length, `lambda_lon / L`.
     pub lambda_over_l: Option<f64>,
     /// Centreline stress at onset over the tension, `sigma_c(0)/T`.
@@ -78,6 +94,13 @@ impl SampleRecord {
     /// campaign that differ only in tension.
     pub fn ribbon(&self) -> (f64, f64, f64) {
         (self.h_over_w, self.width, self.length)
+    }
+
+    /// The key that matches samples across campaigns or onset protocols:
+    /// ribbon and tension, to nine significant digits (the sweeps write
+    /// them to fewer).
+    pub fn match_key(&self) -> [String; 4] {
+        [self.h_over_w, self.width, self.length, self.tension].map(|v| format!("{v:.8e}"))
     }
 }
 
@@ -108,6 +131,21 @@ pub struct ReportOptions {
     pub lower_bounds: Vec<f64>,
     /// Title of the HTML page.
     pub title: String,
+}
+
+impl ReportOptions {
+    /// These options with the bootstrap seeded `k` further on: a second
+    /// set of samples fitted with them is bootstrapped independently of the
+    /// first (see [`difference`]).
+    pub fn offset_seed(&self, k: u64) -> Self {
+        ReportOptions {
+            bootstrap: BootstrapOptions {
+                seed: self.bootstrap.seed.wrapping_add(k),
+                ..self.bootstrap
+            },
+            ..self.clone()
+        }
+    }
 }
 
 impl Default for ReportOptions {
@@ -145,6 +183,8 @@ pub struct Timings {
     /// The `alpha_0`-free fits (with bootstrap) and the samples' strips.
     pub threshold_fits: f64,
     pub figures: f64,
+    /// The methods section (0 when there is none).
+    pub methods: f64,
     pub html: f64,
     pub total: f64,
 }
@@ -158,7 +198,8 @@ pub struct ReportSummary {
     pub report_html: PathBuf,
     /// Every figure (PNG and SVG).
     pub figures: Vec<FigureFile>,
-    /// Samples given.
+    /// Samples the main fits consider: all given, unless they hold more than
+    /// one onset protocol (then those of [`methods::main_protocol`]).
     pub n_samples: usize,
     /// Samples in the longitudinal fits.
     pub n_longitudinal: usize,
@@ -178,6 +219,9 @@ pub struct ReportSummary {
     /// The wavelength normalisation that collapses the ribbons best (see
     /// [`laws::Collapse`]).
     pub wavelength_collapse_best: Option<&'static str>,
+    /// The methods section, when the samples hold more than one onset
+    /// protocol (see [`methods`]).
+    pub methods: Option<MethodsSummary>,
     /// Stage timings.
     pub timings: Timings,
 }
@@ -262,6 +306,9 @@ struct FitsJson<'a> {
     wavelength_collapse: &'a Collapse,
     continuum: &'a [continuum::ContinuumRow],
     continuum_unsolved: &'a [(String, String)],
+    /// Which samples the fits use when several onset protocols are present,
+    /// and where the methods section is (`null`: one protocol).
+    methods: Option<&'a MethodsSummary>,
     figures: Vec<String>,
 }
 
@@ -271,14 +318,19 @@ struct FitsJson<'a> {
 ///
 /// Only samples with `phase == "longitudinal"` (and a finite positive
 /// `1/eps`) enter the fits; the others are listed with the reason.
-/// Degenerate fits are `null` with a message, never NaN.
+/// Degenerate fits are `null` with a message, never NaN. Samples of more
+/// than one onset protocol are never pooled: the fits use one protocol's
+/// ([`methods::main_samples`]) and the methods section (`methods.md`,
+/// `methods.json`, `onset_lag_vs_eps`, a section of the page) fits each.
 pub fn write_report(
-    samples: &[SampleRecord],
+    all_samples: &[SampleRecord],
     out_dir: &Path,
     opts: &ReportOptions,
 ) -> Result<ReportSummary, ReportError> {
     let t0 = Instant::now();
     std::fs::create_dir_all(out_dir).map_err(|e| ReportError::io(out_dir, e))?;
+    let main = methods::main_samples(all_samples);
+    let samples: &[SampleRecord] = &main;
     let (used, excluded) = partition(samples);
     let scan = run_scan(&used, opts);
     let nt_full = nt_boundary(&scan, opts.nt_min_points);
@@ -319,6 +371,13 @@ pub fn write_report(
         out_dir,
     )?;
     let t_figs = t0.elapsed().as_secs_f64();
+    let methods = methods::write_methods(all_samples, out_dir, opts)?;
+    let methods_summary = methods.as_ref().map(methods::Methods::summary);
+    let t_methods = t0.elapsed().as_secs_f64();
+    // every figure written, the methods section's too (the page embeds the
+    // scaling figures in its own section and the lag figure in the methods')
+    let mut listed = figs.clone();
+    listed.extend(methods.iter().flat_map(|m| m.figures.iter().cloned()));
 
     let fits_json = write_fits_json(
         &Fitted {
@@ -333,9 +392,10 @@ pub fn write_report(
             side: &side,
             continuum: &continuum_rows,
             continuum_unsolved: &continuum_unsolved,
+            methods: methods_summary.as_ref(),
         },
         opts,
-        &figs,
+        &listed,
         out_dir,
     )?;
 
@@ -351,9 +411,15 @@ pub fn write_report(
             nt_boundary: &nt_full,
             side: &side,
             figures: &figs,
+            main_fits_note: methods_summary
+                .as_ref()
+                .map(|m| main_fits_note(m, samples.len())),
         },
         out_dir,
     )?;
+    if let Some(m) = &methods {
+        super::html::append_section(&report_html, &methods::html_section(m)?)?;
+    }
     let total = t0.elapsed().as_secs_f64();
     Ok(ReportSummary {
         fits_json,
@@ -367,15 +433,38 @@ pub fn write_report(
         null_fits: scan.rows.iter().filter(|r| r.exponent.is_none()).count(),
         continuum: ContinuumSummary::of(&continuum_rows),
         wavelength_collapse_best: side.collapse.best,
-        figures: figs,
+        figures: listed,
+        methods: methods_summary,
         timings: Timings {
             scan: t_scan,
             threshold_fits: t_fits - t_scan,
             figures: t_figs - t_fits,
-            html: total - t_figs,
+            methods: t_methods - t_figs,
+            html: total - t_methods,
             total,
         },
     })
+}
+
+/// The page's sentence on which samples its fits use, when the campaign
+/// holds several onset protocols.
+fn main_fits_note(m: &MethodsSummary, n: usize) -> String {
+    let others: Vec<String> = m
+        .groups
+        .iter()
+        .filter(|(label, _)| {
+            *label != m.main_fits && !label.starts_with(&format!("{}, ", m.main_fits))
+        })
+        .map(|(label, k)| format!("{k} “{label}”"))
+        .collect();
+    format!(
+        "This campaign holds more than one way of seeing the onset, and a law fitted across \
+         them would mix onsets that differ by construction: the fits, tables and figures of \
+         this page use only the {n} “{}” samples; the others ({}) are fitted group by group in \
+         the section “Onset methods” (methods.md, methods.json).",
+        m.main_fits,
+        others.join(", ")
+    )
 }
 
 /// The scan index of the thresholded-fit figure's lower bound, and why it
@@ -435,6 +524,7 @@ pub(crate) struct SideFits {
 
 /// What the fits found, as `fits.json` records it.
 struct Fitted<'a> {
+    methods: Option<&'a MethodsSummary>,
     n_samples: usize,
     used: &'a [&'a SampleRecord],
     excluded: &'a [Exclusion],
@@ -494,6 +584,7 @@ fn write_fits_json(
         wavelength_collapse: &f.side.collapse,
         continuum: f.continuum,
         continuum_unsolved: f.continuum_unsolved,
+        methods: f.methods,
         figures: figs.iter().map(|f| f.name.clone()).collect(),
     };
     let fits_json = out_dir.join("fits.json");

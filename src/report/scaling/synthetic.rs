@@ -144,6 +144,8 @@ pub fn synthetic_campaign(seed: u64, n: usize, laws: &SyntheticLaws) -> Vec<Samp
                 poisson: 1.0 / 3.0,
                 inv_eps,
                 alpha_c: Some(alpha_c),
+                alpha_c_amplitude: Some(alpha_c),
+                protocol: Default::default(),
                 lambda_over_l,
                 sigma_c_over_t: Some(sigma_c),
                 stress,

@@ -688,6 +688,8 @@ fn block_bootstrap_sees_an_error_shared_by_a_ribbon() {
                 poisson: 1.0 / 3.0,
                 inv_eps,
                 alpha_c: Some(alpha),
+                alpha_c_amplitude: None,
+                protocol: Default::default(),
                 lambda_over_l: None,
                 sigma_c_over_t: None,
                 stress: vec![],

@@ -1,0 +1,89 @@
+//! The figure `onset_lag_vs_eps`: each group's onset over the reference's,
+//! minus one, against `1/eps`, so a reader sees where and by how much a
+//! protocol's onset lags the quasi-static one.
+
+use std::path::Path;
+
+use super::lag::LagRow;
+use super::Methods;
+use crate::report::plot::{ensure_font, range_of, render, Layer, Marker, Panel, PALETTE, SHAPES};
+use crate::report::{FigureFile, ReportError};
+
+/// One group's lags as a marker series (labelled) and a line per ribbon
+/// (a ribbon's lag varies smoothly with the tension; joining ribbons would
+/// zigzag).
+fn series(label: &str, rows: &[LagRow], k: usize) -> Vec<Layer> {
+    let color = PALETTE[k % (PALETTE.len() - 1)];
+    let mut ribbons: Vec<(f64, f64, f64)> = Vec::new();
+    for r in rows {
+        let key = (r.h_over_w, r.width, r.length);
+        if !ribbons.contains(&key) {
+            ribbons.push(key);
+        }
+    }
+    let mut layers: Vec<Layer> = ribbons
+        .iter()
+        .map(|&key| Layer::Line {
+            label: None,
+            color,
+            width: 1,
+            dashed: false,
+            pts: rows
+                .iter()
+                .filter(|r| (r.h_over_w, r.width, r.length) == key)
+                .map(|r| (r.inv_eps, r.lag))
+                .collect(),
+        })
+        .collect();
+    layers.push(Layer::Points {
+        label: Some(format!("{label} ({} samples)", rows.len())),
+        marker: Marker {
+            shape: SHAPES[k % SHAPES.len()],
+            color,
+            filled: k % 2 == 1,
+            size: 4,
+        },
+        pts: rows.iter().map(|r| (r.inv_eps, r.lag)).collect(),
+    });
+    layers
+}
+
+/// Draw `onset_lag_vs_eps` into `out_dir`.
+pub(super) fn write_figures(m: &Methods, out_dir: &Path) -> Result<Vec<FigureFile>, ReportError> {
+    ensure_font()?;
+    let mut p = Panel::new(
+        "Onset lag behind the reference",
+        "1/ε = T (W/h)² (dimensionless)",
+        &format!("α_c / α_c({}) − 1", m.reference),
+        true,
+        false,
+    );
+    for (k, g) in m.groups.iter().filter(|g| !g.is_reference).enumerate() {
+        p.layers.extend(series(&g.label, &g.lag, k));
+    }
+    let (lo, hi) = range_of(p.xs(), true);
+    p.layers.push(Layer::Line {
+        label: Some("no lag".into()),
+        color: PALETTE[6],
+        width: 2,
+        dashed: true,
+        pts: vec![(lo, 0.0), (hi, 0.0)],
+    });
+    p.empty_note = "no sample matched the reference by ribbon and tension".into();
+    let name = "onset_lag_vs_eps";
+    let (png, svg) = render(out_dir, name, &[p])?;
+    Ok(vec![FigureFile {
+        name: name.into(),
+        title: format!("Onset lag of each method behind {}", m.reference),
+        caption: format!(
+            "Each longitudinal sample's α_c over the mean α_c of the “{}” samples at the same \
+             ribbon (h/W, W, L) and tension, minus one, against 1/ε (log axis); one marker \
+             series per group, a thin line joining each ribbon's samples, the dashed line at \
+             zero. Dynamic groups' α_c is their amplitude onset, seen while the rods turn at \
+             the rate ω of the label (rad per t0 = W √(ρ/E)).",
+            m.reference
+        ),
+        png,
+        svg,
+    }])
+}
