@@ -325,6 +325,20 @@ pub fn render(o: &ReportOutput) -> String {
             }
         ));
     }
+    if let Some(m) = &s.methods {
+        let groups: Vec<String> = m
+            .groups
+            .iter()
+            .map(|(label, n)| format!("{label} ({n})"))
+            .collect();
+        out.push_str(&format!(
+            "onset methods: several ways of seeing the onset, never pooled; the fits above use \
+             `{}` only; every group ({}) is fitted in {} (and report.html, \"Onset methods\")\n",
+            m.main_fits,
+            groups.join(", "),
+            m.files.join(", ")
+        ));
+    }
     out.push_str(&format!(
         "time: load {:.2} s, report {:.2} s\n",
         o.load_s, s.timings.total
