@@ -197,10 +197,17 @@ fn stability_study_records_failures_and_writes_its_files() {
     let html = std::fs::read_to_string(dir.join("study/report.html")).unwrap();
     assert!(html.contains("Stability study") && html.contains("stalled"));
 
-    // The scaling-law report leaves the probe out: 4 finished samples.
+    // The scaling-law report leaves the probe out: 4 finished samples, of
+    // two onset protocols, so the main fits take the 3 quasi-static ones and
+    // the implicit one is fitted in the methods section.
     let r = json(
         dir,
         &["report", "--db", "s.sqlite", "--out", "fits", "--json"],
     );
-    assert_eq!(r["summary"]["n_samples"], 4, "{}", r["summary"]);
+    let summary = &r["summary"];
+    assert_eq!(summary["n_samples"], 3, "{summary}");
+    assert_eq!(summary["methods"]["main_fits"], "quasi-static", "{summary}");
+    let groups = summary["methods"]["groups"].as_array().unwrap();
+    let total: u64 = groups.iter().map(|g| g[1].as_u64().unwrap()).sum();
+    assert_eq!(total, 4, "{summary}");
 }
