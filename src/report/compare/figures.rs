@@ -76,8 +76,9 @@ pub(super) fn write_figures(
             "Each sample in both campaigns (same ribbon and tension, longitudinal in its own \
              campaign), its α_c, λ/L and σ_c(0)/T over the continuum strip's (ribbon onset: the \
              same h/W, T, ν and L/W, no clamps; σ_c(continuum)/T = 1 − α_c(continuum)/24, the \
-             helicoid's centre stress at the strip's onset), against 1/ε. {}: open circles; {}: \
-             filled triangles.",
+             helicoid's centre stress at the strip's onset), against 1/ε; λ only where the strip \
+             is longitudinal too (a transverse strip has no wave along the ribbon). {}: open \
+             circles; {}: filled triangles.",
             cmp.a, cmp.b
         ),
         png,

@@ -77,7 +77,8 @@ pub(super) fn render(c: &Comparison) -> String {
     s.push_str(
         "\n## Per sample against the continuum\n\nRatio of each campaign's value to the \
          continuum strip's (`ribbon onset`, same h/W, T, ν, L/W), over the matched samples \
-         longitudinal in that campaign: min / mean / max.\n\n\
+         longitudinal in that campaign (λ/L only where the strip is longitudinal too): \
+         min / mean / max.\n\n\
          | quantity | A | B |\n|---|---|---|\n",
     );
     type Pick = fn(&crate::report::scaling::continuum::ContinuumRow) -> Option<f64>;

@@ -34,7 +34,10 @@ pub struct ContinuumRow {
     pub continuum_alpha_c: f64,
     /// `alpha_c / continuum_alpha_c`.
     pub ratio: Option<f64>,
-    /// The sample's `lambda / L`, the strip's, and their ratio.
+    /// The sample's `lambda / L`, the strip's, and their ratio (none where
+    /// the strip is transverse: its `lambda / L = 1` is then the
+    /// convention for a mode with no wave along the ribbon, not a
+    /// wavelength to compare with).
     pub lambda_over_l: Option<f64>,
     pub continuum_lambda_over_l: f64,
     pub lambda_ratio: Option<f64>,
@@ -68,7 +71,10 @@ pub fn compare(samples: &[SampleRecord]) -> (Vec<ContinuumRow>, Vec<(String, Str
                 ratio: s.alpha_c.map(|a| a / o.alpha_c),
                 lambda_over_l: s.lambda_over_l,
                 continuum_lambda_over_l: o.lambda_over_l,
-                lambda_ratio: s.lambda_over_l.map(|l| l / o.lambda_over_l),
+                lambda_ratio: s
+                    .lambda_over_l
+                    .filter(|_| o.phase == "longitudinal")
+                    .map(|l| l / o.lambda_over_l),
                 sigma_c_over_t: s.sigma_c_over_t,
                 continuum_sigma_c_over_t: helicoid_centre_stress(o.alpha_c),
                 sigma_c_ratio: s
@@ -177,5 +183,27 @@ mod tests {
         assert!(rows[0].phase_agrees);
         assert!((rows[1].ratio.unwrap() - 45.0 / 50.90389).abs() < 2e-5);
         assert!(!rows[1].phase_agrees);
+    }
+
+    #[test]
+    fn a_wavelength_is_compared_only_with_a_longitudinal_strip() {
+        // h/W 0.005, W 2.54 cm, T 0.004 (1/eps 160): the strip is transverse
+        // (`ribbon onset`), so its lambda/L = 1 is no wavelength.
+        let longitudinal = SampleRecord {
+            lambda_over_l: Some(0.05),
+            ..record("longitudinal", 50.0)
+        };
+        let thin = SampleRecord {
+            h_over_w: 0.005,
+            tension: 0.004,
+            inv_eps: 160.0,
+            ..longitudinal.clone()
+        };
+        let (rows, _) = compare(&[longitudinal, thin]);
+        assert_eq!(rows[0].continuum_phase, "longitudinal");
+        let expected = 0.05 / rows[0].continuum_lambda_over_l;
+        assert_eq!(rows[0].lambda_ratio, Some(expected));
+        assert_eq!(rows[1].continuum_phase, "transverse");
+        assert_eq!(rows[1].lambda_ratio, None);
     }
 }
