@@ -77,7 +77,8 @@ fn explicit_diverges_at_twice_its_measured_step_and_stays_bounded_at_half() {
 ///
 /// Measured (2 shared cores): quasi-static `alpha_c` 28.565 (stability),
 /// 28.567 (amplitude), 1.9 s; implicit, `omega = 1e-3`, `dt = 20`,
-/// `c = 0.005`, imperfection `1e-5`: 30.06, 21 s. The dynamic onset lags:
+/// `c = 0.005`, imperfection `2e-3` (in `(h/W) T`; 1e-5 in the earlier
+/// `(h/W)` units, the same load here): 30.06, 21 s. The dynamic onset lags:
 /// the wrinkles need time to grow once the helicoid is unstable, and the
 /// lag shrinks with the twist rate (30.96 at `c = 0.005` with a 100 times
 /// smaller imperfection, 31.42 at `c = 0.02`). Tolerance: the implicit
@@ -99,7 +100,7 @@ fn implicit_and_quasistatic_agree_on_the_amplitude_onset() {
         twist_rate: Some(1e-3),
         time_step: Some(20.0),
         damping: Some(0.005),
-        imperfection: Some(1e-5),
+        imperfection: Some(2e-3),
         ..base.clone()
     }
     .with_method(Method::Implicit);
@@ -214,4 +215,43 @@ fn sweeps_take_the_method_and_keep_quasistatic_ids() {
         assert!(s.is_finite() && s > 0.0, "{m}: {s}");
         assert!(cost.steps(&job) > 100, "{m}");
     }
+}
+
+/// A slack ribbon (h/W 0.005, T = 5e-5, 1/eps = 2; quasi-static onset near
+/// alpha 118) twisted to alpha 20: its imperfection's response must stay
+/// small. The load is proportional to `T` because the string stiffness
+/// that resists it is (deflection ~ `f L^2 / (pi^2 T)`); the default's
+/// response then stays below a hundredth of the amplitude threshold, as on
+/// the reference ribbon at T = 0.005 (0.003 to 0.009 h near its onset;
+/// `DEFAULT_IMPERFECTION`). The load fixed in `(h/W) E h / W` at the
+/// reference's value (before December 2026) is 100 times this one here:
+/// measured on this mesh, 0.019 h by alpha 20, and on a 2 403-node
+/// structured shell mesh the threshold (0.1 h) at alpha 36, which called
+/// the sample `global`. Beyond alpha ~ 20 this ribbon's amplitude grows
+/// from round-off even without an imperfection (measured: 1e-12 h at
+/// alpha 12, 0.015 h at 60), which this test leaves out.
+#[test]
+fn a_slack_ribbons_imperfection_response_stays_below_the_threshold() {
+    let p = SampleParams {
+        h_over_w: 0.005,
+        tension: 5e-5,
+        nodes: 1500,
+        alpha_step: 4.0,
+        alpha_max: 20.0,
+        stress_alphas: vec![20.0],
+        twist_rate: Some(4e-3),
+        ..Default::default()
+    }
+    .with_method(Method::Implicit);
+    let res = run_sample(&p, |_| {}).unwrap();
+    assert!(
+        res.alpha_c_amplitude.is_none(),
+        "{:?}",
+        res.alpha_c_amplitude
+    );
+    let peak = res.steps.iter().fold(0.0f64, |m, s| m.max(s.amplitude));
+    assert!(
+        peak < 0.01 * p.amplitude_threshold,
+        "peak amplitude {peak} h"
+    );
 }

@@ -46,13 +46,23 @@
 //! round-off, from which wrinkles would need some 30 e-foldings to reach
 //! the threshold: the onset would be late by an amount set by round-off.
 //! A fixed, seeded imperfection load breaks the symmetry instead: a force
-//! per unit area `imperfection (h/W)` (units of `E h / W`) along the
+//! per unit area `imperfection (h/W) T` (units of `E h / W`) along the
 //! helicoid's normal `(-sin(tau y), 0, cos(tau y))`, with a smooth random
 //! profile along `y` (sines vanishing at the clamps, wavelengths down to
 //! `W/2`, largest value 1) and even across `x`, so it drives wrinkle-like
 //! (symmetry-breaking) deflections only. Its static response grows like
 //! `1 / lambda_min` towards the onset, an imperfect pitchfork; the default
 //! is small enough to stay far below the threshold away from the onset.
+//!
+//! The load is proportional to the tension because the stiffness that
+//! resists it is: away from the onset the ribbon answers it as a string
+//! under `T` (deflection ~ `f L^2 / (pi^2 T)`), so a load fixed in `E h /
+//! W` deflects a slack ribbon by `1/T` more. With the load in `(h/W) E h /
+//! W` alone (before December 2026), the default 1e-5 deflected an `h/W =
+//! 0.005`, `T = 5e-5` ribbon by the amplitude threshold (0.1 h) at `alpha
+//! = 36`, far below its onset (118): an onset `global` by its own
+//! imperfection. Scaled by `T`, the default's response is the reference
+//! ribbon's (`T = 0.005`) at every tension.
 //!
 //! # Failures
 //!
@@ -289,7 +299,7 @@ impl<'s, 'p> Run<'s, 'p> {
 /// The seeded imperfection load: per free node, its `x` and `z` unknowns,
 /// the force amplitude `imperfection (h/W) m s(y)` and its reference `y`.
 fn imperfection_load(r: &Stepper, p: &SampleParams) -> Vec<(usize, usize, f64, f64)> {
-    let a = p.imperfection_or_default() * p.h_over_w;
+    let a = p.imperfection_or_default() * p.h_over_w * p.tension;
     if a == 0.0 {
         return Vec::new();
     }

@@ -205,7 +205,7 @@ pub struct DynamicSummary {
     pub twist_rate: f64,
     /// Damping coefficient `c` (`1 / t0`).
     pub damping: f64,
-    /// Imperfection load (force per area in `(h/W) E h / W`).
+    /// Imperfection load (force per area in `(h/W) T E h / W`).
     pub imperfection: f64,
     /// Time steps taken.
     pub time_steps: usize,

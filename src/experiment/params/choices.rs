@@ -145,12 +145,14 @@ pub const DEFAULT_TWIST_RATE: f64 = 1e-3;
 /// near the onset (`0.01-0.02 / t0`), so damping delays them little, and
 /// enough to damp the start-up transient over the twist's time scale.
 pub const DEFAULT_DAMPING: f64 = 0.005;
-/// Default imperfection (force per area in `(h/W) E h / W`): its static
+/// Default imperfection (force per area in `(h/W) T E h / W`): its static
 /// deflection stays below a tenth of the amplitude threshold up to a few
 /// per cent below the onset (0.003-0.009 h on the 800-node reference
-/// ribbon), and it starts the wrinkles' growth some 3 e-foldings above
-/// round-off's floor, which takes half a unit of `alpha` off the lag.
-pub const DEFAULT_IMPERFECTION: f64 = 1e-5;
+/// ribbon, `T = 0.005`), and it starts the wrinkles' growth some 3
+/// e-foldings above round-off's floor, which takes half a unit of `alpha`
+/// off the lag. The same load on the reference ribbon as the earlier 1e-5
+/// in `(h/W) E h / W` (`experiment::dynamic`, "Symmetry and imperfection").
+pub const DEFAULT_IMPERFECTION: f64 = 2e-3;
 
 /// How much of a sample to compute (PHYSICS.md: model no more than the question needs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]

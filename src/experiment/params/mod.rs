@@ -368,12 +368,13 @@ sample_params! {
         /// Imperfection of the dynamic methods: a seeded, fixed out-of-helicoid
         /// load that breaks the mirror symmetry so wrinkles can grow (see
         /// `experiment::dynamic`), as a force per unit area in units of
-        /// `(h/W) E h / W`. `None`: [`DEFAULT_IMPERFECTION`].
+        /// `(h/W) T E h / W` (proportional to the tension, which resists it).
+        /// `None`: [`DEFAULT_IMPERFECTION`].
         #[serde(default, skip_serializing_if = "Option::is_none")]
         imperfection: Option<f64> = None => Spec {
-            unit: "(h/W) E h / W",
+            unit: "(h/W) T E h / W",
             var: "LOAD",
-            help: "Dynamic methods: symmetry-breaking imperfection load per area, units of (h/W) E h / W [default: 1e-5].",
+            help: "Dynamic methods: symmetry-breaking imperfection load per area, units of (h/W) T E h / W [default: 2e-3].",
             what: "a number in [0, 1e6)",
             domain: Domain::real(Bound::Closed(0.0), Bound::Open(1e6)),
             applies: Some(dynamic_only),
