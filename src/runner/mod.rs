@@ -978,11 +978,21 @@ fn run_job(
                 ));
             }
             let (result, stress) = result_rows(&res);
-            let alpha_c = res
-                .alpha_c
-                .map_or_else(|| "none".to_string(), |a| format!("{a:.4}"));
+            let shown =
+                |a: Option<f64>| a.map_or_else(|| "none".to_string(), |a| format!("{a:.4}"));
+            // A dynamic job has only the amplitude onset; its rate says which.
+            let onset = if p.method.is_dynamic() {
+                format!(
+                    "alpha_c_amplitude={} ({}, omega={:e})",
+                    shown(res.alpha_c_amplitude),
+                    p.method,
+                    p.twist_rate_or_default()
+                )
+            } else {
+                format!("alpha_c={}", shown(res.alpha_c))
+            };
             let line = format!(
-                "done   {short} h/W={} T={} 1/eps={:.4}: alpha_c={alpha_c} phase={} ({} steps, {:.1} s)",
+                "done   {short} h/W={} T={} 1/eps={:.4}: {onset} phase={} ({} steps, {:.1} s)",
                 p.h_over_w,
                 p.tension,
                 res.inv_eps,
