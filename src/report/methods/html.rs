@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::markdown::{lag_spread, sentences};
+use super::markdown::{lag_spread, sentences, yes_no};
 use super::Methods;
 use crate::report::html::figure_html;
 use crate::report::scaling::difference::md_interval;
@@ -41,34 +41,22 @@ fn exponent_table(m: &Methods, h: &mut String) {
          <th>95 % interval (samples)</th><th>95 % interval (ribbons)</th><th>n</th>\
          <th>− reference</th><th>its 95 % interval</th><th>within intervals</th></tr>\n",
     );
-    let Some(first) = m.groups.first() else {
-        return;
-    };
-    for key in first.fits.iter().map(|f| (f.quantity, f.lower_bound)) {
-        for g in &m.groups {
-            let Some(f) = g.fits.iter().find(|f| (f.quantity, f.lower_bound) == key) else {
-                continue;
-            };
-            let _ = writeln!(
-                h,
-                "<tr><td class=\"l\"><code>{}</code></td><td>{}</td><td class=\"l\">{}</td>\
-                 <td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                esc(f.law),
-                num(Some(f.lower_bound), 0),
-                esc(&g.label),
-                num(f.fit.exponent, 4),
-                md_interval(f.fit.ci95),
-                md_interval(f.fit.block_ci95),
-                f.fit.n,
-                num(f.difference, 4),
-                md_interval(f.difference_ci95),
-                match f.within_intervals {
-                    Some(true) => "yes",
-                    Some(false) => "no",
-                    None => "–",
-                }
-            );
-        }
+    for (g, f) in m.table_rows() {
+        let _ = writeln!(
+            h,
+            "<tr><td class=\"l\"><code>{}</code></td><td>{}</td><td class=\"l\">{}</td>\
+             <td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(f.law),
+            num(Some(f.lower_bound), 0),
+            esc(&g.label),
+            num(f.fit.exponent, 4),
+            md_interval(f.fit.ci95),
+            md_interval(f.fit.block_ci95),
+            f.fit.n,
+            num(f.difference, 4),
+            md_interval(f.difference_ci95),
+            yes_no(f.within_intervals)
+        );
     }
     h.push_str("</table>\n");
 }

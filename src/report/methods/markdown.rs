@@ -18,7 +18,7 @@ fn bound(lb: f64) -> String {
     }
 }
 
-fn yes_no(b: Option<bool>) -> &'static str {
+pub(super) fn yes_no(b: Option<bool>) -> &'static str {
     match b {
         Some(true) => "yes",
         Some(false) => "no",
@@ -150,26 +150,18 @@ fn exponent_table(m: &Methods, s: &mut String) {
          | law | 1/ε | group | exponent | − reference | within intervals |\n\
          |---|---|---|---|---|---|\n",
     );
-    let Some(first) = m.groups.first() else {
-        return;
-    };
-    for key in first.fits.iter().map(|f| (f.quantity, f.lower_bound)) {
-        for g in &m.groups {
-            let Some(f) = g.fits.iter().find(|f| (f.quantity, f.lower_bound) == key) else {
-                continue;
-            };
-            let _ = writeln!(
-                s,
-                "| `{}` | {} | `{}` | {} | {} {} | {} |",
-                f.law,
-                bound(f.lower_bound),
-                g.label,
-                f.fit.cell(),
-                f.difference.map_or("–".into(), |d| format!("{d:+.3}")),
-                md_interval(f.difference_ci95),
-                yes_no(f.within_intervals)
-            );
-        }
+    for (g, f) in m.table_rows() {
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | `{}` | {} | {} {} | {} |",
+            f.law,
+            bound(f.lower_bound),
+            g.label,
+            f.fit.cell(),
+            f.difference.map_or("–".into(), |d| format!("{d:+.3}")),
+            md_interval(f.difference_ci95),
+            yes_no(f.within_intervals)
+        );
     }
 }
 

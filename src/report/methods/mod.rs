@@ -103,6 +103,21 @@ pub struct MethodsSummary {
 }
 
 impl Methods {
+    /// Every group's fit in the exponent tables' order: law by law and
+    /// bound by bound (the first group's order), each group in turn.
+    pub(crate) fn table_rows(&self) -> impl Iterator<Item = (&GroupReport, &GroupFit)> {
+        let keys = self.groups.first().map_or(&[][..], |g| &g.fits[..]);
+        keys.iter().flat_map(move |k| {
+            self.groups.iter().filter_map(move |g| {
+                let f = g
+                    .fits
+                    .iter()
+                    .find(|f| (f.quantity, f.lower_bound) == (k.quantity, k.lower_bound))?;
+                Some((g, f))
+            })
+        })
+    }
+
     pub fn summary(&self) -> MethodsSummary {
         MethodsSummary {
             main_fits: self.reference.clone(),
