@@ -61,7 +61,8 @@ fn classes(conn: &Connection) -> Vec<Option<String>> {
         .unwrap()
 }
 
-/// A schema-4 database (the column and trigger of 0005 removed again) with
+/// A schema-4 database (the column and trigger of 0005 and the column of
+/// 0006 removed again) with
 /// the six jobs' states and errors written as a schema-4 ribbon wrote them.
 fn schema_4_database(dir: &std::path::Path) -> std::path::PathBuf {
     let sweep = sweep::load(&write_sweep(dir, "fc.toml", SWEEP)).unwrap();
@@ -70,7 +71,8 @@ fn schema_4_database(dir: &std::path::Path) -> std::path::PathBuf {
     let conn = store::open(&db).unwrap();
     queue::enqueue(&conn, &sweep, &EnqueueOptions::default()).unwrap();
     conn.execute_batch(
-        "DROP TRIGGER jobs_failure_class_follows_last_error;
+        "ALTER TABLE stress_points DROP COLUMN onset_ratio;
+         DROP TRIGGER jobs_failure_class_follows_last_error;
          ALTER TABLE jobs DROP COLUMN failure_class;
          PRAGMA user_version = 4;",
     )

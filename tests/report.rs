@@ -148,6 +148,7 @@ fn sample(i: usize, inv_eps: f64, alpha_c: f64, lambda: f64, sigma: f64) -> Samp
             alpha: 60.0,
             sigma0_over_t: -0.1,
             buckled: true,
+            onset_ratio: None,
         }],
         phase: "longitudinal".into(),
     }

@@ -76,6 +76,7 @@ fn run_all(db: &Path) -> usize {
                 alpha: s.alpha,
                 sigma0_over_t: s.sigma0_over_t,
                 buckled: s.buckled,
+                onset_ratio: s.onset_ratio,
             })
             .collect();
         queue::complete(&conn, &lease.job_id, &lease.token, &row, &stress).unwrap();

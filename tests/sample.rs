@@ -204,3 +204,73 @@ fn onset_probe_sets_the_first_helicoid_probe() {
         "onsets {onsets:?}"
     );
 }
+
+/// `stress_onset_ratios` records the centreline stress at multiples of the
+/// sample's own onset, marked with their multiple, on the same wrinkled
+/// branch as fixed confinements: the same ribbon asked for fixed
+/// confinements at those `alpha`s gives the same stress (both are the
+/// branch's equilibrium there, solved to the Newton tolerance), and a
+/// multiple beyond `alpha_max` records nothing.
+#[test]
+fn stress_at_multiples_of_the_onset_lies_on_the_wrinkled_branch() {
+    let base = SampleParams {
+        nodes: 1500,
+        mesh: ribbon::mesh::MeshKind::Structured,
+        stretch: ribbon::mechanics::StretchModel::Cst,
+        stress_alphas: vec![20.0],
+        alpha_max: 70.0,
+        ..Default::default()
+    };
+    let relative = SampleParams {
+        stress_onset_ratios: vec![1.1, 1.25, 3.0],
+        ..base.clone()
+    };
+    let a = run_sample(&relative, |_| {}).unwrap();
+    let alpha_c = a.alpha_c.expect("an onset below alpha_max");
+    assert!(
+        3.0 * alpha_c > relative.alpha_max,
+        "the premise: 3 alpha_c is out of reach"
+    );
+    let points: Vec<_> = a
+        .stress
+        .iter()
+        .filter(|s| s.onset_ratio.is_some())
+        .collect();
+    assert_eq!(
+        points.len(),
+        2,
+        "1.1 and 1.25 recorded, 3.0 not: {points:?}"
+    );
+    for (p, m) in points.iter().zip([1.1, 1.25]) {
+        assert_eq!(p.onset_ratio, Some(m));
+        assert!(p.buckled);
+        assert!(
+            (p.alpha / (m * alpha_c) - 1.0).abs() < 1e-12,
+            "{} vs {m} alpha_c",
+            p.alpha
+        );
+    }
+    let fixed = SampleParams {
+        stress_alphas: vec![20.0, points[0].alpha, points[1].alpha],
+        ..base
+    };
+    let b = run_sample(&fixed, |_| {}).unwrap();
+    let b_alpha_c = b.alpha_c.expect("the same onset");
+    assert!((b_alpha_c / alpha_c - 1.0).abs() < 2.0 * relative.onset_tolerance);
+    for p in &points {
+        let q = b
+            .stress
+            .iter()
+            .find(|q| q.alpha == p.alpha)
+            .expect("the fixed run records the same confinement");
+        assert_eq!(q.onset_ratio, None);
+        assert!(q.buckled);
+        assert!(
+            (q.sigma0_over_t / p.sigma0_over_t - 1.0).abs() < 1e-5,
+            "at alpha {}: {} (multiple) vs {} (fixed)",
+            p.alpha,
+            p.sigma0_over_t,
+            q.sigma0_over_t
+        );
+    }
+}

@@ -596,6 +596,7 @@ impl<'p> Watch<'p> {
                 alpha,
                 sigma0_over_t: rec.sigma0_over_t,
                 buckled: self.onset.is_some() || crossed,
+                onset_ratio: None,
             });
         }
         if crossed {

@@ -266,6 +266,7 @@ fn helicoid(
                 alpha,
                 sigma0_over_t: rec.sigma0_over_t,
                 buckled: false,
+                onset_ratio: None,
             });
         }
         if probe {
@@ -302,9 +303,15 @@ fn switch_branch(
     } = crit;
     r.symmetric(false);
     let alpha_c = onset.alpha_c;
-    let alpha_end = p
-        .alpha_max
-        .min((1.25 * alpha_c).max(p.stress_alphas.iter().copied().fold(0.0, f64::max)));
+    let alpha_end = p.alpha_max.min(
+        (1.25 * alpha_c)
+            .max(p.stress_alphas.iter().copied().fold(0.0, f64::max))
+            .max(
+                onset_ratio_stops(p, alpha_c)
+                    .map(|(_, a)| a)
+                    .fold(0.0, f64::max),
+            ),
+    );
     let mut alpha = (alpha_c * (1.0 + SWITCH_OFFSET)).min(alpha_end);
     let mut kick = h / mode_amp.max(f64::MIN_POSITIVE);
     let mut wrinkled: Option<Vec<f64>> = None;
@@ -350,6 +357,7 @@ fn switch_branch(
         .stress_alphas
         .iter()
         .copied()
+        .chain(onset_ratio_stops(p, alpha_c).map(|(_, a)| a))
         .filter(|&s| s > alpha && s <= alpha_end)
         .collect();
     stops.push(alpha_end);
@@ -382,6 +390,21 @@ fn switch_branch(
     })
 }
 
+/// The `stress_onset_ratios` stops of a sample whose onset is `alpha_c`:
+/// `(multiple, confinement)` for every multiple that `alpha_max` allows.
+fn onset_ratio_stops(p: &SampleParams, alpha_c: f64) -> impl Iterator<Item = (f64, f64)> + '_ {
+    p.stress_onset_ratios
+        .iter()
+        .map(move |&m| (m, m * alpha_c))
+        .filter(|&(_, a)| a <= p.alpha_max)
+}
+
+/// Whether two confinements are the same stop (computed the same way, so
+/// equal up to round-off).
+fn same_alpha(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * a.abs().max(1.0)
+}
+
 /// Stage 5: follow the wrinkled branch with adaptive steps until the
 /// wavelength is read, then straight to each stress confinement left.
 fn wrinkled(
@@ -398,6 +421,7 @@ fn wrinkled(
         .stress_alphas
         .iter()
         .copied()
+        .chain(onset_ratio_stops(p, alpha_c).map(|(_, a)| a))
         .filter(|&s| s <= leg.alpha_end)
         .fold(f64::NEG_INFINITY, f64::max);
     while leg.alpha < leg.alpha_end - 1e-12 {
@@ -535,11 +559,13 @@ fn accept(
         t0,
     );
     on_step(&rec);
-    if r.is_stress_alpha(target) {
+    let ratio = onset_ratio_stops(p, leg.onset.alpha_c).find(|&(_, a)| same_alpha(a, target));
+    if ratio.is_some() || r.is_stress_alpha(target) {
         r.stress.push(StressPoint {
             alpha: target,
             sigma0_over_t: rec.sigma0_over_t,
             buckled: true,
+            onset_ratio: ratio.map(|(m, _)| m),
         });
     }
     leg.amplitude_trace.push((target, rec.amplitude));

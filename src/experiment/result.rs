@@ -84,6 +84,12 @@ pub struct StressPoint {
     pub sigma0_over_t: f64,
     /// Whether the ribbon had wrinkled (`alpha > alpha_c`).
     pub buckled: bool,
+    /// The multiple of the sample's onset this confinement was asked as
+    /// (`stress_onset_ratios`); `None` for a fixed `stress_alphas` one.
+    /// Always written (checkpoints are postcard, which cannot skip a
+    /// field); `default` reads results stored before it existed.
+    #[serde(default)]
+    pub onset_ratio: Option<f64>,
 }
 
 /// Where the time went, in seconds.

@@ -278,6 +278,7 @@ fn expired_lease_is_reclaimed_and_stale_writes_fenced() {
             alpha: 30.0,
             sigma0_over_t: -0.5,
             buckled: false,
+            onset_ratio: None,
         }],
     )
     .unwrap();

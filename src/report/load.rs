@@ -60,7 +60,8 @@ SELECT j.seq, j.id, j.h_over_w, j.width, j.length, j.tension,
        json_extract(j.params_json, '$.method'),
        json_extract(j.params_json, '$.twist_rate'),
        json_extract(j.params_json, '$.time_step'),
-       json_extract(j.params_json, '$.damping')
+       json_extract(j.params_json, '$.damping'),
+       s.onset_ratio
   FROM results r
   JOIN jobs j ON j.id = r.job_id
   LEFT JOIN stress_points s ON s.job_id = r.job_id
@@ -173,6 +174,7 @@ pub fn load_samples(
                 alpha,
                 sigma0_over_t: r.get(12)?,
                 buckled: r.get::<_, i64>(13)? != 0,
+                onset_ratio: r.get(20)?,
             });
         }
     }

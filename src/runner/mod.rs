@@ -327,6 +327,7 @@ pub fn result_rows(res: &SampleResult) -> (ResultRow, Vec<StressRow>) {
             alpha: s.alpha,
             sigma0_over_t: s.sigma0_over_t,
             buckled: s.buckled,
+            onset_ratio: s.onset_ratio,
         })
         .collect();
     (row, stress)

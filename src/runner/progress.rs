@@ -35,7 +35,8 @@ pub const EQUILIBRIA_ONSET: u64 = 6;
 /// progress bar. The one place to change when the protocol changes.
 ///
 /// Quasi-static samples: one per stress confinement within `alpha_max`,
-/// plus [`EQUILIBRIA_FULL`] or [`EQUILIBRIA_ONSET`]. Dynamic
+/// plus [`EQUILIBRIA_FULL`] and one per `stress_onset_ratios` multiple, or
+/// [`EQUILIBRIA_ONSET`]. Dynamic
 /// samples store their states on the quasi-static confinement grid up to
 /// the end of the twist (`1.25 alpha_c`, taken as 37.5, or the largest
 /// stress confinement, capped by `alpha_max`). Continuum samples store
@@ -55,7 +56,7 @@ pub fn expected_equilibria(p: &SampleParams) -> u64 {
         .count() as u64;
     stress
         + match p.observe {
-            Observe::Full => EQUILIBRIA_FULL,
+            Observe::Full => EQUILIBRIA_FULL + p.stress_onset_ratios.len() as u64,
             Observe::Onset => EQUILIBRIA_ONSET,
         }
 }
@@ -343,8 +344,11 @@ mod tests {
         p.alpha_max = 45.0;
         assert_eq!(expected_equilibria(&p), 2 + EQUILIBRIA_FULL);
         p.alpha_max = 150.0;
+        p.stress_onset_ratios = vec![1.1, 1.25];
+        assert_eq!(expected_equilibria(&p), 4 + 2 + EQUILIBRIA_FULL);
         p.observe = Observe::Onset;
         assert_eq!(expected_equilibria(&p), 4 + EQUILIBRIA_ONSET);
+        p.stress_onset_ratios.clear();
         p.method = crate::experiment::Method::Implicit;
         p.alpha_step = 2.5;
         p.stress_alphas = vec![30.0];

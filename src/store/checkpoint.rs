@@ -27,7 +27,7 @@ pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RIBBONCK";
 /// Version of the checkpoint layout. Bump it whenever the progress encoded
 /// (the experiment's `SampleProgress`) or anything inside it changes shape: older checkpoints are then refused
 /// (the job restarts from zero) instead of misread.
-pub const CHECKPOINT_FORMAT: u32 = 3;
+pub const CHECKPOINT_FORMAT: u32 = 4;
 
 /// Why a checkpoint cannot be resumed (the job then starts from zero).
 #[derive(Debug, thiserror::Error, PartialEq)]

@@ -29,6 +29,7 @@ pub const MIGRATIONS: &[&str] = &[
     include_str!("../../migrations/0003_slurm_shards.sql"),
     include_str!("../../migrations/0004_amplitude_units.sql"),
     include_str!("../../migrations/0005_failure_class.sql"),
+    include_str!("../../migrations/0006_stress_onset_ratio.sql"),
 ];
 
 /// Schema version this binary writes and reads.

@@ -135,6 +135,8 @@ pub struct StressRow {
     pub sigma0_over_t: f64,
     /// Whether the ribbon had wrinkled (`alpha > alpha_c`).
     pub buckled: bool,
+    /// The multiple of the onset it was asked as; `None`: a fixed confinement.
+    pub onset_ratio: Option<f64>,
 }
 
 /// One bin of a stress profile across the width (`profiles` table).
@@ -416,13 +418,14 @@ pub fn read_results(
 /// The stress points of a job, by confinement.
 pub fn read_stress_points(conn: &Connection, job_id: &str) -> Result<Vec<StressRow>, StoreError> {
     let mut stmt = conn.prepare(
-        "SELECT alpha, sigma0_over_t, buckled FROM stress_points WHERE job_id = ?1 ORDER BY alpha",
+        "SELECT alpha, sigma0_over_t, buckled, onset_ratio FROM stress_points WHERE job_id = ?1 ORDER BY alpha",
     )?;
     let rows = stmt.query_map([job_id], |r| {
         Ok(StressRow {
             alpha: r.get(0)?,
             sigma0_over_t: r.get(1)?,
             buckled: r.get(2)?,
+            onset_ratio: r.get(3)?,
         })
     })?;
     Ok(rows.collect::<Result<_, _>>()?)
@@ -595,10 +598,17 @@ pub(crate) fn insert_result(
     )?;
     conn.execute("DELETE FROM stress_points WHERE job_id = ?1", [job_id])?;
     let mut stmt = conn.prepare_cached(
-        "INSERT INTO stress_points (job_id, alpha, sigma0_over_t, buckled) VALUES (?1, ?2, ?3, ?4)",
+        "INSERT INTO stress_points (job_id, alpha, sigma0_over_t, buckled, onset_ratio)
+         VALUES (?1, ?2, ?3, ?4, ?5)",
     )?;
     for s in stress {
-        stmt.execute(params![job_id, s.alpha, s.sigma0_over_t, s.buckled])?;
+        stmt.execute(params![
+            job_id,
+            s.alpha,
+            s.sigma0_over_t,
+            s.buckled,
+            s.onset_ratio
+        ])?;
     }
     Ok(())
 }

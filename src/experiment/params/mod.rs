@@ -41,10 +41,12 @@ pub use choices::{
     DEFAULT_TWIST_RATE, EXPLICIT_SAFETY,
 };
 use rules::{
-    check_nodes, check_twist_steps, dynamic_only, length_exceeds_width, probe_is_quasistatic,
-    probe_only,
+    check_nodes, check_twist_steps, dynamic_only, length_exceeds_width,
+    onset_ratios_are_quasistatic, probe_is_quasistatic, probe_only,
 };
-pub use rules::{min_nodes, MAX_MESH_JITTER, MAX_NODES, MAX_TWIST_STEPS, MIN_NODES};
+pub use rules::{
+    min_nodes, MAX_MESH_JITTER, MAX_NODES, MAX_TWIST_STEPS, MIN_NODES, MIN_STRESS_ONSET_RATIO,
+};
 pub use spec::{Bound, Check, Domain, Field, Flag, Group, InSweep, Spec, Value};
 
 /// Declares [`SampleParams`], its `Default`, the module `defaults` (one
@@ -272,6 +274,29 @@ sample_params! {
                 plural: "confinements",
                 list: "a list of confinements in (0, 1e4)",
             },
+            ..Spec::BASE
+        };
+        /// Confinements, as multiples of the sample's own onset `alpha_c`, at
+        /// which the centreline stress is also recorded (quasi-static only):
+        /// every sample gets post-buckling points, whatever its onset, where
+        /// fixed confinements miss the thick ribbons whose onset lies above
+        /// them. Relative to the measured onset, not the continuum's
+        /// prediction, so a mesh's bias on `alpha_c` cannot put a point on
+        /// the helicoid. Multiples beyond `alpha_max / alpha_c` are not
+        /// reached and record nothing. Left out of the id when empty.
+        #[serde(default = "defaults::stress_onset_ratios::value", skip_serializing_if = "defaults::stress_onset_ratios::is")]
+        stress_onset_ratios: Vec<f64> = Vec::new() => Spec {
+            unit: "alpha_c",
+            var: "R,S,..",
+            help: "Multiples of the sample's own onset alpha_c at which the centreline stress is also recorded (quasi-static; beyond alpha_max nothing is recorded), e.g. 1.1,1.25,1.5.",
+            what: "a multiple of alpha_c in [1.05, 10]",
+            domain: Domain::Reals {
+                lo: Bound::Closed(MIN_STRESS_ONSET_RATIO),
+                hi: Bound::Closed(10.0),
+                plural: "multiples of alpha_c",
+                list: "a list of multiples of alpha_c in [1.05, 10]",
+            },
+            rule: Some(onset_ratios_are_quasistatic),
             ..Spec::BASE
         };
         /// Wrinkle amplitude, in units of the thickness `h`, that defines the

@@ -18,6 +18,11 @@ pub const MAX_MESH_JITTER: f64 = 0.4;
 /// schedule of 10^302 confinements and abort the process.
 pub const MAX_TWIST_STEPS: f64 = 10_000.0;
 
+/// Smallest `stress_onset_ratios` multiple: the wrinkled branch's first
+/// state lies at `1.01 alpha_c` (a little further when the switch onto the
+/// branch needs another kick), and a multiple is recorded only past it.
+pub const MIN_STRESS_ONSET_RATIO: f64 = 1.05;
+
 /// Largest node count of a mesh.
 pub const MAX_NODES: usize = 2_000_000;
 
@@ -96,6 +101,18 @@ pub(super) fn probe_only(p: &SampleParams) -> Result<(), String> {
 pub(super) fn probe_is_quasistatic(p: &SampleParams) -> Result<(), String> {
     if p.probe.is_some() && !p.method.is_quasistatic() {
         return Err("a probe runs in place of the method: leave `method` quasistatic".into());
+    }
+    Ok(())
+}
+
+/// `stress_onset_ratios`' rule: only the quasi-static protocol knows its
+/// onset before it reaches the confinements past it (a dynamic run finds
+/// its amplitude onset as it goes, on a fixed time grid).
+pub(super) fn onset_ratios_are_quasistatic(p: &SampleParams) -> Result<(), String> {
+    if !p.stress_onset_ratios.is_empty() && !p.method.is_quasistatic() {
+        return Err(
+            "applies to the quasi-static protocol only: a dynamic run's onset is seen as it happens; use stress_alphas".into(),
+        );
     }
     Ok(())
 }

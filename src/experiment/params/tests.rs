@@ -195,6 +195,7 @@ fn the_table_covers_every_field_and_round_trips() {
         method: Method::Implicit,
         onset_probe: 1.2,
         bend: BendModel::Shell,
+        stress_onset_ratios: vec![1.25],
         ..Default::default()
     };
     let json = serde_json::to_value(&all).unwrap();

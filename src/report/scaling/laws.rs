@@ -6,7 +6,7 @@
 use serde::Serialize;
 
 use super::fit::{fit_power_law, ols_line, PowerLawFit};
-use super::scan::{residual_stress_points, Quantity, Scan};
+use super::scan::{residual_stress_points, Confinement, Quantity, Scan};
 use super::{ReportOptions, SampleRecord};
 
 /// A power law fitted beside the scan: what against what, and the fit or
@@ -15,8 +15,11 @@ use super::{ReportOptions, SampleRecord};
 pub struct SideFit {
     /// The law, as printed.
     pub law: String,
-    /// The confinement, for a residual-stress fit at one confinement.
+    /// The confinement, for a residual-stress fit at one fixed confinement.
     pub alpha: Option<f64>,
+    /// The multiple of the onset, for a residual-stress fit at one
+    /// confinement relative to each sample's onset.
+    pub onset_ratio: Option<f64>,
     /// Points offered to the fit (before non-positive values are dropped).
     pub offered: usize,
     /// The fit (with a sample bootstrap), or `None`.
@@ -26,11 +29,12 @@ pub struct SideFit {
 }
 
 impl SideFit {
-    fn new(law: String, alpha: Option<f64>, x: &[f64], y: &[f64], opts: &ReportOptions) -> Self {
+    fn new(law: String, x: &[f64], y: &[f64], opts: &ReportOptions) -> Self {
         let result = fit_power_law(x, y, &opts.bootstrap);
         SideFit {
             law,
-            alpha,
+            alpha: None,
+            onset_ratio: None,
             offered: x.len(),
             error: result.as_ref().err().map(|e| e.to_string()),
             fit: result.ok(),
@@ -38,28 +42,28 @@ impl SideFit {
     }
 }
 
-/// The residual stress at each distinct recorded confinement, fitted alone
-/// against `eps` over the samples buckled there.
+/// The residual stress at each distinct recorded confinement (a fixed
+/// `alpha`, or a multiple of the samples' onsets), fitted alone against
+/// `eps` over the samples buckled there.
 pub fn residual_by_confinement(used: &[&SampleRecord], opts: &ReportOptions) -> Vec<SideFit> {
-    let mut alphas: Vec<f64> = used
-        .iter()
-        .flat_map(|s| residual_stress_points(s).map(|p| p.alpha))
-        .collect();
-    alphas.sort_by(f64::total_cmp);
-    alphas.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs().max(1.0));
-    alphas
+    Confinement::distinct(used.iter().flat_map(|s| residual_stress_points(s)))
         .into_iter()
-        .map(|alpha| {
+        .map(|c| {
             let (x, y): (Vec<f64>, Vec<f64>) = used
                 .iter()
                 .flat_map(|s| {
                     residual_stress_points(s)
-                        .filter(move |p| (p.alpha - alpha).abs() <= 1e-9 * alpha.abs().max(1.0))
+                        .filter(move |p| c.holds(p))
                         .map(move |p| (1.0 / s.inv_eps, -p.sigma0_over_t))
                 })
                 .unzip();
-            let law = format!("-sigma_yy(0)/T at alpha = {alpha} ~ eps^gamma'_res");
-            SideFit::new(law, Some(alpha), &x, &y, opts)
+            let law = format!("-sigma_yy(0)/T at {} ~ eps^gamma'_res", c.describe());
+            let mut f = SideFit::new(law, &x, &y, opts);
+            match c {
+                Confinement::Fixed(a) => f.alpha = Some(a),
+                Confinement::OnsetRatio(m) => f.onset_ratio = Some(m),
+            }
+            f
         })
         .collect()
 }
@@ -81,7 +85,7 @@ pub fn wavelength_vs_tension(used: &[&SampleRecord], opts: &ReportOptions) -> Ve
                     .map(|y| (s.tension, y))
             })
             .unzip();
-        SideFit::new(law.to_string(), None, &x, &y, opts)
+        SideFit::new(law.to_string(), &x, &y, opts)
     })
     .collect()
 }
@@ -218,11 +222,13 @@ mod tests {
                             alpha: 60.0,
                             sigma0_over_t: -2.0 * inv_eps.powf(-0.5) * wiggle,
                             buckled: true,
+                            onset_ratio: None,
                         },
                         StressPoint {
                             alpha: 80.0,
                             sigma0_over_t: -3.0 * inv_eps.powf(-0.5) * wiggle,
                             buckled: true,
+                            onset_ratio: None,
                         },
                     ],
                     phase: "longitudinal".into(),
@@ -272,6 +278,47 @@ mod tests {
             // slope, <= 5 % in the prefactor).
             assert!((fit.exponent - 0.5).abs() < 0.02, "{}", fit.exponent);
             assert!((fit.prefactor / a - 1.0).abs() < 0.05, "{}", fit.prefactor);
+        }
+    }
+
+    /// Points asked as multiples of each sample's onset sit at a different
+    /// `alpha` in every sample: they are grouped by their multiple (one fit
+    /// each, after the fixed confinements), not one fit per `alpha`.
+    #[test]
+    fn residual_stress_at_multiples_of_the_onset_is_fitted_per_multiple() {
+        let mut samples = two_widths();
+        for (i, s) in samples.iter_mut().enumerate() {
+            let (alpha_c, eps) = (s.alpha_c.unwrap(), 1.0 / s.inv_eps);
+            let wiggle = 1.0 + 0.01 * ((i * 7) % 5) as f64;
+            for (m, a) in [(1.25, 4.0), (1.5, 5.0)] {
+                s.stress.push(StressPoint {
+                    alpha: m * alpha_c,
+                    sigma0_over_t: -a * eps.powf(0.75) * wiggle,
+                    buckled: true,
+                    onset_ratio: Some(m),
+                });
+            }
+        }
+        let (used, _) = partition(&samples);
+        let fits = residual_by_confinement(&used, &ReportOptions::default());
+        let keys: Vec<_> = fits.iter().map(|f| (f.alpha, f.onset_ratio)).collect();
+        assert_eq!(
+            keys,
+            [
+                (Some(60.0), None),
+                (Some(80.0), None),
+                (None, Some(1.25)),
+                (None, Some(1.5))
+            ]
+        );
+        for (f, a) in fits[2..].iter().zip([4.0, 5.0]) {
+            let fit = f.fit.as_ref().unwrap_or_else(|| panic!("{:?}", f.error));
+            assert_eq!(fit.n, 20);
+            // Up to the wiggle, as above: <= 0.02 in the slope, <= 5 % in
+            // the prefactor.
+            assert!((fit.exponent - 0.75).abs() < 0.02, "{}", fit.exponent);
+            assert!((fit.prefactor / a - 1.0).abs() < 0.05, "{}", fit.prefactor);
+            assert!(f.law.contains("alpha_c"), "{}", f.law);
         }
     }
 }

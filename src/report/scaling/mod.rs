@@ -169,11 +169,13 @@ pub const MAX_LOWER_BOUNDS: usize = 1000;
 
 /// How the residual stress is measured (printed in the report).
 pub const RESIDUAL_STRESS_RULE: &str = "the sigma_res fit (gamma'_res) takes every recorded \
-stress point marked buckled, at every recorded confinement alpha, as one point \
+stress point marked buckled, at every recorded confinement alpha (the fixed ones and the \
+multiples of each sample's own onset, `stress_onset_ratios`), as one point \
 (-sigma_yy(0)/T, eps): n counts points and `samples` the samples they come from; the \
 bootstrap resamples samples (or ribbons), so a sample's points move together. Each \
-confinement is also fitted alone (`residual_stress_by_confinement`), which shows whether the \
-law depends on alpha. Samples with no buckled stress point are counted as missing.";
+confinement (a fixed alpha, or a multiple of alpha_c) is also fitted alone \
+(`residual_stress_by_confinement`), which shows whether the law depends on alpha. Samples \
+with no buckled stress point are counted as missing.";
 
 /// Wall time of the stages of [`write_report`], in seconds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

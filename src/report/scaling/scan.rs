@@ -371,6 +371,67 @@ pub fn residual_stress_points(s: &SampleRecord) -> impl Iterator<Item = &super::
     s.stress.iter().filter(|p| p.buckled && p.alpha.is_finite())
 }
 
+/// How a stress point's confinement was asked: a fixed `alpha`
+/// (`stress_alphas`) or a multiple of the sample's own onset
+/// (`stress_onset_ratios`). Points of one confinement are fitted alone and
+/// drawn in one colour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Confinement {
+    /// `alpha` itself.
+    Fixed(f64),
+    /// `alpha / alpha_c`.
+    OnsetRatio(f64),
+}
+
+impl Confinement {
+    /// The confinement `p` was recorded at.
+    pub fn of(p: &super::StressPoint) -> Self {
+        match p.onset_ratio {
+            Some(m) => Confinement::OnsetRatio(m),
+            None => Confinement::Fixed(p.alpha),
+        }
+    }
+
+    /// Whether `p` was recorded at this confinement.
+    pub fn holds(self, p: &super::StressPoint) -> bool {
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
+        match (self, Confinement::of(p)) {
+            (Confinement::Fixed(a), Confinement::Fixed(b)) => near(a, b),
+            (Confinement::OnsetRatio(a), Confinement::OnsetRatio(b)) => near(a, b),
+            _ => false,
+        }
+    }
+
+    /// As printed in a law: `alpha = 30` or `alpha = 1.25 alpha_c`.
+    pub fn describe(self) -> String {
+        match self {
+            Confinement::Fixed(a) => format!("alpha = {a}"),
+            Confinement::OnsetRatio(m) => format!("alpha = {m} alpha_c"),
+        }
+    }
+
+    /// The distinct confinements of `points`: the fixed ones by `alpha`,
+    /// then the multiples of the onset by multiple.
+    pub fn distinct<'a>(points: impl Iterator<Item = &'a super::StressPoint>) -> Vec<Self> {
+        let mut out: Vec<Confinement> = Vec::new();
+        for p in points.filter(|p| p.alpha.is_finite()) {
+            let c = Confinement::of(p);
+            if !out.iter().any(|&d| d.holds(p)) {
+                out.push(c);
+            }
+        }
+        let key = |c: &Confinement| match *c {
+            Confinement::Fixed(a) => (0, a),
+            Confinement::OnsetRatio(m) => (1, m),
+        };
+        out.sort_by(|a, b| {
+            let (ka, kb) = (key(a), key(b));
+            ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+        });
+        out
+    }
+}
+
 /// A sample left out of the longitudinal fits.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Exclusion {

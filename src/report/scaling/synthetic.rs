@@ -124,6 +124,7 @@ pub fn synthetic_campaign(seed: u64, n: usize, laws: &SyntheticLaws) -> Vec<Samp
                         alpha,
                         sigma0_over_t,
                         buckled,
+                        onset_ratio: None,
                     }
                 })
                 .collect();

@@ -289,21 +289,25 @@ fn partition_and_residual_point() {
                 alpha: 30.0,
                 sigma0_over_t: -0.25,
                 buckled: false,
+                onset_ratio: None,
             },
             StressPoint {
                 alpha: 50.0,
                 sigma0_over_t: -0.1,
                 buckled: true,
+                onset_ratio: None,
             },
             StressPoint {
                 alpha: 40.0,
                 sigma0_over_t: -0.2,
                 buckled: true,
+                onset_ratio: None,
             },
             StressPoint {
                 alpha: 60.0,
                 sigma0_over_t: -1.5,
                 buckled: false,
+                onset_ratio: None,
             },
         ],
         ..s[0].clone()

@@ -7,7 +7,7 @@ use super::{
     FIT_COLOR, NT_COLOR,
 };
 use crate::report::plot::{fmt_num, range_of, Layer, Marker, Panel, Shape, GREY, PALETTE, SHAPES};
-use crate::report::scaling::scan::{Quantity, NT_GAMMA};
+use crate::report::scaling::scan::{Confinement, Quantity, NT_GAMMA};
 use crate::report::scaling::SampleRecord;
 
 /// α_c against T with the threshold α₀.
@@ -199,13 +199,7 @@ pub(super) fn sigma_c_over_t_vs_eps(cx: &Ctx<'_>) -> Figure {
 /// The centreline stress at every recorded confinement against ε.
 pub(super) fn stress_vs_eps(cx: &Ctx<'_>) -> Figure {
     let used = cx.inp.used;
-    let mut alphas: Vec<f64> = used
-        .iter()
-        .flat_map(|s| s.stress.iter().map(|p| p.alpha))
-        .filter(|a| a.is_finite())
-        .collect();
-    alphas.sort_by(|a, b| a.total_cmp(b));
-    alphas.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs().max(1.0));
+    let confinements = Confinement::distinct(used.iter().flat_map(|s| s.stress.iter()));
     let mut p = Panel::new(
         "Centreline stress at the recorded confinements",
         EPS_LABEL,
@@ -215,7 +209,7 @@ pub(super) fn stress_vs_eps(cx: &Ctx<'_>) -> Figure {
     );
     let note = left_out_stress(&cx.oth, &mut p.layers);
     p.empty_note = cx.oth.empty_note("a recorded stress point");
-    stress_by_confinement(used, &alphas, &mut p.layers);
+    stress_by_confinement(used, &confinements, &mut p.layers);
     for (filled, text) in [
         (false, "open: before buckling"),
         (true, "filled: after (residual)"),
@@ -231,7 +225,7 @@ pub(super) fn stress_vs_eps(cx: &Ctx<'_>) -> Figure {
             pts: vec![],
         });
     }
-    let residual = residual_panel(cx, &alphas);
+    let residual = residual_panel(cx, &confinements);
     Figure::new(
         "stress_vs_eps",
         "Stress at the recorded confinements against ε",
@@ -248,7 +242,7 @@ pub(super) fn stress_vs_eps(cx: &Ctx<'_>) -> Figure {
 
 /// −σ_res/T of every buckled point against ε, one colour per confinement,
 /// with the pooled fit.
-fn residual_panel(cx: &Ctx<'_>, alphas: &[f64]) -> Panel {
+fn residual_panel(cx: &Ctx<'_>, confinements: &[Confinement]) -> Panel {
     let mut p = Panel::new(
         "Residual stress after buckling",
         EPS_LABEL,
@@ -257,7 +251,7 @@ fn residual_panel(cx: &Ctx<'_>, alphas: &[f64]) -> Panel {
         true,
     );
     let mut layers = Vec::new();
-    stress_by_confinement(cx.inp.used, alphas, &mut layers);
+    stress_by_confinement(cx.inp.used, confinements, &mut layers);
     for l in layers.iter_mut() {
         if let Layer::Points { pts, marker, .. } = l {
             if !marker.filled {
@@ -342,9 +336,13 @@ fn left_out_stress(oth: &Others<'_>, layers: &mut Vec<Layer>) -> String {
 
 /// The fitted samples' stress points, one colour and shape per recorded
 /// confinement (grey, unlabelled, when there are more than the palette).
-fn stress_by_confinement(used: &[&SampleRecord], alphas: &[f64], layers: &mut Vec<Layer>) {
-    let many = alphas.len() > PALETTE.len();
-    for (k, &a) in alphas.iter().enumerate() {
+fn stress_by_confinement(
+    used: &[&SampleRecord],
+    confinements: &[Confinement],
+    layers: &mut Vec<Layer>,
+) {
+    let many = confinements.len() > PALETTE.len();
+    for (k, &c) in confinements.iter().enumerate() {
         let color = if many {
             GREY
         } else {
@@ -356,15 +354,16 @@ fn stress_by_confinement(used: &[&SampleRecord], alphas: &[f64], layers: &mut Ve
                 .flat_map(|s| {
                     s.stress
                         .iter()
-                        .filter(move |q| {
-                            q.buckled == buckled && (q.alpha - a).abs() <= 1e-9 * a.abs().max(1.0)
-                        })
+                        .filter(move |q| q.buckled == buckled && c.holds(q))
                         .map(move |q| (eps_of(s), q.sigma0_over_t))
                 })
                 .filter(|q| q.1.is_finite())
                 .collect();
             layers.push(Layer::Points {
-                label: (buckled && !many).then(|| format!("α = {}", fmt_num(a))),
+                label: (buckled && !many).then(|| match c {
+                    Confinement::Fixed(a) => format!("α = {}", fmt_num(a)),
+                    Confinement::OnsetRatio(m) => format!("α = {} α_c", fmt_num(m)),
+                }),
                 marker: Marker {
                     shape: SHAPES[k % SHAPES.len()],
                     color,
