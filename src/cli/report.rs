@@ -90,6 +90,11 @@ pub struct ReportArgs {
     /// (points at or below it faded) instead of the near-threshold boundary.
     #[arg(long = "lower-bound", value_name = "X", value_parser = parse_lower_bound)]
     pub lower_bounds: Vec<f64>,
+    /// With several onset methods: the relative onset lag within which a method counts as
+    /// the quasi-static one (methods.md says from which 1/eps each is, and which twist rate
+    /// would bring a dynamic method within it).
+    #[arg(long, value_name = "REL", default_value_t = report::scaling::DEFAULT_LAG_TOLERANCE, value_parser = parse_lag_tolerance)]
+    pub lag_tolerance: f64,
     /// Print a machine-readable JSON summary instead of text.
     #[arg(long)]
     pub json: bool,
@@ -118,6 +123,16 @@ fn parse_lower_bound(text: &str) -> Result<f64, String> {
         Err(format!(
             "a lower bound on 1/eps must be finite and positive, got {text}"
         ))
+    }
+}
+
+/// A `--lag-tolerance`: a relative lag in (0, 1).
+fn parse_lag_tolerance(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(x) if x > 0.0 && x < 1.0 => Ok(x),
+        _ => Err(format!(
+            "expected a relative lag in (0, 1), e.g. 0.02 for 2 %, got `{text}`"
+        )),
     }
 }
 
@@ -376,6 +391,7 @@ fn scaling_report(
         },
         title: title(args),
         lower_bounds: args.lower_bounds.clone(),
+        lag_tolerance: args.lag_tolerance,
         ..Default::default()
     };
     let summary = report::write_report(samples, &args.out, &opts)?;

@@ -95,6 +95,7 @@ pub fn run(args: &ReportArgs, sides: &[String]) -> anyhow::Result<()> {
         },
         title: format!("ribbon report: {} against {}", b.label(), a.label()),
         lower_bounds: args.lower_bounds.clone(),
+        lag_tolerance: args.lag_tolerance,
         ..Default::default()
     };
     let comparison = write_comparison(

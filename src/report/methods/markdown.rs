@@ -119,6 +119,69 @@ pub(super) fn sentences(m: &Methods) -> Vec<String> {
             ),
         });
     }
+    out.extend(accuracy_sentences(m));
+    out
+}
+
+/// The lags against `--lag-tolerance`: where each group is within it, and
+/// for each dynamic family the rate law and the rate it would take.
+fn accuracy_sentences(m: &Methods) -> Vec<String> {
+    let tol = pct(m.lag_tolerance).trim_start_matches('+').to_string();
+    let mut out: Vec<String> = m
+        .agreement
+        .iter()
+        .map(|a| {
+            let r#where = match (a.all_within, a.within_from_inv_eps) {
+                (true, _) => "on every matched sample".to_string(),
+                (false, Some(b)) => format!("from 1/ε = {} on only", sig(b, 4)),
+                (false, None) => "on none of the most bendable samples".to_string(),
+            };
+            format!(
+                "“{}” is within {tol} of “{}” {where} (largest |lag| {}).",
+                a.label,
+                m.reference,
+                pct(a.max_abs_lag).trim_start_matches('+')
+            )
+        })
+        .collect();
+    for r in &m.rate_scaling {
+        let n = r.pairs.iter().filter(|p| p.exponent.is_some()).count();
+        let Some(p) = r.median_exponent else {
+            out.push(format!(
+                "{} between ω = {:e} and {:e}: the lag does not grow with the rate on any of {} \
+                 samples matched at both, so no rate law.",
+                r.method,
+                r.omega_slow,
+                r.omega_fast,
+                r.pairs.len()
+            ));
+            continue;
+        };
+        let needed: Vec<String> = r
+            .needed_rate
+            .iter()
+            .map(|&(b, w)| {
+                let at = w.map_or("no rate (an early onset beyond it)".into(), |w| {
+                    if w >= r.omega_slow {
+                        format!("ω = {:e} already", r.omega_slow)
+                    } else {
+                        format!("ω ≈ {w:.1e} (extrapolated)")
+                    }
+                });
+                format!("1/ε {}: {at}", bound(b))
+            })
+            .collect();
+        out.push(format!(
+            "{} between ω = {:e} and {:e}: the lag grows as ω^p, median p = {} over {n} of {} \
+             samples matched at both rates; within {tol} of the reference at {}.",
+            r.method,
+            r.omega_slow,
+            r.omega_fast,
+            sig(p, 3),
+            r.pairs.len(),
+            needed.join("; ")
+        ));
+    }
     out
 }
 

@@ -47,6 +47,7 @@ mod html;
 pub mod lag;
 mod markdown;
 mod protocol;
+pub mod rate;
 
 pub use groups::{groups, main_protocol, main_samples, protocols, Criterion, Group};
 pub use html::html_section;
@@ -84,6 +85,13 @@ pub struct Methods {
     /// The lower bounds besides 0 (`--lower-bound`, else 20).
     pub lower_bounds: Vec<f64>,
     pub groups: Vec<GroupReport>,
+    /// `--lag-tolerance`: the relative lag within which a group's onset
+    /// counts as the reference's.
+    pub lag_tolerance: f64,
+    /// Where each group with lags is within the tolerance.
+    pub agreement: Vec<rate::Agreement>,
+    /// How the lag of each dynamic family falls with the twist rate.
+    pub rate_scaling: Vec<rate::RateScaling>,
     /// `methods.md`, `methods.json`, and the figure (not in the JSON).
     #[serde(skip)]
     pub files: Vec<PathBuf>,
@@ -191,14 +199,28 @@ pub fn analyse(samples: &[SampleRecord], opts: &ReportOptions) -> Methods {
             },
         })
         .collect();
-    Methods {
-        schema: "ribbon.report.methods/1",
+    let mut m = Methods {
+        schema: "ribbon.report.methods/2",
         reference: groups.get(r).map_or_else(String::new, |g| g.label.clone()),
         lower_bounds: fits::lower_bounds(opts),
         groups: reports,
+        lag_tolerance: opts.lag_tolerance,
+        agreement: Vec::new(),
+        rate_scaling: Vec::new(),
         files: Vec::new(),
         figures: Vec::new(),
-    }
+    };
+    let tol = opts.lag_tolerance;
+    m.agreement = m
+        .groups
+        .iter()
+        .filter_map(|g| rate::agreement(g, tol))
+        .collect();
+    let bounds: Vec<f64> = std::iter::once(0.0)
+        .chain(m.lower_bounds.iter().copied())
+        .collect();
+    m.rate_scaling = rate::rate_scaling(&m, tol, &bounds);
+    m
 }
 
 #[cfg(test)]

@@ -288,3 +288,77 @@ fn a_dynamic_sample_loads_with_its_protocol_and_its_amplitude_onset() {
         (Some(42.0), Some(42.0))
     );
 }
+
+/// `qs` run at `rate` with the onset lagging by `k sqrt(omega eps)`: the
+/// lag of a slow passage through the threshold, a law with exponent 1/2.
+fn lagging(qs: &[SampleRecord], rate: f64, k: f64) -> Vec<SampleRecord> {
+    qs.iter()
+        .map(|s| {
+            let a = s.alpha_c.map(|x| x * (1.0 + k * (rate / s.inv_eps).sqrt()));
+            SampleRecord {
+                job_id: format!("{rate}-{}", s.job_id),
+                alpha_c: a,
+                alpha_c_amplitude: a,
+                protocol: implicit(rate),
+                ..s.clone()
+            }
+        })
+        .collect()
+}
+
+/// The rate law read back from two rates: exponent 1/2 on every sample,
+/// the rate that brings the least bendable sample within the tolerance
+/// (`tol^2 / (k^2 eps)`, solved from the law), and the `1/eps` from which
+/// the slow rate already is within (`eps <= tol^2 / (k^2 omega)`).
+#[test]
+fn the_lag_s_rate_law_and_the_rate_it_needs_are_read_from_two_rates() {
+    let qs = synthetic_campaign(4, 60, &SyntheticLaws::default());
+    let (slow, k, tol) = (1e-4, 20.0, 0.02);
+    let mut all = qs.clone();
+    all.extend(lagging(&qs, slow, k));
+    all.extend(lagging(&qs, 4.0 * slow, k));
+    let o = ReportOptions {
+        lag_tolerance: tol,
+        lower_bounds: vec![10.0],
+        ..opts()
+    };
+    let m = analyse(&all, &o);
+    let [r] = &m.rate_scaling[..] else {
+        panic!("one family: {:?}", m.rate_scaling)
+    };
+    assert_eq!((r.omega_slow, r.omega_fast), (slow, 4.0 * slow));
+    assert!(r
+        .pairs
+        .iter()
+        .all(|p| (p.exponent.unwrap() - 0.5).abs() < 1e-9));
+    let (used, _) = crate::report::partition(&qs);
+    let inv_eps: Vec<f64> = used.iter().map(|s| s.inv_eps).collect();
+    for (bound, got) in &r.needed_rate {
+        let least = inv_eps
+            .iter()
+            .copied()
+            .filter(|x| x > bound)
+            .fold(f64::INFINITY, f64::min);
+        let want = (tol * tol * least / (k * k)).min(slow);
+        assert!(
+            (got.unwrap() / want - 1.0).abs() < 1e-9,
+            "{bound}: {got:?} vs {want}"
+        );
+    }
+    let a = m
+        .agreement
+        .iter()
+        .find(|a| a.label == implicit(slow).label())
+        .unwrap();
+    let from = inv_eps
+        .iter()
+        .copied()
+        .filter(|&x| k * (slow / x).sqrt() <= tol)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        inv_eps.iter().any(|&x| x < from),
+        "the premise: some samples lag beyond tol"
+    );
+    assert_eq!(a.within_from_inv_eps, Some(from));
+    assert!(!a.all_within);
+}

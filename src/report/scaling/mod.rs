@@ -129,6 +129,10 @@ pub struct ReportOptions {
     /// the thresholded-fit figure instead of `nt_boundary`.
     #[serde(default)]
     pub lower_bounds: Vec<f64>,
+    /// The relative onset lag within which another onset method counts as
+    /// the reference's (`--lag-tolerance`; the methods section).
+    #[serde(default = "default_lag_tolerance")]
+    pub lag_tolerance: f64,
     /// Title of the HTML page.
     pub title: String,
 }
@@ -157,9 +161,20 @@ impl Default for ReportOptions {
             nt_min_points: NT_MIN_POINTS,
             alpha_0: 24.0,
             lower_bounds: Vec::new(),
+            lag_tolerance: DEFAULT_LAG_TOLERANCE,
             title: "ribbon report".to_string(),
         }
     }
+}
+
+/// Default of [`ReportOptions::lag_tolerance`]: the 2 % on `alpha_c` the
+/// converged campaigns are meshed for (`sweeps/paper-converged.toml`,
+/// `sweeps/onset-methods.toml`), below which a lag cannot be told from the
+/// discretisation's own error.
+pub const DEFAULT_LAG_TOLERANCE: f64 = 0.02;
+
+fn default_lag_tolerance() -> f64 {
+    DEFAULT_LAG_TOLERANCE
 }
 
 /// Default of [`ReportOptions::max_lower_bounds`]: high enough that the
