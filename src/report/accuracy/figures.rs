@@ -4,7 +4,7 @@
 use plotters::style::RGBColor;
 
 use super::{Reference, SampleStudy, StudyQuantity};
-use crate::report::plot::{fmt_num, Layer, Marker, Panel, PALETTE, SHAPES};
+use crate::report::plot::{escape, fmt_num, Layer, Marker, Panel, PALETTE, SHAPES};
 
 const FRONT_COLOR: RGBColor = RGBColor(0, 0, 0);
 
@@ -44,6 +44,15 @@ fn legend_headroom(p: &mut Panel) {
     });
 }
 
+/// The y axis' name: the relative error of `q` (markup).
+fn error_label(q: StudyQuantity) -> String {
+    let (v, reference) = match q {
+        StudyQuantity::AlphaC => ("α_c", "α_{c,ref}"),
+        StudyQuantity::Lambda => ("λ/L", "(λ/L)_{ref}"),
+    };
+    format!("|{v} − {reference}| / |{reference}|")
+}
+
 /// The figure of one sample: error in `alpha_c` and in `lambda` against
 /// wall time, log–log.
 pub(super) fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
@@ -54,12 +63,12 @@ pub(super) fn sample_panels(s: &SampleStudy) -> (Vec<Panel>, String) {
         let mut p = Panel::new(
             &format!("{}: error against cost", q.symbol()),
             "wall time (s)",
-            &format!("|{0} − {0}_ref| / |{0}_ref|", q.symbol()),
+            &error_label(q),
             true,
             true,
         );
         let Some(f_ref) = r.value else {
-            p.empty_note = format!("No reference for {}: {}", q.symbol(), r.reason);
+            p.empty_note = format!("No reference for {}: {}", q.symbol(), escape(&r.reason));
             panels.push(p);
             continue;
         };
@@ -137,9 +146,9 @@ fn variant_layers(s: &SampleStudy, q: StudyQuantity, p: &mut Panel) -> usize {
         };
         p.layers.push(Layer::Points {
             label: Some(if v.key.auto {
-                format!("{} (label: target error)", v.label)
+                format!("{} (label: target error)", escape(&v.label))
             } else {
-                v.label.clone()
+                escape(&v.label)
             }),
             marker,
             pts: ok.iter().map(|p| (p.0, p.1)).collect(),

@@ -6,13 +6,15 @@
 use std::path::Path;
 
 use super::{Comparison, SampleRow};
-use crate::report::plot::{ensure_font, range_of, render, Layer, Marker, Panel, Shape, PALETTE};
+use crate::report::plot::{
+    ensure_font, escape, range_of, render, Layer, Marker, Panel, Shape, PALETTE,
+};
 use crate::report::scaling::continuum::ContinuumRow;
 use crate::report::{FigureFile, ReportError};
 
 /// One panel: `ratio(row)` of A and of B against `1/eps`, and the line 1.
 fn panel(cmp: &Comparison, title: &str, y: &str, ratio: fn(&ContinuumRow) -> Option<f64>) -> Panel {
-    let mut p = Panel::new(title, "1/ε = T (W/h)² (dimensionless)", y, true, false);
+    let mut p = Panel::new(title, "1/ε = T (W/h)^2 (dimensionless)", y, true, false);
     let side = |pick: fn(&SampleRow) -> &ContinuumRow| -> Vec<(f64, f64)> {
         cmp.matched
             .iter()
@@ -28,7 +30,7 @@ fn panel(cmp: &Comparison, title: &str, y: &str, ratio: fn(&ContinuumRow) -> Opt
         .enumerate()
     {
         p.layers.push(Layer::Points {
-            label: Some(format!("{label} ({} samples)", pts.len())),
+            label: Some(format!("{} ({} samples)", escape(label), pts.len())),
             marker: Marker {
                 shape: if k == 0 {
                     Shape::Circle

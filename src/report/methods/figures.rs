@@ -6,7 +6,9 @@ use std::path::Path;
 
 use super::lag::LagRow;
 use super::Methods;
-use crate::report::plot::{ensure_font, range_of, render, Layer, Marker, Panel, PALETTE, SHAPES};
+use crate::report::plot::{
+    ensure_font, escape, range_of, render, Layer, Marker, Panel, PALETTE, SHAPES,
+};
 use crate::report::{FigureFile, ReportError};
 
 /// One group's lags as a marker series (labelled) and a line per ribbon
@@ -36,7 +38,7 @@ fn series(label: &str, rows: &[LagRow], k: usize) -> Vec<Layer> {
         })
         .collect();
     layers.push(Layer::Points {
-        label: Some(format!("{label} ({} samples)", rows.len())),
+        label: Some(format!("{} ({} samples)", escape(label), rows.len())),
         marker: Marker {
             shape: SHAPES[k % SHAPES.len()],
             color,
@@ -53,8 +55,8 @@ pub(super) fn write_figures(m: &Methods, out_dir: &Path) -> Result<Vec<FigureFil
     ensure_font()?;
     let mut p = Panel::new(
         "Onset lag behind the reference",
-        "1/ε = T (W/h)² (dimensionless)",
-        &format!("α_c / α_c({}) − 1", m.reference),
+        "1/ε = T (W/h)^2 (dimensionless)",
+        &format!("α_c / α_c({}) − 1", escape(&m.reference)),
         true,
         false,
     );

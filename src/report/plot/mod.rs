@@ -4,7 +4,10 @@
 //! Text is drawn with the DejaVu Sans font embedded in the binary
 //! (`assets/fonts/DejaVuSans.ttf`, Bitstream Vera license in
 //! `assets/fonts/DejaVuSans-LICENSE.txt`), registered as plotters'
-//! `sans-serif`, so no system font library is needed.
+//! `sans-serif`, so no system font library is needed. Every text of a
+//! figure is markup with real subscripts and superscripts (`α_c`,
+//! `ε^{γ'}`: [`text`]); [`draw`] lays a panel out and draws it in either
+//! backend.
 //!
 //! Conventions: every quantity is dimensionless (stresses in units of `E h`,
 //! lengths in the ribbon's own `W`, `h` or `L`); power laws are drawn on
@@ -14,15 +17,17 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use plotters::coord::CoordTranslate;
-use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::ReportError;
 
+mod draw;
+mod text;
 mod ticks;
 
+use draw::{draw_all, Ink};
+pub(crate) use text::escape;
+use text::Flavor;
 #[cfg(test)]
 pub(crate) use ticks::linear_ticks;
 pub(crate) use ticks::{fmt_num, log_ticks, range_of};
@@ -112,6 +117,7 @@ pub(crate) struct Marker {
     pub(crate) size: i32,
 }
 
+/// What a panel draws; labels (legend entries) are markup ([`text`]).
 pub(crate) enum Layer {
     Points {
         label: Option<String>,
@@ -125,7 +131,7 @@ pub(crate) enum Layer {
         dashed: bool,
         pts: Vec<(f64, f64)>,
     },
-    /// A note centred just above `at`.
+    /// A note (markup) centred just above `at`.
     Text { at: (f64, f64), text: String },
     /// Vertical error bars `(x, low, high)`.
     Bars {
@@ -134,6 +140,8 @@ pub(crate) enum Layer {
     },
 }
 
+/// One panel of a figure; its title, axis names and note are markup
+/// ([`text`]).
 pub(crate) struct Panel {
     pub(crate) title: String,
     pub(crate) x_label: String,
@@ -145,95 +153,6 @@ pub(crate) struct Panel {
     pub(crate) y_clip: Option<(f64, f64)>,
     /// Shown instead of axes when the panel has no points or bars.
     pub(crate) empty_note: String,
-}
-
-/// Marker outline in pixel offsets (`None` for a circle).
-fn marker_outline(m: Marker) -> Option<Vec<(i32, i32)>> {
-    let s = m.size;
-    Some(match m.shape {
-        Shape::Circle => return None,
-        Shape::Square => {
-            let h = (s as f64 * 0.9) as i32;
-            vec![(-h, -h), (h, -h), (h, h), (-h, h)]
-        }
-        Shape::Triangle => vec![(0, -s - 1), (s + 1, s), (-s - 1, s)],
-        Shape::InvTriangle => vec![(0, s + 1), (s + 1, -s), (-s - 1, -s)],
-        Shape::Diamond => vec![(0, -s - 2), (s + 1, 0), (0, s + 2), (-s - 1, 0)],
-        Shape::Pentagon => {
-            let r = s as f64 + 1.0;
-            (0..5)
-                .map(|k| {
-                    let a = -std::f64::consts::FRAC_PI_2 + k as f64 * std::f64::consts::TAU / 5.0;
-                    ((r * a.cos()).round() as i32, (r * a.sin()).round() as i32)
-                })
-                .collect()
-        }
-    })
-}
-
-fn marker_style(m: Marker) -> ShapeStyle {
-    if m.filled {
-        ShapeStyle::from(m.color).filled()
-    } else {
-        ShapeStyle::from(m.color).stroke_width(2)
-    }
-}
-
-/// Draw `pts` with marker `m` (and register a legend entry if labelled).
-/// Three concrete element types (circle, filled polygon, open outline),
-/// because plotters' boxed elements would require a `'static` backend.
-fn draw_markers<'a, DB, CT>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    pts: &[(f64, f64)],
-    m: Marker,
-    label: Option<&str>,
-) -> PResult
-where
-    DB: DrawingBackend + 'a,
-    DB::ErrorType: 'static,
-    CT: CoordTranslate<From = (f64, f64)>,
-{
-    let style = marker_style(m);
-    match marker_outline(m) {
-        None => {
-            let s = m.size;
-            let a = chart.draw_series(
-                pts.iter()
-                    .map(|&c| EmptyElement::at(c) + Circle::new((0, 0), s, style)),
-            )?;
-            if let Some(l) = label {
-                a.label(l).legend(move |(x, y)| {
-                    EmptyElement::at((x + 10, y)) + Circle::new((0, 0), s, style)
-                });
-            }
-        }
-        Some(outline) if m.filled => {
-            let o = outline.clone();
-            let a = chart.draw_series(
-                pts.iter()
-                    .map(|&c| EmptyElement::at(c) + Polygon::new(o.clone(), style)),
-            )?;
-            if let Some(l) = label {
-                a.label(l).legend(move |(x, y)| {
-                    EmptyElement::at((x + 10, y)) + Polygon::new(outline.clone(), style)
-                });
-            }
-        }
-        Some(mut outline) => {
-            outline.push(outline[0]);
-            let o = outline.clone();
-            let a = chart.draw_series(
-                pts.iter()
-                    .map(|&c| EmptyElement::at(c) + PathElement::new(o.clone(), style)),
-            )?;
-            if let Some(l) = label {
-                a.label(l).legend(move |(x, y)| {
-                    EmptyElement::at((x + 10, y)) + PathElement::new(outline.clone(), style)
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 impl Panel {
@@ -253,14 +172,20 @@ impl Panel {
     /// Whether any point or bar can be drawn on these axes (reference lines
     /// alone do not count: their extent comes from the data).
     fn has_data(&self) -> bool {
-        let ok = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
         self.layers.iter().any(|l| match l {
-            Layer::Points { pts, .. } => pts
+            Layer::Points { pts, .. } => pts.iter().any(|&p| self.placeable(p)),
+            Layer::Bars { bars, .. } => bars
                 .iter()
-                .any(|p| ok(p.0, self.x_log) && ok(p.1, self.y_log)),
-            Layer::Bars { bars, .. } => bars.iter().any(|b| ok(b.0, self.x_log)),
+                .any(|b| b.0.is_finite() && (!self.x_log || b.0 > 0.0)),
             _ => false,
         })
+    }
+
+    /// Whether a point has a place on these axes (finite, and positive on
+    /// a log axis).
+    fn placeable(&self, (x, y): (f64, f64)) -> bool {
+        let ok = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
+        ok(x, self.x_log) && ok(y, self.y_log)
     }
 
     pub(crate) fn xs(&self) -> impl Iterator<Item = f64> + '_ {
@@ -300,8 +225,10 @@ impl Panel {
         (xr, yr)
     }
 
-    /// The corner whose legend-sized box holds the fewest data points.
-    fn legend_corner(&self, n_entries: usize, max_chars: usize) -> SeriesLabelPosition {
+    /// The corner whose legend-sized box (`w` by `h`, fractions of the
+    /// plotting area) holds the fewest data points; a note at a point
+    /// reaches `note_h` above it.
+    fn legend_corner(&self, w: f64, h: f64, note_h: f64) -> Corner {
         let ((x0, x1), (y0, y1)) = self.ranges();
         let norm = |v: f64, lo: f64, hi: f64, log: bool| {
             if log {
@@ -310,15 +237,12 @@ impl Panel {
                 (v - lo) / (hi - lo)
             }
         };
-        // legend size as a fraction of a ~700 x 500 px plotting area
-        // (18 px per entry, ~7.5 px per character plus the glyph)
-        let h = (0.036 * n_entries as f64 + 0.05).min(0.95);
-        let w = ((7.5 * max_chars as f64 + 55.0) / 700.0).min(0.95);
+        let (w, h) = (w.min(0.95), h.min(0.95));
         let corners = [
-            (SeriesLabelPosition::UpperLeft, 0.0, 1.0 - h),
-            (SeriesLabelPosition::UpperRight, 1.0 - w, 1.0 - h),
-            (SeriesLabelPosition::LowerRight, 1.0 - w, 0.0),
-            (SeriesLabelPosition::LowerLeft, 0.0, 0.0),
+            (Corner::UpperLeft, 0.0, 1.0 - h),
+            (Corner::UpperRight, 1.0 - w, 1.0 - h),
+            (Corner::LowerRight, 1.0 - w, 0.0),
+            (Corner::LowerLeft, 0.0, 0.0),
         ];
         let mut counts = [0usize; 4];
         let nx = |x: f64| norm(x, x0, x1, self.x_log);
@@ -349,7 +273,10 @@ impl Panel {
                         segment((nx(x), ny(lo)), (nx(x), ny(hi)), 10, 1, &mut marks);
                     }
                 }
-                Layer::Text { at, .. } => marks.push((nx(at.0), ny(at.1), 5)),
+                Layer::Text { at, .. } => {
+                    let (u, v) = (nx(at.0), ny(at.1));
+                    marks.extend([(u, v, 5), (u, v + note_h, 5)]);
+                }
             }
         }
         for (u, v, wt) in marks {
@@ -360,192 +287,37 @@ impl Panel {
             }
         }
         let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(0);
-        corners[best].0.clone()
+        corners[best].0
     }
 }
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> PResult
-where
-    DB::ErrorType: 'static,
-{
-    if !p.has_data() {
-        return draw_empty(area, p);
-    }
-    let ((x0, x1), (y0, y1)) = p.ranges();
-    let lx = || (x0..x1).log_scale().with_key_points(log_ticks(x0, x1));
-    let ly = || (y0..y1).log_scale().with_key_points(log_ticks(y0, y1));
-    match (p.x_log, p.y_log) {
-        (true, true) => draw_in(area, p, lx(), ly()),
-        (true, false) => draw_in(area, p, lx(), y0..y1),
-        (false, true) => draw_in(area, p, x0..x1, ly()),
-        (false, false) => draw_in(area, p, x0..x1, y0..y1),
+/// A corner of the plotting area, where a legend goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Corner {
+    UpperLeft,
+    UpperRight,
+    LowerRight,
+    LowerLeft,
+}
+
+impl Corner {
+    /// Top-left of a box of size `size` placed `inset` pixels inside this
+    /// corner of an area of size `area`.
+    fn place(self, size: (i32, i32), area: (i32, i32), inset: i32) -> (i32, i32) {
+        let left = matches!(self, Corner::UpperLeft | Corner::LowerLeft);
+        let upper = matches!(self, Corner::UpperLeft | Corner::UpperRight);
+        (
+            if left { inset } else { area.0 - size.0 - inset },
+            if upper {
+                inset
+            } else {
+                area.1 - size.1 - inset
+            },
+        )
     }
 }
 
-/// A panel without data: title, axis names and the reason in the middle of
-/// an empty frame (no made-up tick values).
-fn draw_empty<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> PResult
-where
-    DB::ErrorType: 'static,
-{
-    let mut chart = ChartBuilder::on(area)
-        .caption(&p.title, (FONT_FAMILY, 20))
-        .margin(12)
-        .margin_right(24)
-        .x_label_area_size(52)
-        .y_label_area_size(78)
-        .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_labels(0)
-        .y_labels(0)
-        .x_desc(p.x_label.as_str())
-        .y_desc(p.y_label.as_str())
-        .axis_desc_style((FONT_FAMILY, 16))
-        .draw()?;
-    let style = TextStyle::from((FONT_FAMILY, 16).into_font())
-        .color(&RGBColor(90, 90, 90))
-        .pos(Pos::new(HPos::Center, VPos::Center));
-    // split a long note over lines of about 60 characters
-    let mut lines: Vec<String> = Vec::new();
-    let mut cur = String::new();
-    for w in p.empty_note.split_whitespace() {
-        if !cur.is_empty() && cur.chars().count() + w.chars().count() > 60 {
-            lines.push(std::mem::take(&mut cur));
-        }
-        if !cur.is_empty() {
-            cur.push(' ');
-        }
-        cur.push_str(w);
-    }
-    lines.push(cur);
-    let n = lines.len() as f64;
-    chart.draw_series(lines.into_iter().enumerate().map(|(i, l)| {
-        let y = 0.5 + 0.045 * ((n - 1.0) / 2.0 - i as f64);
-        Text::new(l, (0.5, y), style.clone())
-    }))?;
-    Ok(())
-}
-
-fn draw_in<DB, X, Y>(area: &DrawingArea<DB, Shift>, p: &Panel, xr: X, yr: Y) -> PResult
-where
-    DB: DrawingBackend,
-    DB::ErrorType: 'static,
-    X: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
-    Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
-    X::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
-    Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
-{
-    // linear axes: a tick at rounding distance from 0 is 0
-    let ((x0, x1), (y0, y1)) = p.ranges();
-    let xspan = if p.x_log { 0.0 } else { x1 - x0 };
-    let yspan = if p.y_log { 0.0 } else { y1 - y0 };
-    let snap = |v: f64, span: f64| if v.abs() < 1e-9 * span { 0.0 } else { v };
-    let mut chart = ChartBuilder::on(area)
-        .caption(&p.title, (FONT_FAMILY, 20))
-        .margin(12)
-        .margin_right(24)
-        .x_label_area_size(52)
-        .y_label_area_size(78)
-        .build_cartesian_2d(xr, yr)?;
-    chart
-        .configure_mesh()
-        .x_desc(p.x_label.as_str())
-        .y_desc(p.y_label.as_str())
-        .x_label_formatter(&|v| fmt_num(snap(*v, xspan)))
-        .y_label_formatter(&|v| fmt_num(snap(*v, yspan)))
-        .x_labels(8)
-        .y_labels(8)
-        .label_style((FONT_FAMILY, 14))
-        .axis_desc_style((FONT_FAMILY, 16))
-        .bold_line_style(RGBColor(225, 225, 225))
-        .light_line_style(RGBColor(245, 245, 245))
-        .draw()?;
-    let mut n_labels = 0;
-    let max_chars = p
-        .layers
-        .iter()
-        .filter_map(|l| match l {
-            Layer::Points { label, .. } | Layer::Line { label, .. } => label.as_ref(),
-            _ => None,
-        })
-        .map(|l| l.chars().count())
-        .max()
-        .unwrap_or(0);
-    for l in &p.layers {
-        match l {
-            Layer::Points { label, marker, pts } => {
-                if label.is_some() {
-                    n_labels += 1;
-                }
-                draw_markers(&mut chart, pts, *marker, label.as_deref())?;
-            }
-            Layer::Line {
-                label,
-                color,
-                width,
-                dashed,
-                pts,
-            } => {
-                let style = ShapeStyle::from(*color).stroke_width(*width);
-                let s = if *dashed {
-                    chart.draw_series(DashedLineSeries::new(pts.iter().copied(), 9, 6, style))?
-                } else {
-                    chart.draw_series(LineSeries::new(pts.iter().copied(), style))?
-                };
-                if let Some(label) = label {
-                    n_labels += 1;
-                    let d = *dashed;
-                    s.label(label.as_str()).legend(move |(x, y)| {
-                        let (a, b) = if d {
-                            (vec![(0, 0), (8, 0)], vec![(13, 0), (21, 0)])
-                        } else {
-                            (vec![(0, 0), (21, 0)], vec![(21, 0), (21, 0)])
-                        };
-                        EmptyElement::at((x, y))
-                            + PathElement::new(a, style)
-                            + PathElement::new(b, style)
-                    });
-                }
-            }
-            Layer::Text { at, text } => {
-                let style = TextStyle::from((FONT_FAMILY, 14).into_font())
-                    .color(&BLACK)
-                    .pos(Pos::new(HPos::Center, VPos::Bottom));
-                chart.draw_series(std::iter::once(
-                    EmptyElement::at(*at) + Text::new(text.clone(), (0, -6), style),
-                ))?;
-            }
-            Layer::Bars { color, bars } => {
-                let style = ShapeStyle::from(*color).stroke_width(2);
-                chart.draw_series(
-                    bars.iter()
-                        .map(|&(x, lo, hi)| PathElement::new(vec![(x, lo), (x, hi)], style)),
-                )?;
-                for end in [1, 2] {
-                    chart.draw_series(bars.iter().map(|&b| {
-                        let y = if end == 1 { b.1 } else { b.2 };
-                        EmptyElement::at((b.0, y)) + PathElement::new(vec![(-5, 0), (5, 0)], style)
-                    }))?;
-                }
-            }
-        }
-    }
-    if n_labels > 0 {
-        chart
-            .configure_series_labels()
-            .position(p.legend_corner(n_labels, max_chars))
-            .margin(10)
-            .legend_area_size(30)
-            .label_font((FONT_FAMILY, 14))
-            .background_style(WHITE.mix(0.88))
-            .border_style(RGBColor(160, 160, 160))
-            .draw()?;
-    }
-    Ok(())
-}
-
+/// Write `panels` side by side as `DIR/<name>.png` and `DIR/<name>.svg`.
 pub(crate) fn render(
     out_dir: &Path,
     name: &str,
@@ -557,24 +329,44 @@ pub(crate) fn render(
     let plot = |e: PlotError| ReportError::Plot(format!("{name}: {}", e.0));
     {
         let root = BitMapBackend::new(&png, size).into_drawing_area();
-        draw_all(&root, panels).map_err(plot)?;
+        let ink = Ink {
+            scale: 1,
+            flavor: Flavor::Bitmap,
+        };
+        draw_all(&root, panels, ink).map_err(plot)?;
     }
     {
         let root = SVGBackend::new(&svg, size).into_drawing_area();
-        draw_all(&root, panels).map_err(plot)?;
+        let ink = Ink {
+            scale: 1,
+            flavor: Flavor::Svg,
+        };
+        draw_all(&root, panels, ink).map_err(plot)?;
     }
     Ok((png, svg))
 }
 
-fn draw_all<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel]) -> PResult
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE)?;
-    let areas = root.split_evenly((1, panels.len().max(1)));
-    for (a, p) in areas.iter().zip(panels) {
-        draw_panel(a, p)?;
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn legend_goes_where_the_points_are_not() {
+        let mut p = Panel::new("t", "x", "y", false, false);
+        // a diagonal from the upper left to the lower right
+        p.layers.push(Layer::Points {
+            label: Some("a".into()),
+            marker: Marker {
+                shape: Shape::Circle,
+                color: GREY,
+                filled: true,
+                size: 4,
+            },
+            pts: (0..=20).map(|k| (k as f64, 20.0 - k as f64)).collect(),
+        });
+        let c = p.legend_corner(0.3, 0.2, 0.0);
+        assert!(matches!(c, Corner::UpperRight | Corner::LowerLeft), "{c:?}");
+        assert_eq!(Corner::UpperLeft.place((10, 5), (100, 50), 5), (5, 5));
+        assert_eq!(Corner::LowerRight.place((10, 5), (100, 50), 5), (85, 40));
     }
-    root.present()?;
-    Ok(())
 }

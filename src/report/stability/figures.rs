@@ -5,7 +5,9 @@ use std::path::Path;
 use plotters::style::RGBColor;
 
 use super::{StabilityStudy, StudyRow};
-use crate::report::plot::{ensure_font, render, FigureFile, Layer, Marker, Panel, PALETTE, SHAPES};
+use crate::report::plot::{
+    ensure_font, escape, render, FigureFile, Layer, Marker, Panel, PALETTE, SHAPES,
+};
 use crate::report::ReportError;
 
 fn marker(k: usize, filled: bool) -> Marker {
@@ -77,7 +79,7 @@ fn failures(
             pts.push(p);
             out.push(Layer::Text {
                 at: p,
-                text: r.failure_class.clone().unwrap_or_default(),
+                text: escape(r.failure_class.as_deref().unwrap_or_default()),
             });
         }
     }
@@ -114,7 +116,7 @@ fn explicit_figure(s: &StabilityStudy) -> Vec<Panel> {
     let mut a = Panel::new(
         "Explicit (Verlet): largest stable step",
         "mesh spacing (units of W)",
-        "time step dt (units of t₀)",
+        "time step dt (units of t_0)",
         true,
         true,
     );
@@ -174,7 +176,7 @@ fn explicit_figure(s: &StabilityStudy) -> Vec<Panel> {
 fn implicit_figure(s: &StabilityStudy) -> Vec<Panel> {
     let mut a = Panel::new(
         "Implicit (backward Euler): onset error",
-        "time step dt (units of t₀)",
+        "time step dt (units of t_0)",
         "α_c(amplitude) / α_c(quasi-static) − 1  (%)",
         true,
         false,
@@ -182,7 +184,7 @@ fn implicit_figure(s: &StabilityStudy) -> Vec<Panel> {
     a.empty_note = "no implicit jobs with a quasi-static reference".into();
     let mut b = Panel::new(
         "Implicit: Newton iterations per time step",
-        "time step dt (units of t₀)",
+        "time step dt (units of t_0)",
         "Newton iterations / time step",
         true,
         false,
@@ -237,7 +239,7 @@ fn newton_figure(s: &StabilityStudy) -> Vec<Panel> {
         true,
         false,
     );
-    a.empty_note = "no quasi-static series over alpha_step".into();
+    a.empty_note = r"no quasi-static series over alpha\_step".into();
     let mut b = Panel::new(
         "Newton: onset against the reference",
         "twist step Δα",
@@ -292,11 +294,11 @@ fn thin_figure(s: &StabilityStudy) -> Vec<Panel> {
     let mut b = Panel::new(
         "Thin limit: conditioning (untwisted)",
         "thickness ratio h/W",
-        "λ_max / λ_min of H v = λ M v",
+        "λ_{max} / λ_{min} of H v = λ M v",
         true,
         true,
     );
-    b.empty_note = "no explicit probe on the thin-limit mesh (λ_max comes from it)".into();
+    b.empty_note = "no explicit probe on the thin-limit mesh (λ_{max} comes from it)".into();
     let mut names: Vec<&String> = s.thin.iter().filter_map(|r| r.series.as_ref()).collect();
     names.sort();
     names.dedup();
@@ -318,11 +320,14 @@ fn thin_figure(s: &StabilityStudy) -> Vec<Panel> {
                 .collect(),
         );
         a.layers.extend(line(color, false, total.clone()));
-        a.layers
-            .extend(points(format!("Newton, {name}"), marker(k, true), total));
+        a.layers.extend(points(
+            format!("Newton, {}", escape(name)),
+            marker(k, true),
+            total,
+        ));
         a.layers.extend(line(color, true, reg.clone()));
         a.layers.extend(points(
-            format!("regularised, {name}"),
+            format!("regularised, {}", escape(name)),
             marker(k, false),
             reg,
         ));
@@ -346,7 +351,7 @@ fn thin_figure(s: &StabilityStudy) -> Vec<Panel> {
                 .collect(),
         );
         b.layers.extend(line(color, false, cond.clone()));
-        b.layers.extend(points(name.clone(), marker(k, true), cond));
+        b.layers.extend(points(escape(name), marker(k, true), cond));
     }
     vec![a, b]
 }
@@ -363,7 +368,7 @@ fn angles_figure(s: &StabilityStudy) -> Vec<Panel> {
     let mut b = Panel::new(
         "Poor angles: explicit limit",
         "smallest triangle angle (degrees)",
-        "largest stable dt (units of t₀)",
+        "largest stable dt (units of t_0)",
         false,
         true,
     );

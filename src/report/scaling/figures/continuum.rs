@@ -21,7 +21,7 @@ pub(super) fn alpha_c_over_continuum(cx: &Ctx<'_>) -> Option<Figure> {
     let f = |s: &SampleRecord| Some((s.inv_eps, *ratio.get(s.job_id.as_str())?));
     let mut p = Panel::new(
         "Onset against the infinite strip's",
-        "1/ε = T (W/h)² (dimensionless)",
+        "1/ε = T (W/h)^2 (dimensionless)",
         "α_c / α_c(continuum)",
         true,
         false,

@@ -21,7 +21,7 @@ pub(super) fn exponents_vs_lower_bound(cx: &Ctx<'_>) -> Figure {
     let xpos = |lb: f64| if lb > 0.0 { lb } else { zero_at };
     let mut p = Panel::new(
         "Exponents against the lower bound of 1/ε",
-        "(1/ε)_lb: fits use 1/ε > (1/ε)_lb (dimensionless)",
+        "(1/ε)_{lb}: fits use 1/ε > (1/ε)_{lb} (dimensionless)",
         "exponent (dimensionless)",
         true,
         false,
@@ -91,7 +91,7 @@ pub(super) fn exponents_vs_lower_bound(cx: &Ctx<'_>) -> Figure {
     if top0.is_finite() {
         p.layers.push(Layer::Text {
             at: (zero_at * 1.03, top0),
-            text: "lb = 0".into(),
+            text: "(1/ε)_{lb} = 0".into(),
         });
     }
     let (ylo, yhi) = range_of(vals.into_iter().chain([top0 + 0.05]), false);
@@ -99,7 +99,7 @@ pub(super) fn exponents_vs_lower_bound(cx: &Ctx<'_>) -> Figure {
     if let Some(nt) = cx.inp.nt_boundary {
         let x = xpos(nt);
         p.layers.push(Layer::Line {
-            label: Some(format!("nt_boundary = {}", fmt_num(nt))),
+            label: Some(format!(r"nt\_boundary = {}", fmt_num(nt))),
             color: GREY,
             width: 2,
             dashed: false,
@@ -143,14 +143,14 @@ pub(super) fn thresholded_fits(cx: &Ctx<'_>) -> Figure {
         ),
         (
             Quantity::LambdaW,
-            "λ/W ~ ε^δ_W",
+            "λ/W ~ ε^{δ_W}",
             "λ/W (dimensionless)",
             |s, _| pos(s.lambda_over_l? * s.length / s.width),
             "δ_W",
         ),
         (
             Quantity::SigmaC,
-            "−σ_c(0)/T ~ ε^γ′",
+            "−σ_c(0)/T ~ ε^{γ′}",
             "−σ_c(0)/T (dimensionless)",
             |s, _| pos(-s.sigma_c_over_t?),
             "γ′",
@@ -235,7 +235,7 @@ pub(super) fn alpha_c_threshold_free(cx: &Ctx<'_>) -> Option<Figure> {
         let g = t.gamma;
         let mut p = Panel::new(
             &format!("1/ε > {}: α_c against ε^γ, γ = {:.3}", fmt_num(*lb), g),
-            &format!("ε^{g:.3} (dimensionless)"),
+            &format!("ε^{{{g:.3}}} (dimensionless)"),
             "α_c (dimensionless)",
             false,
             false,
@@ -253,14 +253,14 @@ pub(super) fn alpha_c_threshold_free(cx: &Ctx<'_>) -> Option<Figure> {
         );
         let x_hi = p.xs().filter(|x| x.is_finite()).fold(0.0f64, f64::max);
         p.layers.push(Layer::Line {
-            label: Some(format!("fit: α₀ + A ε^γ, α₀ = {:.3}", t.alpha_0)),
+            label: Some(format!("fit: α_0 + A ε^γ, α_0 = {:.3}", t.alpha_0)),
             color: FIT_COLOR,
             width: 2,
             dashed: false,
             pts: vec![(0.0, t.alpha_0), (x_hi, t.alpha_0 + t.amplitude * x_hi)],
         });
         p.layers.push(Layer::Line {
-            label: Some(format!("α₀ = {}", fmt_num(a0))),
+            label: Some(format!("α_0 = {}", fmt_num(a0))),
             color: NT_COLOR,
             width: 2,
             dashed: true,
@@ -272,7 +272,7 @@ pub(super) fn alpha_c_threshold_free(cx: &Ctx<'_>) -> Option<Figure> {
                 bars: vec![(0.0, lo, hi)],
             });
             p.layers.push(Layer::Points {
-                label: Some(format!("α₀ with 95 % interval [{lo:.3}, {hi:.3}]")),
+                label: Some(format!("α_0 with 95 % interval [{lo:.3}, {hi:.3}]")),
                 marker: Marker {
                     shape: Shape::Diamond,
                     color: ADJ_COLOR,

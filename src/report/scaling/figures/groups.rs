@@ -3,7 +3,7 @@
 
 use plotters::style::RGBColor;
 
-use crate::report::plot::{desaturate, fmt_num, Layer, Marker, PALETTE, SHAPES};
+use crate::report::plot::{desaturate, escape, fmt_num, Layer, Marker, PALETTE, SHAPES};
 use crate::report::scaling::SampleRecord;
 
 /// Ribbons `(h/W, W, L)` in a fixed order, with their marker. `L` is named
@@ -138,7 +138,7 @@ impl<'a> Others<'a> {
             counts.push(format!("{phase}: {drawn} of {}", samples.len()));
             if drawn > 0 {
                 layers.push(Layer::Points {
-                    label: Some(format!("phase {phase}, not fitted ({drawn})")),
+                    label: Some(format!("phase {}, not fitted ({drawn})", escape(phase))),
                     marker: Marker {
                         shape: SHAPES[k % SHAPES.len()],
                         color: OTHER_COLOR,
@@ -175,7 +175,7 @@ impl<'a> Others<'a> {
         let phases: Vec<String> = self
             .phases
             .iter()
-            .map(|(p, v)| format!("{} {p}", v.len()))
+            .map(|(p, v)| format!("{} {}", v.len(), escape(p)))
             .collect();
         let mut s = format!(
             "No sample to draw: none of the {} samples has {what}.",

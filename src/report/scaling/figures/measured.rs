@@ -6,7 +6,9 @@ use super::{
     ci_text, eps_of, fit_line, pos, slope_line, x_range, Ctx, Figure, ADJ_COLOR, EPS_LABEL,
     FIT_COLOR, NT_COLOR,
 };
-use crate::report::plot::{fmt_num, range_of, Layer, Marker, Panel, Shape, GREY, PALETTE, SHAPES};
+use crate::report::plot::{
+    escape, fmt_num, range_of, Layer, Marker, Panel, Shape, GREY, PALETTE, SHAPES,
+};
 use crate::report::scaling::scan::{Quantity, NT_GAMMA};
 use crate::report::scaling::SampleRecord;
 
@@ -31,7 +33,7 @@ pub(super) fn alpha_c_vs_t(cx: &Ctx<'_>) -> Figure {
     let (t_lo, t_hi) = range_of(p.xs(), true);
     p.layers.push(Layer::Line {
         label: Some(format!(
-            "α₀ = {} (helicoid centre turns compressive)",
+            "α_0 = {} (helicoid centre turns compressive)",
             fmt_num(cx.inp.alpha_0)
         )),
         color: NT_COLOR,
@@ -209,7 +211,7 @@ pub(super) fn stress_vs_eps(cx: &Ctx<'_>) -> Figure {
     let mut p = Panel::new(
         "Centreline stress at the recorded confinements",
         EPS_LABEL,
-        "σ_yy(0)/T (dimensionless)",
+        "σ_{yy}(0)/T (dimensionless)",
         true,
         false,
     );
@@ -252,7 +254,7 @@ fn residual_panel(cx: &Ctx<'_>, alphas: &[f64]) -> Panel {
     let mut p = Panel::new(
         "Residual stress after buckling",
         EPS_LABEL,
-        "−σ_res(0)/T (dimensionless)",
+        "−σ_{res}(0)/T (dimensionless)",
         true,
         true,
     );
@@ -280,7 +282,7 @@ fn residual_panel(cx: &Ctx<'_>, alphas: &[f64]) -> Panel {
         .collect();
     let (lo, hi) = x_range(&pts);
     if let Some(r) = cx.inp.scan.row(Quantity::SigmaRes, 0) {
-        let label = format!("fit: γ′_res = {} (n = {})", ci_text(r), r.n);
+        let label = format!("fit: γ′_{{res}} = {} (n = {})", ci_text(r), r.n);
         if let Some(l) = fit_line(r, lo, hi, label, FIT_COLOR) {
             p.layers.push(l);
         }
@@ -318,7 +320,7 @@ fn left_out_stress(oth: &Others<'_>, layers: &mut Vec<Layer>) -> String {
             }
             layers.push(Layer::Points {
                 label: (!buckled && drawn > 0)
-                    .then(|| format!("phase {phase}, not fitted ({drawn})")),
+                    .then(|| format!("phase {}, not fitted ({drawn})", escape(phase))),
                 marker: Marker {
                     shape: SHAPES[k % SHAPES.len()],
                     color: OTHER_COLOR,

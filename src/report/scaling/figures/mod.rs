@@ -207,7 +207,7 @@ fn x_range(pts: &[(f64, f64)]) -> (f64, f64) {
         })
 }
 
-const EPS_LABEL: &str = "ε = (h/W)²/T (dimensionless)";
+const EPS_LABEL: &str = "ε = (h/W)^2/T (dimensionless)";
 const FIT_COLOR: RGBColor = RGBColor(0, 0, 0);
 const NT_COLOR: RGBColor = RGBColor(200, 30, 30);
 const ADJ_COLOR: RGBColor = RGBColor(110, 60, 170);
