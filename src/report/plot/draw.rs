@@ -15,7 +15,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::text::{wrap, Dir, Flavor, Label};
-use super::{fmt_num, log_ticks, Layer, Marker, PResult, Panel, PlotError, Shape, FONT_FAMILY};
+use super::ticks::{tick_labeler, ticked, ticks};
+use super::{Layer, Marker, PResult, Panel, PlotError, Shape, FONT_FAMILY};
 
 /// How one backend is drawn: `scale` of its pixels per pixel of the
 /// figure, and how it sets text.
@@ -59,7 +60,6 @@ const TICK_MARK: i32 = 5;
 const NOTE_RISE: i32 = 6;
 const LEGEND_INSET: i32 = 5;
 const MESH: RGBColor = RGBColor(225, 225, 225);
-const LIGHT_MESH: RGBColor = RGBColor(245, 245, 245);
 const NOTE_COLOR: RGBColor = RGBColor(90, 90, 90);
 const LEGEND_BORDER: RGBColor = RGBColor(160, 160, 160);
 
@@ -89,14 +89,30 @@ where
     if !p.has_data() {
         return draw_empty(&body, p, ink);
     }
+    // every axis, log or linear, with the ticks of plot::ticks
     let ((x0, x1), (y0, y1)) = p.ranges();
-    let lx = || (x0..x1).log_scale().with_key_points(log_ticks(x0, x1));
-    let ly = || (y0..y1).log_scale().with_key_points(log_ticks(y0, y1));
+    let (xt, yt) = (ticks(x0, x1, p.x_log), ticks(y0, y1, p.y_log));
+    let t = (&xt[..], &yt[..]);
     match (p.x_log, p.y_log) {
-        (true, true) => draw_in(&body, p, ink, lx(), ly()),
-        (true, false) => draw_in(&body, p, ink, lx(), y0..y1),
-        (false, true) => draw_in(&body, p, ink, x0..x1, ly()),
-        (false, false) => draw_in(&body, p, ink, x0..x1, y0..y1),
+        (true, true) => {
+            let (x, y) = (
+                ticked((x0..x1).log_scale(), &xt),
+                ticked((y0..y1).log_scale(), &yt),
+            );
+            draw_in(&body, p, ink, t, x, y)
+        }
+        (true, false) => {
+            let (x, y) = (ticked((x0..x1).log_scale(), &xt), ticked(y0..y1, &yt));
+            draw_in(&body, p, ink, t, x, y)
+        }
+        (false, true) => {
+            let (x, y) = (ticked(x0..x1, &xt), ticked((y0..y1).log_scale(), &yt));
+            draw_in(&body, p, ink, t, x, y)
+        }
+        (false, false) => {
+            let (x, y) = (ticked(x0..x1, &xt), ticked(y0..y1, &yt));
+            draw_in(&body, p, ink, t, x, y)
+        }
     }
 }
 
@@ -214,7 +230,15 @@ enum Glyph {
     },
 }
 
-fn draw_in<DB, X, Y>(body: &DrawingArea<DB, Shift>, p: &Panel, ink: Ink, xr: X, yr: Y) -> PResult
+/// A panel with data on axes `xr`, `yr` whose tick values are `ticks`.
+fn draw_in<DB, X, Y>(
+    body: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    ink: Ink,
+    ticks: (&[f64], &[f64]),
+    xr: X,
+    yr: Y,
+) -> PResult
 where
     DB: DrawingBackend,
     DB::ErrorType: 'static,
@@ -223,23 +247,18 @@ where
     X::CoordDescType: ValueFormatter<f64>,
     Y::CoordDescType: ValueFormatter<f64>,
 {
-    // linear axes: a tick at rounding distance from 0 is 0
-    let ((x0, x1), (y0, y1)) = p.ranges();
-    let xspan = if p.x_log { 0.0 } else { x1 - x0 };
-    let yspan = if p.y_log { 0.0 } else { y1 - y0 };
-    let snap = |v: f64, span: f64| if v.abs() < 1e-9 * span { 0.0 } else { v };
+    let (fx, fy) = (tick_labeler(ticks.0), tick_labeler(ticks.1));
     let mut chart = frame(body, xr, yr, ink)?;
+    // one mesh line per labelled tick and no minor lines (key points
+    // carry none), on every axis
     chart
         .configure_mesh()
-        .x_label_formatter(&|v| fmt_num(snap(*v, xspan)))
-        .y_label_formatter(&|v| fmt_num(snap(*v, yspan)))
-        .x_labels(8)
-        .y_labels(8)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
         .label_style((FONT_FAMILY, ink.font(SMALL_SIZE)))
         .axis_style(axis_style(ink))
         .set_all_tick_mark_size(ink.px(TICK_MARK))
         .bold_line_style(ShapeStyle::from(MESH).stroke_width(ink.stroke(1)))
-        .light_line_style(ShapeStyle::from(LIGHT_MESH).stroke_width(ink.stroke(1)))
         .draw()?;
     let plot = chart.plotting_area().get_pixel_range();
     axis_names(body, &plot, p, ink)?;

@@ -12,7 +12,8 @@
 //! Conventions: every quantity is dimensionless (stresses in units of `E h`,
 //! lengths in the ribbon's own `W`, `h` or `L`); power laws are drawn on
 //! log–log axes; samples are coloured and shaped by ribbon (`h/W`, `W`);
-//! the legend goes in the corner of the frame with the fewest points.
+//! the legend goes in the corner of the frame with the fewest points;
+//! every axis, log or linear, has the one tick style of [`ticks`].
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -28,9 +29,9 @@ mod ticks;
 use draw::{draw_all, Ink};
 pub(crate) use text::escape;
 use text::Flavor;
+pub(crate) use ticks::{fmt_num, range_of};
 #[cfg(test)]
-pub(crate) use ticks::linear_ticks;
-pub(crate) use ticks::{fmt_num, log_ticks, range_of};
+pub(crate) use ticks::{linear_ticks, log_ticks};
 
 static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 const FONT_FAMILY: &str = "sans-serif";

@@ -1,44 +1,141 @@
 //! Tick values and labels, and the padded ranges of the axes.
+//!
+//! One tick style on every axis, log or linear: the values of [`ticks`]
+//! (round values, at least a few per axis), one mesh line per labelled
+//! tick and no minor lines, labels of [`tick_labeler`] (one notation per
+//! axis) in one font size.
 
-/// Tick label: plain decimals for moderate magnitudes, `a×10ⁿ` otherwise.
+use std::ops::Range;
+
+use plotters::coord::ranged1d::{AsRangedCoord, DefaultFormatting, KeyPointHint, Ranged};
+
+/// A number for a label: plain decimals for moderate magnitudes, `a×10ⁿ`
+/// otherwise.
 pub(crate) fn fmt_num(v: f64) -> String {
     if v == 0.0 || !v.is_finite() {
-        return "0".into();
-    }
-    let a = v.abs();
-    if (1e-3..1e4).contains(&a) {
-        let dec = (2 - a.log10().floor() as i32).clamp(0, 6) as usize;
-        let s = format!("{v:.dec$}");
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
+        "0".into()
+    } else if reads_as_decimal(v) {
+        fmt_decimal(v)
     } else {
-        let e = a.log10().floor() as i32;
-        let m = v / 10f64.powi(e);
-        let sup: String = e
-            .to_string()
-            .chars()
-            .map(|c| match c {
-                '-' => '⁻',
-                '0' => '⁰',
-                '1' => '¹',
-                '2' => '²',
-                '3' => '³',
-                '4' => '⁴',
-                '5' => '⁵',
-                '6' => '⁶',
-                '7' => '⁷',
-                '8' => '⁸',
-                _ => '⁹',
-            })
-            .collect();
-        if (m.abs() - 1.0).abs() < 1e-6 {
-            format!("{}10{sup}", if m < 0.0 { "-" } else { "" })
+        fmt_power(v)
+    }
+}
+
+/// Whether `v` reads well in decimals: three significant digits with at
+/// most six decimals, and no more than four before the point.
+fn reads_as_decimal(v: f64) -> bool {
+    (1e-3..1e4).contains(&v.abs())
+}
+
+fn fmt_decimal(v: f64) -> String {
+    let dec = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{v:.dec$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// `a×10ⁿ`, or `10ⁿ` when `a` is 1, the exponent in the font's
+/// superscript digits.
+fn fmt_power(v: f64) -> String {
+    let e = v.abs().log10().floor() as i32;
+    let m = v / 10f64.powi(e);
+    let sup: String = e
+        .to_string()
+        .chars()
+        .map(|c| match c {
+            '-' => '⁻',
+            '0' => '⁰',
+            '1' => '¹',
+            '2' => '²',
+            '3' => '³',
+            '4' => '⁴',
+            '5' => '⁵',
+            '6' => '⁶',
+            '7' => '⁷',
+            '8' => '⁸',
+            _ => '⁹',
+        })
+        .collect();
+    if (m.abs() - 1.0).abs() < 1e-6 {
+        format!("{}10{sup}", if m < 0.0 { "-" } else { "" })
+    } else {
+        format!("{}×10{sup}", fmt_num(m))
+    }
+}
+
+/// The labels of one axis' ticks, all in one notation: decimals when every
+/// tick reads well in them, else `a×10ⁿ` throughout (`5×10⁻⁴, 10⁻³`, not
+/// `5×10⁻⁴, 0.001`); negative values with a minus sign, as in the axis
+/// names, not a hyphen.
+pub(crate) fn tick_labeler(ticks: &[f64]) -> impl Fn(&f64) -> String {
+    let power = ticks
+        .iter()
+        .any(|&v| v != 0.0 && v.is_finite() && !reads_as_decimal(v));
+    move |&v| {
+        let s = if v == 0.0 || !v.is_finite() {
+            "0".into()
+        } else if power {
+            fmt_power(v)
         } else {
-            format!("{}×10{sup}", fmt_num(m))
+            fmt_decimal(v)
+        };
+        s.replace('-', "−")
+    }
+}
+
+/// An axis whose ticks are `ticks`, log or linear alike (plotters'
+/// `with_key_points` on a linear range loses the value formatter the mesh
+/// needs); it has no light points, so no minor mesh lines.
+pub(crate) struct Ticked<R> {
+    inner: R,
+    ticks: Vec<f64>,
+}
+
+/// The axis `range` (`lo..hi` or `(lo..hi).log_scale()`) with `ticks`.
+pub(crate) fn ticked<A: AsRangedCoord<Value = f64>>(
+    range: A,
+    ticks: &[f64],
+) -> Ticked<A::CoordDescType> {
+    Ticked {
+        inner: range.into(),
+        ticks: ticks.to_vec(),
+    }
+}
+
+impl<R: Ranged<ValueType = f64>> Ranged for Ticked<R> {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.inner.map(value, limit)
+    }
+
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            Vec::new()
+        } else {
+            self.ticks.clone()
         }
+    }
+
+    fn range(&self) -> Range<f64> {
+        self.inner.range()
+    }
+
+    fn axis_pixel_range(&self, limit: (i32, i32)) -> Range<i32> {
+        self.inner.axis_pixel_range(limit)
+    }
+}
+
+/// The ticks of an axis on `[lo, hi]`, log or linear.
+pub(crate) fn ticks(lo: f64, hi: f64, log: bool) -> Vec<f64> {
+    if log {
+        log_ticks(lo, hi)
+    } else {
+        linear_ticks(lo, hi, 6)
     }
 }
 
@@ -133,5 +230,29 @@ pub(crate) fn range_of(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64)
     } else {
         let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
         (lo - 0.06 * span, hi + 0.06 * span)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn labels(ticks: &[f64]) -> Vec<String> {
+        let f = tick_labeler(ticks);
+        ticks.iter().map(f).collect()
+    }
+
+    #[test]
+    fn an_axis_keeps_one_notation() {
+        assert_eq!(labels(&[5e-4, 1e-3, 2e-3]), ["5×10⁻⁴", "10⁻³", "2×10⁻³"]);
+        assert_eq!(labels(&[1.0, 10.0, 100.0]), ["1", "10", "100"]);
+        assert_eq!(labels(&[1e2, 1e4]), ["10²", "10⁴"]);
+        assert_eq!(labels(&[-0.5, 0.0, 0.5]), ["−0.5", "0", "0.5"]);
+        assert_eq!(labels(&[-2e-5, 0.0]), ["−2×10⁻⁵", "0"]);
+        // a label elsewhere still picks its notation by itself
+        assert_eq!(
+            (fmt_num(5e-4), fmt_num(1e-3)),
+            ("5×10⁻⁴".into(), "0.001".into())
+        );
     }
 }
