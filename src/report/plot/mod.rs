@@ -7,7 +7,8 @@
 //! `sans-serif`, so no system font library is needed. Every text of a
 //! figure is markup with real subscripts and superscripts (`α_c`,
 //! `ε^{γ'}`: [`text`]); [`draw`] lays a panel out and draws it in either
-//! backend.
+//! backend, the PNG supersampled and averaged down so that its lines are
+//! anti-aliased ([`raster`]).
 //!
 //! Conventions: every quantity is dimensionless (stresses in units of `E h`,
 //! lengths in the ribbon's own `W`, `h` or `L`); power laws are drawn on
@@ -23,6 +24,7 @@ use plotters::prelude::*;
 use super::ReportError;
 
 mod draw;
+mod raster;
 mod text;
 mod ticks;
 
@@ -318,7 +320,8 @@ impl Corner {
     }
 }
 
-/// Write `panels` side by side as `DIR/<name>.png` and `DIR/<name>.svg`.
+/// Write `panels` side by side as `DIR/<name>.png` (anti-aliased,
+/// [`raster`]) and `DIR/<name>.svg`.
 pub(crate) fn render(
     out_dir: &Path,
     name: &str,
@@ -328,14 +331,11 @@ pub(crate) fn render(
     let png = out_dir.join(format!("{name}.png"));
     let svg = out_dir.join(format!("{name}.svg"));
     let plot = |e: PlotError| ReportError::Plot(format!("{name}: {}", e.0));
-    {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
-        let ink = Ink {
-            scale: 1,
-            flavor: Flavor::Bitmap,
-        };
-        draw_all(&root, panels, ink).map_err(plot)?;
-    }
+    let ink = Ink {
+        scale: raster::SUPERSAMPLE,
+        flavor: Flavor::Bitmap,
+    };
+    raster::write_png(&png, size, |root| draw_all(root, panels, ink)).map_err(plot)?;
     {
         let root = SVGBackend::new(&svg, size).into_drawing_area();
         let ink = Ink {
