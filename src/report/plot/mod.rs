@@ -3,12 +3,11 @@
 //!
 //! Text is drawn with the DejaVu Sans font embedded in the binary
 //! (`assets/fonts/DejaVuSans.ttf`, Bitstream Vera license in
-//! `assets/fonts/DejaVuSans-LICENSE.txt`), registered as plotters'
-//! `sans-serif`, so no system font library is needed. Every text of a
-//! figure is markup with real subscripts and superscripts (`α_c`,
-//! `ε^{γ'}`: [`text`]); [`draw`] lays a panel out and draws it in either
-//! backend, the PNG supersampled and averaged down so that its lines are
-//! anti-aliased ([`raster`]).
+//! `assets/fonts/DejaVuSans-LICENSE.txt`), registered with plotters, so
+//! no system font library is needed. Every text of a figure is markup with
+//! real subscripts and superscripts (`α_c`, `ε^{γ'}`: [`text`]); [`draw`]
+//! lays a panel out and draws it in either backend, the PNG supersampled
+//! and averaged down so that its lines are anti-aliased ([`raster`]).
 //!
 //! Conventions: every quantity is dimensionless (stresses in units of `E h`,
 //! lengths in the ribbon's own `W`, `h` or `L`); power laws are drawn on
@@ -36,7 +35,10 @@ pub(crate) use ticks::{fmt_num, range_of};
 pub(crate) use ticks::{linear_ticks, log_ticks};
 
 static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
-const FONT_FAMILY: &str = "sans-serif";
+/// The name plotters finds the embedded font by, which is also the SVG's
+/// `font-family`: DejaVu Sans where the viewer has it (the runs of a label
+/// are placed for its metrics, [`text`]), else its own sans-serif.
+const FONT_FAMILY: &str = "DejaVu Sans, sans-serif";
 
 pub(crate) fn ensure_font() -> Result<(), ReportError> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();

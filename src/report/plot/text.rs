@@ -26,8 +26,9 @@
 //! `s · 2048/2384`) and its baseline `s/2` below a top anchor; the SVG asks
 //! for `font-size = s/1.24` with the baseline `0.76 em` below the anchor.
 //! [`Flavor`] holds both, so that the runs of a label keep their places in
-//! each; the SVG's runs are placed for DejaVu Sans, the `sans-serif` of
-//! most systems that view it.
+//! each. The SVG names DejaVu Sans first (`FONT_FAMILY`): a viewer
+//! without it draws another sans-serif, whose runs may sit slightly apart
+//! or overlap.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
