@@ -30,8 +30,8 @@ fn legend_headroom(p: &mut Panel) {
     if n == 0 || hi < lo || hi.is_nan() || lo.is_nan() {
         return;
     }
-    // the legend's share of the frame's height (as figures.rs sizes it),
-    // plus a margin; the data keep the rest
+    // the legend's share of the frame's height (plot::draw's box is some
+    // 0.034 per row plus 0.05 of it), plus a margin; the data keep the rest
     let share = (0.036 * n as f64 + 0.09).min(0.6);
     let span = (hi / lo).ln().max(std::f64::consts::LN_2);
     let k = share / (1.0 - share);
