@@ -7,8 +7,13 @@ use std::path::Path;
 use super::lag::LagRow;
 use super::Methods;
 use crate::report::plot::{
-    ensure_font, escape, range_of, render, Layer, Marker, Panel, PALETTE, SHAPES,
+    ensure_font, escape, fmt_num, range_of, render, Layer, Marker, Panel, GREY, PALETTE, SHAPES,
 };
+
+/// `0.02` as `2 %`.
+fn pct(x: f64) -> String {
+    format!("{} %", fmt_num(100.0 * x))
+}
 use crate::report::{FigureFile, ReportError};
 
 /// One group's lags as a marker series (labelled) and a line per ribbon
@@ -71,6 +76,21 @@ pub(super) fn write_figures(m: &Methods, out_dir: &Path) -> Result<Vec<FigureFil
         dashed: true,
         pts: vec![(lo, 0.0), (hi, 0.0)],
     });
+    for (sign, label) in [
+        (
+            1.0,
+            Some(format!("±{} (--lag-tolerance)", pct(m.lag_tolerance))),
+        ),
+        (-1.0, None),
+    ] {
+        p.layers.push(Layer::Line {
+            label,
+            color: GREY,
+            width: 1,
+            dashed: true,
+            pts: vec![(lo, sign * m.lag_tolerance), (hi, sign * m.lag_tolerance)],
+        });
+    }
     p.empty_note = "no sample matched the reference by ribbon and tension".into();
     let name = "onset_lag_vs_eps";
     let (png, svg) = render(out_dir, name, &[p])?;
@@ -81,9 +101,10 @@ pub(super) fn write_figures(m: &Methods, out_dir: &Path) -> Result<Vec<FigureFil
             "Each longitudinal sample's α_c over the mean α_c of the “{}” samples at the same \
              ribbon (h/W, W, L) and tension, minus one, against 1/ε (log axis); one marker \
              series per group, a thin line joining each ribbon's samples, the dashed line at \
-             zero. Dynamic groups' α_c is their amplitude onset, seen while the rods turn at \
+             zero, the grey dashed lines at ± the lag tolerance ({}). Dynamic groups' α_c is their amplitude onset, seen while the rods turn at \
              the rate ω of the label (rad per t0 = W √(ρ/E)).",
-            m.reference
+            m.reference,
+            pct(m.lag_tolerance)
         ),
         png,
         svg,
