@@ -201,13 +201,19 @@ fn every_link_of_the_documentation_resolves_inside_the_repository() {
         "SWEEPS.md".to_string(),
         "SCHEMA.md".to_string(),
     ];
+    // docs/*.md and the README of each folder of docs/ (docs/results/,
+    // docs/onset-methods/).
     for e in std::fs::read_dir(root.join("docs")).unwrap() {
-        let name = e.unwrap().file_name().into_string().unwrap();
+        let e = e.unwrap();
+        let name = e.file_name().into_string().unwrap();
         if name.ends_with(".md") {
             files.push(format!("docs/{name}"));
+        } else if e.path().join("README.md").is_file() {
+            files.push(format!("docs/{name}/README.md"));
         }
     }
     assert!(files.contains(&"docs/model.md".to_string()));
+    assert!(files.contains(&"docs/onset-methods/README.md".to_string()));
     let mut problems = Vec::new();
     for f in &files {
         let text = read(f);
