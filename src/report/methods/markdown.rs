@@ -134,7 +134,7 @@ fn accuracy_sentences(m: &Methods) -> Vec<String> {
             let r#where = match (a.all_within, a.within_from_inv_eps) {
                 (true, _) => "on every matched sample".to_string(),
                 (false, Some(b)) => format!("from 1/ε = {} on only", sig(b, 4)),
-                (false, None) => "on none of the most bendable samples".to_string(),
+                (false, None) => "not even on the most bendable sample".to_string(),
             };
             format!(
                 "“{}” is within {tol} of “{}” {where} (largest |lag| {}).",
