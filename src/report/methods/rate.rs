@@ -38,7 +38,9 @@ pub struct Agreement {
 
 /// The agreement of `g` (`None` without matched samples).
 pub fn agreement(g: &GroupReport, tolerance: f64) -> Option<Agreement> {
-    g.lag.last()?;
+    if g.lag.is_empty() {
+        return None;
+    }
     let mut from = None;
     for r in g.lag.iter().rev() {
         if r.lag.abs() > tolerance {
