@@ -211,7 +211,7 @@ fn sample(a: &SampleBenchArgs) -> anyhow::Result<ExitCode> {
     if a.json {
         println!("{out}");
     } else {
-        print_tree(&out, 0);
+        print!("{}", crate::report::text::json_tree(&out, 0));
         println!("(one core; factorization_s is the median of {} numeric factorisations of this mesh's Hessian, timed after the sample in the same process)", a.repeat);
     }
     Ok(ExitCode::SUCCESS)
@@ -237,21 +237,4 @@ fn median_factorization(p: &SampleParams, repeat: usize) -> anyhow::Result<f64> 
         times.push(t.elapsed().as_secs_f64());
     }
     Ok(median(&mut times))
-}
-
-/// Print a JSON object as indented `key  value` lines.
-fn print_tree(v: &serde_json::Value, depth: usize) {
-    let Some(obj) = v.as_object() else { return };
-    for (k, v) in obj {
-        if v.is_object() {
-            println!("{:indent$}{k}", "", indent = 2 * depth);
-            print_tree(v, depth + 1);
-        } else {
-            let shown = match v.as_f64() {
-                Some(x) if !v.is_u64() => super::sig(x, 4),
-                _ => v.to_string(),
-            };
-            println!("{:indent$}{k:<24}  {shown}", "", indent = 2 * depth);
-        }
-    }
 }

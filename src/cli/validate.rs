@@ -87,7 +87,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
                 if report.pass { "PASS" } else { "FAIL" },
                 report.criteria
             );
-            println!("{}", serde_json::to_string_pretty(&report.figures)?);
+            print!("{}", crate::report::text::json_tree(&report.figures, 1));
         }
     }
     Ok(if all_pass {

@@ -31,6 +31,55 @@ pub fn sig(x: f64, n: usize) -> String {
     }
 }
 
+/// A JSON value as indented `key  value` lines (two spaces a level, the
+/// values aligned in one column at any depth): objects nest, numbers get 4 significant digits, an array
+/// of numbers or strings is one line, an array of objects nests under
+/// `key[i]`. What `bench` and `validate` print without `--json`.
+pub fn json_tree(v: &serde_json::Value, depth: usize) -> String {
+    let mut out = String::new();
+    tree_into(&mut out, v, depth);
+    out
+}
+
+/// Where [`json_tree`]'s keys end (their indentation included).
+const KEY_COLUMN: usize = 28;
+
+fn tree_into(out: &mut String, v: &serde_json::Value, depth: usize) {
+    use serde_json::Value;
+    let Some(obj) = v.as_object() else { return };
+    let indent = 2 * depth;
+    let width = KEY_COLUMN.saturating_sub(indent);
+    for (k, v) in obj {
+        match v {
+            Value::Object(_) => {
+                out.push_str(&format!("{:indent$}{k}\n", ""));
+                tree_into(out, v, depth + 1);
+            }
+            Value::Array(items) if items.iter().any(Value::is_object) => {
+                for (i, item) in items.iter().enumerate() {
+                    out.push_str(&format!("{:indent$}{k}[{i}]\n", ""));
+                    tree_into(out, item, depth + 1);
+                }
+            }
+            Value::Array(items) => {
+                let shown: Vec<String> = items.iter().map(leaf).collect();
+                out.push_str(&format!("{:indent$}{k:<width$}  {}\n", "", shown.join(" ")));
+            }
+            _ => out.push_str(&format!("{:indent$}{k:<width$}  {}\n", "", leaf(v))),
+        }
+    }
+}
+
+/// One scalar of [`json_tree`]: a float to 4 significant digits, a string
+/// without its quotes, anything else as JSON.
+fn leaf(v: &serde_json::Value) -> String {
+    match (v.as_f64(), v.as_str()) {
+        (Some(x), _) if !v.is_u64() && !v.is_i64() => sig(x, 4),
+        (_, Some(s)) => s.to_string(),
+        _ => v.to_string(),
+    }
+}
+
 /// Render rows as an aligned plain-text table; `right[i]` right-aligns column `i`.
 pub fn table(headers: &[&str], rows: &[Vec<String>], right: &[bool]) -> String {
     let mut widths: Vec<usize> = headers.iter().map(|h| h.chars().count()).collect();
@@ -150,6 +199,30 @@ mod tests {
             &[false, true],
         );
         assert_eq!(t, "a    bb\nxxx   1\ny    22\n");
+    }
+
+    #[test]
+    fn a_json_tree_nests_objects_and_lists_arrays() {
+        let v = serde_json::json!({
+            "pass": true,
+            "case": {"b_eff": 0.987654, "n": 3},
+            "rows": [{"x": 1.5}, {"x": 2.25}],
+            "series": [1.0, 0.5],
+            "kind": "shell"
+        });
+        let expected = [
+            "case",
+            "  b_eff                       0.9877",
+            "  n                           3",
+            "kind                          shell",
+            "pass                          true",
+            "rows[0]",
+            "  x                           1.5",
+            "rows[1]",
+            "  x                           2.25",
+            "series                        1 0.5",
+        ];
+        assert_eq!(json_tree(&v, 0), expected.join("\n") + "\n");
     }
 
     #[test]
