@@ -119,14 +119,15 @@ function drawResults() {
   if (!results.rows.length) { host.replaceChildren(emptyNote("no finished samples yet")); results.thead = null; return; }
   if (!results.thead) {
     results.thead = el("thead", {},
-      el("tr", {}, results.columns.map(c => el("th", { class: "sort", "data-col": c, onclick: () => { results.desc = results.sort === c ? !results.desc : false; results.sort = c; drawResults(); } }, c))),
+      el("tr", {}, results.columns.map(c => el("th", { class: "sort", title: c, "data-col": c, onclick: () => { results.desc = results.sort === c ? !results.desc : false; results.sort = c; drawResults(); } }, c))),
       el("tr", {}, results.columns.map(c => el("th", {}, el("input", { class: "filter", placeholder: "filter", oninput: e => { results.filters[c] = e.target.value; drawBody(); } })))));
     results.tbody = el("tbody");
-    host.replaceChildren(el("p", { class: "hint", id: "results-count" }), el("div", { style: "overflow-x:auto" }, el("table", {}, results.thead, results.tbody)));
+    host.replaceChildren(el("p", { class: "hint", id: "results-count" }), el("div", { class: "scroll" }, el("table", { class: "results" }, results.thead, results.tbody)));
   }
   for (const th of results.thead.rows[0].cells) {
     const c = th.dataset.col;
-    th.textContent = c + (c === results.sort ? (results.desc ? " ▼" : " ▲") : "");
+    // A zero-width space after each underscore lets long names wrap there.
+    th.textContent = c.replaceAll("_", "_\u200b") + (c === results.sort ? (results.desc ? " ▼" : " ▲") : "");
   }
   drawBody();
 }
