@@ -10,6 +10,7 @@ use clap::{Args, Subcommand};
 
 use crate::experiment::setup::{calibrated_ribbon, newton_settings, sample_mesh};
 use crate::experiment::SampleParams;
+use crate::report::scaling::fit::median;
 use crate::solver::linear::SparseCholesky;
 use crate::solver::newton::{minimize, NewtonWorkspace};
 use crate::units;
@@ -64,11 +65,6 @@ pub struct NewtonBenchArgs {
     /// One JSON object on stdout (times in seconds, keys ending in `_s`).
     #[arg(long)]
     pub json: bool,
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// Run a benchmark.
@@ -147,11 +143,11 @@ fn newton(a: &NewtonBenchArgs) -> anyhow::Result<ExitCode> {
         "threads": a.threads,
         "stretch": a.stretch,
         "repeat": a.repeat,
-        "assembly_s": median(&mut asm),
-        "factorization_s": median(&mut fac),
-        "solve_s": median(&mut sol),
-        "line_search_s": median(&mut ls),
-        "iteration_s": median(&mut it),
+        "assembly_s": median(&mut asm).unwrap_or(f64::NAN),
+        "factorization_s": median(&mut fac).unwrap_or(f64::NAN),
+        "solve_s": median(&mut sol).unwrap_or(f64::NAN),
+        "line_search_s": median(&mut ls).unwrap_or(f64::NAN),
+        "iteration_s": median(&mut it).unwrap_or(f64::NAN),
     });
     if a.json {
         println!("{out}");
@@ -236,5 +232,5 @@ fn median_factorization(p: &SampleParams, repeat: usize) -> anyhow::Result<f64> 
         chol.factorize(&h)?;
         times.push(t.elapsed().as_secs_f64());
     }
-    Ok(median(&mut times))
+    median(&mut times).ok_or_else(|| anyhow::anyhow!("no factorisation timed"))
 }

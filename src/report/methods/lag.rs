@@ -29,6 +29,13 @@ pub struct LagRow {
     pub lag: f64,
 }
 
+impl LagRow {
+    /// Its ribbon and tension ([`crate::report::scaling::match_key`]).
+    pub fn match_key(&self) -> [String; 4] {
+        crate::report::scaling::match_key(self.h_over_w, self.width, self.length, self.tension)
+    }
+}
+
 /// The lag of every longitudinal sample of `group` with an onset against
 /// the longitudinal reference samples with one at the same ribbon and
 /// tension ([`SampleRecord::match_key`]), by `1/eps`. Samples without a

@@ -22,6 +22,7 @@ use serde::Serialize;
 
 use super::{GroupReport, Methods};
 use crate::experiment::params::Method;
+use crate::report::scaling::fit::median;
 
 /// Where one group's onset is the reference's within the tolerance.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -121,7 +122,8 @@ fn family_scaling(
         .lag
         .iter()
         .filter_map(|s| {
-            let f = fast.lag.iter().find(|f| same_sample(s, f))?;
+            let key = s.match_key();
+            let f = fast.lag.iter().find(|f| f.match_key() == key)?;
             let exponent =
                 (s.lag > 0.0 && f.lag > s.lag).then(|| (f.lag / s.lag).ln() / (wf / ws).ln());
             Some(RatePair {
@@ -132,7 +134,7 @@ fn family_scaling(
             })
         })
         .collect();
-    let median_exponent = median(pairs.iter().filter_map(|p| p.exponent).collect());
+    let median_exponent = median(&mut pairs.iter().filter_map(|p| p.exponent).collect::<Vec<_>>());
     let needed_rate = bounds
         .iter()
         .map(|&b| {
@@ -174,21 +176,4 @@ fn needed(omega: f64, lag: f64, tolerance: f64, p: f64) -> Option<f64> {
 
 fn rate(g: &GroupReport) -> f64 {
     g.protocol.twist_rate.expect("a dynamic group has a rate")
-}
-
-fn same_sample(a: &super::LagRow, b: &super::LagRow) -> bool {
-    (a.h_over_w, a.width, a.length, a.tension) == (b.h_over_w, b.width, b.length, b.tension)
-}
-
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
 }

@@ -96,12 +96,18 @@ impl SampleRecord {
         (self.h_over_w, self.width, self.length)
     }
 
-    /// The key that matches samples across campaigns or onset protocols:
-    /// ribbon and tension, to nine significant digits (the sweeps write
-    /// them to fewer).
+    /// The key that matches samples across campaigns or onset protocols
+    /// ([`match_key`]).
     pub fn match_key(&self) -> [String; 4] {
-        [self.h_over_w, self.width, self.length, self.tension].map(|v| format!("{v:.8e}"))
+        match_key(self.h_over_w, self.width, self.length, self.tension)
     }
+}
+
+/// The key that says two samples are the same ribbon at the same tension:
+/// each value to nine significant digits (the sweeps write them to fewer,
+/// so values read back through JSON or SQL still match).
+pub fn match_key(h_over_w: f64, width: f64, length: f64, tension: f64) -> [String; 4] {
+    [h_over_w, width, length, tension].map(|v| format!("{v:.8e}"))
 }
 
 /// The reference material's Poisson ratio, for records written without one.

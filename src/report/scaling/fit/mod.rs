@@ -375,6 +375,16 @@ pub(crate) fn percentile_interval(v: &mut [f64]) -> Option<(f64, f64)> {
     Some((quantile_sorted(v, a), quantile_sorted(v, 1.0 - a)))
 }
 
+/// The median (sorts `v`; the mean of the middle two of an even count).
+/// `None` for an empty set.
+pub(crate) fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(quantile_sorted(v, 0.5))
+}
+
 pub(crate) fn quantile_sorted(v: &[f64], q: f64) -> f64 {
     let pos = q * (v.len() - 1) as f64;
     let i = pos.floor() as usize;
