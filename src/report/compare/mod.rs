@@ -28,7 +28,7 @@ use serde::Serialize;
 use super::scaling::continuum::{self, ContinuumRow};
 use super::scaling::difference::paired;
 pub use super::scaling::difference::SideExponent;
-use super::scaling::scan::{partition, run_scan, Quantity, Scan};
+use super::scaling::scan::{Quantity, Scan};
 use super::scaling::{write_report, ReportOptions, ReportSummary, SampleRecord};
 use super::{FigureFile, ReportError};
 
@@ -129,19 +129,16 @@ pub fn write_comparison(
     let opts_b = opts.offset_seed(1);
     let report_a = write_report(a.samples, &out_dir.join(&dir_a), opts)?;
     let report_b = write_report(b.samples, &out_dir.join(&dir_b), &opts_b)?;
-    let (used_a, _) = partition(a.samples);
-    let (used_b, _) = partition(b.samples);
-    let scan_a = run_scan(&used_a, opts);
-    let scan_b = run_scan(&used_b, &opts_b);
-    let exponents = exponent_rows(&scan_a, &scan_b, opts);
+    // The exponents each side's report fitted (one onset protocol's samples).
+    let exponents = exponent_rows(&report_a.scan, &report_b.scan, opts);
     let (matched, only_a, only_b) = match_samples(a.samples, b.samples);
     let mut cmp = Comparison {
         a: a.label.clone(),
         b: b.label.clone(),
         a_samples: a.samples.len(),
         b_samples: b.samples.len(),
-        a_longitudinal: used_a.len(),
-        b_longitudinal: used_b.len(),
+        a_longitudinal: report_a.n_longitudinal,
+        b_longitudinal: report_b.n_longitudinal,
         exponents,
         nt_boundary: [NtSide::of(&report_a), NtSide::of(&report_b)],
         matched,

@@ -164,9 +164,8 @@ pub fn wavelength_collapse(used: &[&SampleRecord], scan: &Scan) -> Collapse {
 /// Pooled residual standard deviation of `ln lambda` about one OLS line in
 /// `ln eps` per ribbon, and the ribbons that entered.
 fn within_ribbon_std(used: &[&SampleRecord]) -> (Option<f64>, usize) {
-    let mut keys: Vec<(f64, f64, f64)> = used.iter().map(|s| s.ribbon()).collect();
+    let (mut keys, _) = super::ribbons_of(used);
     keys.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
-    keys.dedup();
     let (mut ssr, mut dof, mut ribbons) = (0.0, 0usize, 0);
     for key in keys {
         let (lx, ly): (Vec<f64>, Vec<f64>) = used

@@ -103,6 +103,23 @@ impl SampleRecord {
     }
 }
 
+/// The distinct ribbons `(h/W, W, L)` of `samples` in order of first
+/// appearance, and each sample's index among them.
+pub fn ribbons_of(samples: &[&SampleRecord]) -> (Vec<(f64, f64, f64)>, Vec<usize>) {
+    let mut keys: Vec<(f64, f64, f64)> = Vec::new();
+    let index = samples
+        .iter()
+        .map(|s| {
+            let key = s.ribbon();
+            keys.iter().position(|&k| k == key).unwrap_or_else(|| {
+                keys.push(key);
+                keys.len() - 1
+            })
+        })
+        .collect();
+    (keys, index)
+}
+
 /// The key that says two samples are the same ribbon at the same tension:
 /// each value to nine significant digits (the sweeps write them to fewer,
 /// so values read back through JSON or SQL still match).
@@ -247,6 +264,10 @@ pub struct ReportSummary {
     pub methods: Option<MethodsSummary>,
     /// Stage timings.
     pub timings: Timings,
+    /// The exponents against the lower bound the report drew (not in the
+    /// JSON: `fits.json` has them), for a comparison of two reports.
+    #[serde(skip)]
+    pub scan: Scan,
 }
 
 /// The samples against their infinite strips, in brief (every row is in
@@ -466,6 +487,7 @@ pub fn write_report(
             html: total - t_methods,
             total,
         },
+        scan,
     })
 }
 

@@ -860,17 +860,7 @@ fn scan_row(
 /// The ribbon `(h/W, W, L)` of each sample, as block indices (in order of
 /// first appearance), and the number of ribbons.
 fn ribbon_blocks(sorted: &[&SampleRecord]) -> (Vec<usize>, usize) {
-    let mut keys: Vec<(f64, f64, f64)> = Vec::new();
-    let blocks = sorted
-        .iter()
-        .map(|s| {
-            let key = s.ribbon();
-            keys.iter().position(|&k| k == key).unwrap_or_else(|| {
-                keys.push(key);
-                keys.len() - 1
-            })
-        })
-        .collect();
+    let (keys, blocks) = super::ribbons_of(sorted);
     (blocks, keys.len())
 }
 

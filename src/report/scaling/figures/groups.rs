@@ -15,12 +15,7 @@ pub(super) struct Ribbons {
 
 impl Ribbons {
     pub(super) fn new(used: &[&SampleRecord]) -> Self {
-        let mut keys: Vec<(f64, f64, f64)> = Vec::new();
-        for s in used {
-            if !keys.contains(&s.ribbon()) {
-                keys.push(s.ribbon());
-            }
-        }
+        let (mut keys, _) = crate::report::scaling::ribbons_of(used);
         keys.sort_by(|a, b| {
             b.1.total_cmp(&a.1)
                 .then(a.0.total_cmp(&b.0))
