@@ -278,8 +278,8 @@ mod tests {
         let p = plan(&s, 2, None);
         assert_eq!(p.count, 4);
         let m = COST_MODEL;
-        let small = m.sample_c * 1000f64.powf(m.sample_exponent);
-        let big = m.sample_c * 8000f64.powf(m.sample_exponent);
+        let small = m.hinge.seconds(1000.0);
+        let big = m.hinge.seconds(8000.0);
         assert!((p.jobs[0].est_seconds - small).abs() < 1e-9);
         // The default stress confinements 30, 40, 50, 60, all within alpha_max = 60.
         assert_eq!(p.jobs[0].steps, 4 + crate::runner::EQUILIBRIA_FULL);

@@ -7,20 +7,39 @@ use serde::Serialize;
 
 use crate::experiment::SampleParams;
 
+/// Seconds of one full quasi-static sample against the node count `n` of
+/// its mesh, for one bending element: `fixed_s + c * n^exponent`. The fixed
+/// part is what a sample spends whatever its size (the onset's few
+/// equilibria and eigen solves on small meshes, the snaps of thin ribbons'
+/// folds); the power is the sparse factorisations, which grow faster than
+/// the mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SampleLaw {
+    /// Seconds a sample costs whatever its mesh.
+    pub fixed_s: f64,
+    /// Seconds of the growing part on a one-node mesh.
+    pub c: f64,
+    /// Exponent of the node count in the growing part.
+    pub exponent: f64,
+}
+
+impl SampleLaw {
+    /// Seconds of a full sample on `nodes` nodes.
+    pub fn seconds(&self, nodes: f64) -> f64 {
+        self.fixed_s + self.c * nodes.powf(self.exponent)
+    }
+}
+
 /// The cost model of the estimate.
 ///
-/// A full quasi-static sample takes `sample_c * nodes^sample_exponent`
-/// seconds, fitted to the mean per-sample wall time of two campaigns run
-/// on this project's 2-core machine with 2 workers (ebd15ec's protocol):
-/// `sweeps/demo.toml` (10 samples of 3027 nodes, mean 4.6 s) and
-/// `sweeps/paper.toml` (64 of 11250 nodes, mean 10.0 s; 32 of 22500, mean
-/// 31.6 s). The exponent is below one because a sample's fixed work (mesh,
-/// calibration, eigen solves) and the folds of thin ribbons' wrinkled
-/// branches (approached and snapped through, 10-20 s at any size) weigh
-/// more on small meshes; single samples spread widely (5 to 255 s at
-/// 22500 nodes), so the estimate is for campaigns. An onset-only sample
-/// costs `onset_share` of a full one (measured: 1.9 of 15.0 s at 3000
-/// nodes, 5.6 of 13.4 s at 11250, h/W 0.005, T 0.002).
+/// A full quasi-static sample follows its bending element's [`SampleLaw`],
+/// fitted to the mean per-sample wall time of campaigns run on this
+/// project's 2-core machine with 2 workers (see [`HINGE_LAW`] and
+/// [`SHELL_LAW`] for which). Single samples spread widely (a thin ribbon's
+/// fold can cost ten times its neighbours), so the estimate is for
+/// campaigns. An onset-only sample costs `onset_share` of a full one
+/// (measured: 1.9 of 15.0 s at 3000 nodes, 5.6 of 13.4 s at 11250, h/W
+/// 0.005, T 0.002).
 ///
 /// A dynamic time step is priced against the reference equilibrium of the
 /// earlier protocol, `c_seconds * nodes^exponent` (a Newton solve of about
@@ -28,10 +47,10 @@ use crate::experiment::SampleParams;
 /// simulate`, 947eb52: 0.55 s at 3000 nodes, 2.3 s at 11250).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CostModel {
-    /// Seconds of a full quasi-static sample on a one-node mesh.
-    pub sample_c: f64,
-    /// Exponent of the node count in a sample's seconds.
-    pub sample_exponent: f64,
+    /// A full sample with dihedral hinges (`bend = "hinge"`).
+    pub hinge: SampleLaw,
+    /// A full sample with the shell element (`bend = "shell"`).
+    pub shell: SampleLaw,
     /// Cost of an onset-only sample relative to a full one.
     pub onset_share: f64,
     /// Seconds per reference equilibrium of a one-node mesh.
@@ -52,14 +71,41 @@ pub struct CostModel {
 
 /// The cost model `ribbon plan` uses.
 pub const COST_MODEL: CostModel = CostModel {
-    sample_c: 6.5e-3,
-    sample_exponent: 0.82,
+    hinge: HINGE_LAW,
+    shell: SHELL_LAW,
     onset_share: 0.45,
     c_seconds: 8.9e-5,
     exponent: 1.09,
     explicit_step_share: EXPLICIT_STEP_SHARE,
     implicit_step_share: IMPLICIT_STEP_SHARE,
     continuum_s: CONTINUUM_S,
+};
+
+/// See [`CostModel::hinge`]. Fitted (`fixed_s`, `c`, `exponent` through
+/// the three mesh sizes' mean per-sample wall, 2 workers, machine
+/// otherwise idle, simulation code of f53bc98) to `sweeps/demo.toml` (3027
+/// nodes, 9 full hinge samples, mean 5.3 s) and `sweeps/paper.toml` with
+/// its onset ratios (11171 nodes: 64 samples, 16.6 s; 22587 nodes: the 17
+/// of 32 that ran alone, 48.8 s). The exponent near 2 is the wrinkled
+/// branch: larger meshes of the same ribbons resolve folds that take more
+/// Newton iterations, on top of the factorisations' growth.
+const HINGE_LAW: SampleLaw = SampleLaw {
+    fixed_s: 4.1,
+    c: 5.88e-7,
+    exponent: 1.81,
+};
+
+/// See [`CostModel::shell`]. Fitted to `sweeps/paper-converged.toml`
+/// (structured CST, shell, 3311 to 69439 nodes, 96 samples, 156.8 min of
+/// samples; 2 workers, with builds beside it for about a fifth of its 80
+/// minutes): the exponent by relative error over the 40 mesh sizes' means,
+/// then both parts scaled so the campaign's total is right (a single
+/// thin-ribbon fold took 1940 s of it). Per sample the law is off by 30 %
+/// (rms), so it is a campaign's estimate.
+const SHELL_LAW: SampleLaw = SampleLaw {
+    fixed_s: 5.8,
+    c: 2.12e-5,
+    exponent: 1.55,
 };
 
 /// See [`CostModel::continuum_s`]. Measured: `ribbon run
@@ -114,8 +160,12 @@ impl CostModel {
     /// Estimated seconds of one job on one core.
     pub fn seconds(&self, p: &SampleParams) -> f64 {
         use crate::experiment::{Method, Observe};
+        use crate::mechanics::BendModel;
         let n = p.nodes as f64;
-        let sample = self.sample_c * n.powf(self.sample_exponent);
+        let sample = match p.bend {
+            BendModel::Hinge => self.hinge.seconds(n),
+            BendModel::Shell => self.shell.seconds(n),
+        };
         let equilibrium = self.c_seconds * n.powf(self.exponent);
         match (p.method, p.observe) {
             (Method::Quasistatic, Observe::Full) => sample,
@@ -128,9 +178,10 @@ impl CostModel {
 
     /// One-line statement of the model.
     pub fn describe(&self) -> String {
+        let law = |l: &SampleLaw| format!("{} + {:e} * nodes^{} s", l.fixed_s, l.c, l.exponent);
         format!(
-            "a sample ~ {:e} * nodes^{} s ({} of it onset-only), fitted to the demo and paper campaigns on 2 cores; a dynamic time step ~ {} (explicit) or {} (implicit) equilibria of ~ {:e} * nodes^{} s; a continuum job {} s",
-            self.sample_c, self.sample_exponent, self.onset_share, self.explicit_step_share, self.implicit_step_share, self.c_seconds, self.exponent, self.continuum_s
+            "a sample ~ {} with hinges, {} with the shell ({} of it onset-only), fitted to campaigns on 2 cores; a dynamic time step ~ {} (explicit) or {} (implicit) equilibria of ~ {:e} * nodes^{} s; a continuum job {} s",
+            law(&self.hinge), law(&self.shell), self.onset_share, self.explicit_step_share, self.implicit_step_share, self.c_seconds, self.exponent, self.continuum_s
         )
     }
 }
@@ -139,6 +190,45 @@ impl CostModel {
 mod tests {
     use super::*;
     use crate::experiment::Method;
+
+    #[test]
+    fn each_bending_element_is_priced_by_its_own_law() {
+        use crate::mechanics::BendModel;
+        let hinge = SampleParams::default();
+        let shell = SampleParams {
+            bend: BendModel::Shell,
+            ..hinge.clone()
+        };
+        let n = hinge.nodes as f64;
+        assert_eq!(COST_MODEL.seconds(&hinge), COST_MODEL.hinge.seconds(n));
+        assert_eq!(COST_MODEL.seconds(&shell), COST_MODEL.shell.seconds(n));
+        // Both laws grow faster than the mesh past the fixed part.
+        for law in [COST_MODEL.hinge, COST_MODEL.shell] {
+            let growth = |n: f64| law.seconds(n) - law.fixed_s;
+            assert!(growth(20000.0) > 2.0 * growth(10000.0), "{law:?}");
+        }
+    }
+
+    /// The demo measured (10 samples of 3027 nodes, 2 workers, machine
+    /// otherwise idle: 48.9 s of samples, 25.3 s of wall; stop 26): the
+    /// estimate within the 30 % the plan promises.
+    #[test]
+    fn the_demo_is_priced_within_thirty_per_cent_of_its_measured_run() {
+        let sweep = crate::sweep::parse(
+            std::path::Path::new("demo.toml"),
+            include_str!("../../sweeps/demo.toml"),
+        )
+        .unwrap();
+        let cpu: f64 = sweep
+            .jobs
+            .iter()
+            .map(|j| COST_MODEL.seconds(&j.params))
+            .sum();
+        assert!(
+            (cpu / 48.9 - 1.0).abs() <= 0.3,
+            "estimate {cpu} s against 48.9 s"
+        );
+    }
 
     #[test]
     fn a_continuum_job_costs_the_strip_whatever_its_ribbon() {
