@@ -236,12 +236,13 @@ fn side_row(f: &SideFit, h: &mut String) {
     let fit = f.fit.as_ref();
     let _ = writeln!(
         h,
-        "<tr><td class=\"l\"><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
+        "<tr><td class=\"l\"><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
          <td>{}</td><td class=\"note\">{}</td></tr>",
         esc(&f.law),
         num(fit.map(|p| p.exponent), 4),
         num(fit.map(|p| p.exponent_stderr), 4),
         ci(fit.and_then(|p| p.exponent_ci95)),
+        ci(f.block_exponent_ci95.map(|[a, b]| (a, b))),
         num(fit.map(|p| p.prefactor), 4),
         fit.map_or(0, |p| p.n),
         esc(f.error.as_deref().unwrap_or("ok"))
@@ -252,7 +253,8 @@ fn side_row(f: &SideFit, h: &mut String) {
 /// against tension, and the wavelength collapse.
 fn side_fits_section(inp: &HtmlInput<'_>, h: &mut String) {
     const HEAD: &str = "<table><tr><th>law</th><th>exponent</th><th>std. error</th>\
-        <th>95 % interval (samples)</th><th>prefactor</th><th>n</th><th>note</th></tr>";
+        <th>95 % interval (samples)</th><th>95 % interval (ribbons)</th><th>prefactor</th>\
+        <th>n</th><th>note</th></tr>";
     h.push_str("<h2>Residual stress at each confinement alone</h2>\n");
     h.push_str(HEAD);
     for f in &inp.side.residual_by_confinement {

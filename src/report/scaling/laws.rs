@@ -5,7 +5,10 @@
 
 use serde::Serialize;
 
-use super::fit::{fit_power_law, ols_line, PowerLawFit};
+use super::fit::{
+    fit_power_law, interval_gate, joint_bootstrap, ols_line, percentile_interval, BootSeries,
+    PowerLawFit, Resampled,
+};
 use super::scan::{residual_stress_points, Confinement, Quantity, Scan};
 use super::{ReportOptions, SampleRecord};
 
@@ -24,22 +27,74 @@ pub struct SideFit {
     pub offered: usize,
     /// The fit (with a sample bootstrap), or `None`.
     pub fit: Option<PowerLawFit>,
+    /// The exponent's 95 % interval resampling whole ribbons (block
+    /// bootstrap, as the scan's), or `None` without a fit or enough valid
+    /// resamples.
+    pub block_exponent_ci95: Option<[f64; 2]>,
     /// Why there is no fit.
     pub error: Option<String>,
 }
 
 impl SideFit {
-    fn new(law: String, x: &[f64], y: &[f64], opts: &ReportOptions) -> Self {
-        let result = fit_power_law(x, y, &opts.bootstrap);
+    /// The fit of `y ~ x^p` over `points`, each `(sample, x, y)` with its
+    /// sample an index into `used` (whose ribbons are the blocks).
+    fn new(
+        law: String,
+        used: &[&SampleRecord],
+        points: &[(usize, f64, f64)],
+        opts: &ReportOptions,
+    ) -> Self {
+        let x: Vec<f64> = points.iter().map(|p| p.1).collect();
+        let y: Vec<f64> = points.iter().map(|p| p.2).collect();
+        let result = fit_power_law(&x, &y, &opts.bootstrap);
         SideFit {
             law,
             alpha: None,
             onset_ratio: None,
             offered: x.len(),
             error: result.as_ref().err().map(|e| e.to_string()),
+            block_exponent_ci95: result
+                .is_ok()
+                .then(|| block_interval(used, points, opts))
+                .flatten(),
             fit: result.ok(),
         }
     }
+}
+
+/// The exponent's 95 % block-bootstrap interval over `points` (see
+/// [`SideFit::new`]): every point of a ribbon's samples carries the
+/// ribbon's weight.
+fn block_interval(
+    used: &[&SampleRecord],
+    points: &[(usize, f64, f64)],
+    opts: &ReportOptions,
+) -> Option<[f64; 2]> {
+    let (keys, blocks) = super::ribbons_of(used);
+    let mut series = BootSeries {
+        rank: Vec::new(),
+        lx: Vec::new(),
+        ly: Vec::new(),
+        ends: Vec::new(),
+    };
+    for &(sample, x, y) in points {
+        if x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite() {
+            series.rank.push(sample);
+            series.lx.push(x.ln());
+            series.ly.push(y.ln());
+        }
+    }
+    series.ends.push(series.lx.len());
+    let items = Resampled::Blocks {
+        blocks: &blocks,
+        n_blocks: keys.len(),
+    };
+    let draws = joint_bootstrap(&items, std::slice::from_ref(&series), &opts.bootstrap);
+    let mut slopes: Vec<f64> = draws[0][0].iter().map(|d| d.slope).collect();
+    if interval_gate(slopes.len(), opts.bootstrap.resamples).is_some() {
+        return None;
+    }
+    percentile_interval(&mut slopes).map(|(lo, hi)| [lo, hi])
 }
 
 /// The residual stress at each distinct recorded confinement (a fixed
@@ -49,16 +104,17 @@ pub fn residual_by_confinement(used: &[&SampleRecord], opts: &ReportOptions) -> 
     Confinement::distinct(used.iter().flat_map(|s| residual_stress_points(s)))
         .into_iter()
         .map(|c| {
-            let (x, y): (Vec<f64>, Vec<f64>) = used
+            let points: Vec<(usize, f64, f64)> = used
                 .iter()
-                .flat_map(|s| {
+                .enumerate()
+                .flat_map(|(i, s)| {
                     residual_stress_points(s)
                         .filter(move |p| c.holds(p))
-                        .map(move |p| (1.0 / s.inv_eps, -p.sigma0_over_t))
+                        .map(move |p| (i, 1.0 / s.inv_eps, -p.sigma0_over_t))
                 })
-                .unzip();
+                .collect();
             let law = format!("-sigma_yy(0)/T at {} ~ eps^gamma'_res", c.describe());
-            let mut f = SideFit::new(law, &x, &y, opts);
+            let mut f = SideFit::new(law, used, &points, opts);
             match c {
                 Confinement::Fixed(a) => f.alpha = Some(a),
                 Confinement::OnsetRatio(m) => f.onset_ratio = Some(m),
@@ -77,15 +133,16 @@ pub fn wavelength_vs_tension(used: &[&SampleRecord], opts: &ReportOptions) -> Ve
     ]
     .into_iter()
     .map(|(q, law)| {
-        let (x, y): (Vec<f64>, Vec<f64>) = used
+        let points: Vec<(usize, f64, f64)> = used
             .iter()
-            .flat_map(|s| {
+            .enumerate()
+            .flat_map(|(i, s)| {
                 q.values(s, opts.alpha_0)
                     .into_iter()
-                    .map(|y| (s.tension, y))
+                    .map(move |y| (i, s.tension, y))
             })
-            .unzip();
-        SideFit::new(law.to_string(), &x, &y, opts)
+            .collect();
+        SideFit::new(law.to_string(), used, &points, opts)
     })
     .collect()
 }
@@ -235,6 +292,59 @@ mod tests {
             }
         }
         v
+    }
+
+    /// Six ribbons whose residual stress follows `eps^(1/2)` exactly
+    /// within each ribbon, each ribbon offset by its own factor (a
+    /// ribbon-wide error, as a mesh's calibration would make): the samples
+    /// are not independent, and only resampling whole ribbons sees it. With
+    /// six ribbons of ten samples on nearly disjoint ranges of `eps`, the
+    /// block interval should be about `sqrt(10)` times the sample one.
+    #[test]
+    fn a_ribbon_wide_error_widens_the_block_interval_and_not_the_sample_one() {
+        let mut samples = two_widths();
+        samples.clear();
+        for k in 0..6usize {
+            // eps ranges of the ribbons barely overlapping
+            let h_over_w = 0.002 * 2f64.powi(k as i32);
+            let offset = 1.0 + 0.08 * [1.0, -1.0, 0.5, -0.5, 1.0, -1.0][k];
+            for i in 0..10usize {
+                let t = 1e-4 * 1.2f64.powi(i as i32);
+                let inv_eps = t / (h_over_w * h_over_w);
+                samples.push(SampleRecord {
+                    job_id: format!("{k}-{i}"),
+                    h_over_w,
+                    width: 0.0254,
+                    length: 0.457,
+                    tension: t,
+                    poisson: 1.0 / 3.0,
+                    inv_eps,
+                    alpha_c: Some(24.0 + 30.0 / inv_eps.sqrt()),
+                    alpha_c_amplitude: None,
+                    protocol: Default::default(),
+                    lambda_over_l: Some(0.05),
+                    sigma_c_over_t: Some(-1.0),
+                    stress: vec![StressPoint {
+                        alpha: 60.0,
+                        sigma0_over_t: -2.0 * offset * inv_eps.powf(-0.5),
+                        buckled: true,
+                        onset_ratio: None,
+                    }],
+                    phase: "longitudinal".into(),
+                });
+            }
+        }
+        let (used, _) = partition(&samples);
+        let fits = residual_by_confinement(&used, &ReportOptions::default());
+        let f = &fits[0];
+        let fit = f.fit.as_ref().unwrap();
+        let [slo, shi] = fit.exponent_ci95.map(|(a, b)| [a, b]).unwrap();
+        let [blo, bhi] = f.block_exponent_ci95.unwrap();
+        assert!(blo <= fit.exponent && fit.exponent <= bhi, "{blo} {bhi}");
+        assert!(
+            bhi - blo > 2.0 * (shi - slo),
+            "block [{blo}, {bhi}] against samples [{slo}, {shi}]"
+        );
     }
 
     #[test]
