@@ -302,8 +302,7 @@ mod tests {
     /// block interval should be about `sqrt(10)` times the sample one.
     #[test]
     fn a_ribbon_wide_error_widens_the_block_interval_and_not_the_sample_one() {
-        let mut samples = two_widths();
-        samples.clear();
+        let mut samples = Vec::new();
         for k in 0..6usize {
             // eps ranges of the ribbons barely overlapping
             let h_over_w = 0.002 * 2f64.powi(k as i32);
