@@ -248,6 +248,32 @@ mod tests {
     use crate::report::scaling::scan::{partition, run_scan};
     use crate::report::scaling::StressPoint;
 
+    /// A longitudinal sample of ribbon `(h/W, W, T)` at `L = 45.7 cm`.
+    fn record(
+        job_id: String,
+        (h_over_w, width, tension): (f64, f64, f64),
+        lambda_over_l: f64,
+        stress: Vec<StressPoint>,
+    ) -> SampleRecord {
+        let inv_eps = tension / (h_over_w * h_over_w);
+        SampleRecord {
+            job_id,
+            h_over_w,
+            width,
+            length: 0.457,
+            tension,
+            poisson: 1.0 / 3.0,
+            inv_eps,
+            alpha_c: Some(24.0 + 30.0 / inv_eps.sqrt()),
+            alpha_c_amplitude: None,
+            protocol: Default::default(),
+            lambda_over_l: Some(lambda_over_l),
+            sigma_c_over_t: Some(-1.0),
+            stress,
+            phase: "longitudinal".into(),
+        }
+    }
+
     /// Two widths at one length, as in the published campaign (the wide
     /// ribbon thinner): `lambda = c W eps^(1/4)` up to a small deterministic
     /// wiggle, so `lambda/W` collapses, `lambda/L` (a factor 2 between the
@@ -260,35 +286,18 @@ mod tests {
                 let inv_eps = t / (h_over_w * h_over_w);
                 let wiggle = 1.0 + 0.01 * ((i * 7 + k * 3) % 5) as f64;
                 let lambda = 0.8 * w * inv_eps.powf(-0.25) * wiggle;
-                v.push(SampleRecord {
-                    job_id: format!("{k}-{i}"),
-                    h_over_w,
-                    width: w,
-                    length: 0.457,
-                    tension: t,
-                    poisson: 1.0 / 3.0,
-                    inv_eps,
-                    alpha_c: Some(24.0 + 30.0 / inv_eps.sqrt()),
-                    alpha_c_amplitude: None,
-                    protocol: Default::default(),
-                    lambda_over_l: Some(lambda / 0.457),
-                    sigma_c_over_t: Some(-1.0),
-                    stress: vec![
-                        StressPoint {
-                            alpha: 60.0,
-                            sigma0_over_t: -2.0 * inv_eps.powf(-0.5) * wiggle,
-                            buckled: true,
-                            onset_ratio: None,
-                        },
-                        StressPoint {
-                            alpha: 80.0,
-                            sigma0_over_t: -3.0 * inv_eps.powf(-0.5) * wiggle,
-                            buckled: true,
-                            onset_ratio: None,
-                        },
-                    ],
-                    phase: "longitudinal".into(),
-                });
+                let buckled = |alpha, c: f64| StressPoint {
+                    alpha,
+                    sigma0_over_t: -c * inv_eps.powf(-0.5) * wiggle,
+                    buckled: true,
+                    onset_ratio: None,
+                };
+                v.push(record(
+                    format!("{k}-{i}"),
+                    (h_over_w, w, t),
+                    lambda / 0.457,
+                    vec![buckled(60.0, 2.0), buckled(80.0, 3.0)],
+                ));
             }
         }
         v
@@ -310,27 +319,18 @@ mod tests {
             for i in 0..10usize {
                 let t = 1e-4 * 1.2f64.powi(i as i32);
                 let inv_eps = t / (h_over_w * h_over_w);
-                samples.push(SampleRecord {
-                    job_id: format!("{k}-{i}"),
-                    h_over_w,
-                    width: 0.0254,
-                    length: 0.457,
-                    tension: t,
-                    poisson: 1.0 / 3.0,
-                    inv_eps,
-                    alpha_c: Some(24.0 + 30.0 / inv_eps.sqrt()),
-                    alpha_c_amplitude: None,
-                    protocol: Default::default(),
-                    lambda_over_l: Some(0.05),
-                    sigma_c_over_t: Some(-1.0),
-                    stress: vec![StressPoint {
-                        alpha: 60.0,
-                        sigma0_over_t: -2.0 * offset * inv_eps.powf(-0.5),
-                        buckled: true,
-                        onset_ratio: None,
-                    }],
-                    phase: "longitudinal".into(),
-                });
+                let stress = StressPoint {
+                    alpha: 60.0,
+                    sigma0_over_t: -2.0 * offset * inv_eps.powf(-0.5),
+                    buckled: true,
+                    onset_ratio: None,
+                };
+                samples.push(record(
+                    format!("{k}-{i}"),
+                    (h_over_w, 0.0254, t),
+                    0.05,
+                    vec![stress],
+                ));
             }
         }
         let (used, _) = partition(&samples);
