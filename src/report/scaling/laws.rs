@@ -6,8 +6,8 @@
 use serde::Serialize;
 
 use super::fit::{
-    fit_power_law, interval_gate, joint_bootstrap, ols_line, percentile_interval, BootSeries,
-    PowerLawFit, Resampled,
+    fit_power_law, interval_gate, joint_bootstrap, loggable, ols_line, percentile_interval,
+    BootSeries, PowerLawFit, Resampled,
 };
 use super::scan::{residual_stress_points, Confinement, Quantity, Scan};
 use super::{ReportOptions, SampleRecord};
@@ -78,7 +78,7 @@ fn block_interval(
         ends: Vec::new(),
     };
     for &(sample, x, y) in points {
-        if x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite() {
+        if loggable(x, y) {
             series.rank.push(sample);
             series.lx.push(x.ln());
             series.ly.push(y.ln());

@@ -259,13 +259,18 @@ pub(crate) fn ols_line(lx: &[f64], ly: &[f64]) -> Result<Line, FailureKind> {
     })
 }
 
+/// Whether a point `(x, y)` enters a log–log fit: both finite and positive.
+pub(crate) fn loggable(x: f64, y: f64) -> bool {
+    x.is_finite() && y.is_finite() && x > 0.0 && y > 0.0
+}
+
 /// Keep the pairs where both values are finite and positive; count the rest.
 pub(crate) fn log_pairs(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>, usize) {
     let mut lx = Vec::with_capacity(x.len());
     let mut ly = Vec::with_capacity(x.len());
     let mut dropped = 0;
     for (&a, &b) in x.iter().zip(y) {
-        if a.is_finite() && b.is_finite() && a > 0.0 && b > 0.0 {
+        if loggable(a, b) {
             lx.push(a.ln());
             ly.push(b.ln());
         } else {
