@@ -16,7 +16,7 @@ use crate::units;
 /// `ribbon onset` arguments.
 #[derive(Debug, Clone, Args)]
 #[command(
-    after_help = "Model: a shallow-shell perturbation of the helicoid, Fourier along the ribbon,\ncubic Hermite elements across the width (see src/lsa). It is the continuum the meshes\nconverge to (validate convergence); clamps and the finite length are not in it.\nA sweep with method = \"continuum\" runs it as jobs into a database (SWEEPS.md).\n\nExamples:\n  ribbon onset --h-over-w 0.005 --tension 0.002\n  ribbon onset --h-over-w 0.01 --tension 0.0005,0.001,0.002,0.004,0.008 --json"
+    after_help = "Model: a shallow-shell perturbation of the helicoid, Fourier along the ribbon,\ncubic Hermite elements across the width (see src/lsa). It is the continuum the meshes\nconverge to (validate convergence); clamps and the finite length are not in it, nor the\nterms beyond thin-plate order but sigma_xx (they matter above eta^2 = alpha T ~ 0.1).\nA sweep with method = \"continuum\" runs it as jobs into a database (SWEEPS.md).\n\nExamples:\n  ribbon onset --h-over-w 0.005 --tension 0.002\n  ribbon onset --h-over-w 0.01 --tension 0.0005,0.001,0.002,0.004,0.008 --json"
 )]
 pub struct OnsetArgs {
     /// Thickness ratio h/W, in (0, 1).

@@ -137,3 +137,43 @@ fn half_max_extent_interpolates_between_nodes() {
     // A mode at half maximum across the whole width reaches the edges.
     assert_eq!(half_max_extent(&[1.0, 1.0, 1.0]), 0.5);
 }
+
+#[test]
+fn without_the_transverse_prestress_the_strip_depends_on_the_bendability_alone() {
+    // Föppl–von Kármán scaling: at a fixed 1/eps = T (W/h)^2 the scaled
+    // problem is the same whatever T, so alpha_c and lambda are too. The
+    // transverse pre-stress is second order in the twist (tau^2 = alpha T),
+    // outside that scaling: it shifts alpha_c in proportion to T.
+    let inv_eps = 6.11;
+    let at = |h: f64, prestress: bool| {
+        let settings = LsaSettings::default().transverse_prestress(prestress);
+        onset(&spec(h, inv_eps * h * h), &settings).unwrap()
+    };
+    let thin = at(0.0025, false);
+    for h in [0.005, 0.01, 0.02] {
+        let r = at(h, false);
+        assert!(
+            (r.alpha_c / thin.alpha_c - 1.0).abs() < 1e-6,
+            "h/W {h}: {} vs {}",
+            r.alpha_c,
+            thin.alpha_c
+        );
+        assert!(
+            (r.lambda_over_l / thin.lambda_over_l - 1.0).abs() < 1e-4,
+            "h/W {h}"
+        );
+    }
+    // With it: the shift from the FvK value is linear in T (quadrupling T
+    // quadruples it, up to its own O(T^2) remainder, here ~ 2 %).
+    let shift = |h: f64| at(h, true).alpha_c - thin.alpha_c;
+    let (s1, s2) = (shift(0.01), shift(0.02));
+    assert!(
+        s1 < 0.0 && s2 < 0.0,
+        "the pre-stress lowers the onset: {s1}, {s2}"
+    );
+    assert!(
+        (s2 / s1 / 4.0 - 1.0).abs() < 0.05,
+        "shift ratio {}",
+        s2 / s1
+    );
+}
