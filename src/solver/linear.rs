@@ -2,6 +2,13 @@
 //! analysis (AMD ordering, elimination tree, supernodes) computed once per
 //! pattern and only the numeric factorisation redone per Newton iteration.
 //!
+//! The matrix is handed to faer already in the fill-reducing order: the
+//! slots of the permuted pattern are computed once, so each factorisation
+//! gathers the values in one pass instead of faer permuting the whole
+//! matrix, structure included, every time (6 % of a sample, measured with
+//! `perf` on the 11 171-node bench sample). Solves permute the right-hand
+//! side in and out.
+//!
 //! The same symbolic analysis serves an `LDL^T` factorisation without
 //! pivoting for mildly indefinite matrices (a saddle of the energy, such as
 //! the helicoid past its onset): it fails only on an exactly zero pivot, and
@@ -34,8 +41,20 @@ pub enum FactorError {
 
 /// A reusable sparse Cholesky factorisation for one sparsity pattern.
 pub struct SparseCholesky {
+    /// The permuted lower-triangular pattern (`P A P^T`) faer factorises.
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
+    /// For each slot of the permuted pattern, the caller's slot it holds.
+    source_slot: Vec<usize>,
+    /// `forward[k]`: the caller's unknown at position `k` of the ordering.
+    forward: Vec<usize>,
+    /// The values in the permuted pattern.
+    permuted: Vec<f64>,
+    /// A right-hand side in the permuted order.
+    rhs: Vec<f64>,
+    /// Which triangle the permuted pattern holds (the one faer's numeric
+    /// factorisation reads without copying).
+    side: Side,
     symbolic: SymbolicCholesky<usize>,
     l_values: Vec<f64>,
     factor_buf: MemBuffer,
@@ -57,12 +76,40 @@ impl SparseCholesky {
     /// Symbolic analysis of a lower-triangular pattern.
     pub fn analyze(pattern: &Pattern, par: Par) -> Result<Self, FactorError> {
         let n = pattern.n();
-        let col_ptr = pattern.col_ptr.clone();
-        let row_idx = pattern.row_idx.clone();
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let symbolic =
+        let internal = |e| FactorError::Internal(format!("{e:?}"));
+        let sym =
+            SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        let ordered =
             factorize_symbolic_cholesky(sym, Side::Lower, Default::default(), Default::default())
-                .map_err(|e| FactorError::Internal(format!("{e:?}")))?;
+                .map_err(internal)?;
+        let (forward, inverse) = match ordered.perm() {
+            Some(p) => (p.arrays().0.to_vec(), p.arrays().1.to_vec()),
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        // faer's analysis without reordering reads the upper triangle; its
+        // numeric factorisation reads the lower one for a supernodal factor
+        // and the upper one for a simplicial one (and copies otherwise).
+        let upper = permute(pattern, &inverse, Side::Upper);
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &upper.col_ptr, None, &upper.row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            sym,
+            Side::Upper,
+            faer::sparse::linalg::cholesky::SymmetricOrdering::Identity,
+            Default::default(),
+        )
+        .map_err(internal)?;
+        let side = match symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(_) => Side::Lower,
+            SymbolicCholeskyRaw::Simplicial(_) => Side::Upper,
+        };
+        let Permuted {
+            col_ptr,
+            row_idx,
+            source_slot,
+        } = match side {
+            Side::Upper => upper,
+            Side::Lower => permute(pattern, &inverse, Side::Lower),
+        };
         let l_values = vec![0.0; symbolic.len_val()];
         let factor_buf = MemBuffer::try_new(faer::dyn_stack::StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
@@ -72,8 +119,13 @@ impl SparseCholesky {
         let solve_buf = MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(1, par))
             .map_err(|e| FactorError::Internal(format!("{e:?}")))?;
         Ok(SparseCholesky {
+            permuted: vec![0.0; row_idx.len()],
+            rhs: vec![0.0; n],
             col_ptr,
             row_idx,
+            source_slot,
+            forward,
+            side,
             symbolic,
             l_values,
             factor_buf,
@@ -90,15 +142,19 @@ impl SparseCholesky {
 
     /// Numeric factorisation of the matrix with the analysed pattern and these values.
     pub fn factorize(&mut self, values: &[f64]) -> Result<(), FactorError> {
+        self.gather(values);
         let n = self.col_ptr.len() - 1;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
-        let mat = SparseColMatRef::new(sym, values);
+        // SAFETY: the same pattern passed `new_checked` in `analyze`.
+        let sym = unsafe {
+            SymbolicSparseColMatRef::new_unchecked(n, n, &self.col_ptr, None, &self.row_idx)
+        };
+        let mat = SparseColMatRef::new(sym, &self.permuted);
         self.factored = None;
         count(Op::Factorization);
         let result = self.symbolic.factorize_numeric_llt::<f64>(
             &mut self.l_values,
             mat,
-            Side::Lower,
+            self.side,
             Default::default(),
             self.par,
             MemStack::new(&mut self.factor_buf),
@@ -120,15 +176,19 @@ impl SparseCholesky {
     /// tiny pivot gives an inaccurate solve, which the caller's residual
     /// check catches.
     pub fn factorize_indefinite(&mut self, values: &[f64]) -> Result<(), FactorError> {
+        self.gather(values);
         let n = self.col_ptr.len() - 1;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
-        let mat = SparseColMatRef::new(sym, values);
+        // SAFETY: the same pattern passed `new_checked` in `analyze`.
+        let sym = unsafe {
+            SymbolicSparseColMatRef::new_unchecked(n, n, &self.col_ptr, None, &self.row_idx)
+        };
+        let mat = SparseColMatRef::new(sym, &self.permuted);
         self.factored = None;
         count(Op::Factorization);
         let result = self.symbolic.factorize_numeric_ldlt::<f64>(
             &mut self.l_values,
             mat,
-            Side::Lower,
+            self.side,
             faer::linalg::cholesky::ldlt::factor::LdltRegularization::default(),
             self.par,
             MemStack::new(&mut self.factor_buf),
@@ -183,16 +243,69 @@ impl SparseCholesky {
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         let n = rhs.len();
         count(Op::Solve);
-        let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        for (r, &i) in self.rhs.iter_mut().zip(&self.forward) {
+            *r = rhs[i];
+        }
+        let x = MatMut::from_column_major_slice_mut(&mut self.rhs, n, 1);
         let stack = MemStack::new(&mut self.solve_buf);
         match self.factored {
             Some(Factor::Llt) => LltRef::new(&self.symbolic, &self.l_values)
-                .solve_in_place_with_conj(Conj::No, rhs, self.par, stack),
+                .solve_in_place_with_conj(Conj::No, x, self.par, stack),
             Some(Factor::Ldlt) => LdltRef::new(&self.symbolic, &self.l_values)
-                .solve_in_place_with_conj(Conj::No, rhs, self.par, stack),
+                .solve_in_place_with_conj(Conj::No, x, self.par, stack),
             None => panic!("solve without a successful factorisation"),
         }
+        for (r, &i) in self.rhs.iter().zip(&self.forward) {
+            rhs[i] = *r;
+        }
     }
+
+    /// Copy the caller's values into the permuted pattern.
+    fn gather(&mut self, values: &[f64]) {
+        for (p, &k) in self.permuted.iter_mut().zip(&self.source_slot) {
+            *p = values[k];
+        }
+    }
+}
+
+/// A lower-triangular pattern renumbered by a permutation, with the slot
+/// each entry came from.
+struct Permuted {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    source_slot: Vec<usize>,
+}
+
+/// One triangle of `P A P^T` from the lower triangle of `A` (`inverse[i]`:
+/// the new index of unknown `i`), rows sorted within each column.
+fn permute(pattern: &Pattern, inverse: &[usize], side: Side) -> Permuted {
+    let n = pattern.n();
+    let mut columns: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
+    for col in 0..n {
+        for slot in pattern.col_ptr[col]..pattern.col_ptr[col + 1] {
+            let (a, b) = (inverse[pattern.row_idx[slot]], inverse[col]);
+            let (row, column) = match side {
+                Side::Lower => (a.max(b), a.min(b)),
+                Side::Upper => (a.min(b), a.max(b)),
+            };
+            columns[column].push((row, slot));
+        }
+    }
+    let mut out = Permuted {
+        col_ptr: Vec::with_capacity(n + 1),
+        row_idx: Vec::with_capacity(pattern.nnz()),
+        source_slot: Vec::with_capacity(pattern.nnz()),
+    };
+    out.col_ptr.push(0);
+    for mut c in columns {
+        c.sort_unstable();
+        for (row, slot) in c {
+            out.row_idx.push(row);
+            out.source_slot.push(slot);
+        }
+        out.col_ptr.push(out.row_idx.len());
+    }
+    out
 }
 
 #[cfg(test)]
