@@ -83,16 +83,14 @@ pub const COST_MODEL: CostModel = CostModel {
 
 /// See [`CostModel::hinge`]. Fitted (`fixed_s`, `c`, `exponent` through
 /// the three mesh sizes' mean per-sample wall, 2 workers, machine
-/// otherwise idle, simulation code of f53bc98) to `sweeps/demo.toml` (3027
-/// nodes, 9 full hinge samples, mean 5.3 s) and `sweeps/paper.toml` with
-/// its onset ratios (11171 nodes: 64 samples, 16.6 s; 22587 nodes: the 17
-/// of 32 that ran alone, 48.8 s). The exponent near 2 is the wrinkled
-/// branch: larger meshes of the same ribbons resolve folds that take more
-/// Newton iterations, on top of the factorisations' growth.
+/// otherwise idle, simulation code of a801aa3) to `sweeps/demo.toml` (3027
+/// nodes, 18 full hinge samples over two runs, mean 2.5 s) and
+/// `sweeps/paper.toml` with its onset ratios (one run of 18 min 01 s:
+/// 11171 nodes, 64 samples, 13.9 s; 22587 nodes, 32 samples, 38.0 s).
 const HINGE_LAW: SampleLaw = SampleLaw {
-    fixed_s: 4.1,
-    c: 5.88e-7,
-    exponent: 1.81,
+    fixed_s: 0.5,
+    c: 1.652e-5,
+    exponent: 1.46,
 };
 
 /// See [`CostModel::shell`]. Fitted to `sweeps/paper-converged.toml`
@@ -101,7 +99,11 @@ const HINGE_LAW: SampleLaw = SampleLaw {
 /// minutes): the exponent by relative error over the 40 mesh sizes' means,
 /// then both parts scaled so the campaign's total is right (a single
 /// thin-ribbon fold took 1940 s of it). Per sample the law is off by 30 %
-/// (rms), so it is a campaign's estimate.
+/// (rms), so it is a campaign's estimate. It predates a801aa3, which made
+/// the factorisation of small meshes faster (3.4 times at 3000 nodes: faer
+/// now picks its supernodal factorisation there): it overestimates small
+/// meshes, `sweeps/demo-auto.toml` (8138 to 36337
+/// nodes) by 3.3 times (18 min of CPU against 5 min 24 s measured).
 const SHELL_LAW: SampleLaw = SampleLaw {
     fixed_s: 5.8,
     c: 2.12e-5,
@@ -210,7 +212,8 @@ mod tests {
     }
 
     /// The demo measured (10 samples of 3027 nodes, 2 workers, machine
-    /// otherwise idle: 48.9 s of samples, 25.3 s of wall; stop 26): the
+    /// otherwise idle, a801aa3: 24.0 and 22.7 s of samples, 12.2 and 11.4 s
+    /// of wall, in two runs): the
     /// estimate within the 30 % the plan promises.
     #[test]
     fn the_demo_is_priced_within_thirty_per_cent_of_its_measured_run() {
@@ -225,8 +228,8 @@ mod tests {
             .map(|j| COST_MODEL.seconds(&j.params))
             .sum();
         assert!(
-            (cpu / 48.9 - 1.0).abs() <= 0.3,
-            "estimate {cpu} s against 48.9 s"
+            (cpu / 23.4 - 1.0).abs() <= 0.3,
+            "estimate {cpu} s against 23.4 s"
         );
     }
 
