@@ -2,12 +2,16 @@
 //! analysis (AMD ordering, elimination tree, supernodes) computed once per
 //! pattern and only the numeric factorisation redone per Newton iteration.
 //!
-//! The matrix is handed to faer already in the fill-reducing order: the
-//! slots of the permuted pattern are computed once, so each factorisation
-//! gathers the values in one pass instead of faer permuting the whole
-//! matrix, structure included, every time (6 % of a sample, measured with
-//! `perf` on the 11 171-node bench sample). Solves permute the right-hand
-//! side in and out.
+//! The matrix is handed to faer already in faer's own AMD order: the slots
+//! of the permuted pattern are computed once, so each factorisation gathers
+//! the values in one pass instead of faer permuting the whole matrix,
+//! structure included, every time (6 % of a sample, measured with `perf` on
+//! the 11 171-node bench sample). Solves permute the right-hand side in and
+//! out. Analysing the pre-ordered pattern also lets faer count the
+//! factorisation's flops exactly when it chooses between its simplicial and
+//! supernodal factorisations; from AMD's estimate it chose the simplicial
+//! one for the demo's 3 000-node meshes, 3.4 times slower there (measured
+//! with `ribbon bench newton --nodes 3000`).
 //!
 //! The same symbolic analysis serves an `LDL^T` factorisation without
 //! pivoting for mildly indefinite matrices (a saddle of the energy, such as
@@ -41,7 +45,7 @@ pub enum FactorError {
 
 /// A reusable sparse Cholesky factorisation for one sparsity pattern.
 pub struct SparseCholesky {
-    /// The permuted lower-triangular pattern (`P A P^T`) faer factorises.
+    /// The triangle of `P A P^T` that faer factorises (see `side`).
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     /// For each slot of the permuted pattern, the caller's slot it holds.
@@ -79,6 +83,7 @@ impl SparseCholesky {
         let internal = |e| FactorError::Internal(format!("{e:?}"));
         let sym =
             SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        // faer's analysis with its AMD ordering, for the ordering alone.
         let ordered =
             factorize_symbolic_cholesky(sym, Side::Lower, Default::default(), Default::default())
                 .map_err(internal)?;
@@ -166,7 +171,7 @@ impl SparseCholesky {
                 Ok(())
             }
             Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
-                Err(FactorError::NotPositiveDefinite(index))
+                Err(FactorError::NotPositiveDefinite(self.forward[index]))
             }
         }
     }
@@ -200,7 +205,7 @@ impl SparseCholesky {
                 Ok(())
             }
             Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) => {
-                Err(FactorError::ZeroPivot(index))
+                Err(FactorError::ZeroPivot(self.forward[index]))
             }
         }
     }
@@ -268,7 +273,7 @@ impl SparseCholesky {
     }
 }
 
-/// A lower-triangular pattern renumbered by a permutation, with the slot
+/// One triangle of a pattern renumbered by a permutation, with the slot
 /// each entry came from.
 struct Permuted {
     col_ptr: Vec<usize>,
@@ -461,6 +466,22 @@ mod tests {
         assert_eq!(chol.negative_pivots(), None);
         chol.factorize(&values).unwrap();
         assert_eq!(chol.negative_pivots(), Some(0));
+    }
+
+    #[test]
+    fn the_pre_ordered_pattern_fills_as_faer_s_own_amd_analysis() {
+        // A supernodal case: the same ordering must give the same factor.
+        let (pattern, _) = laplacian_2d(150, 0.0);
+        let chol = SparseCholesky::analyze(&pattern, Par::Seq).unwrap();
+        let n = pattern.n();
+        let sym =
+            SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        let own =
+            factorize_symbolic_cholesky(sym, Side::Lower, Default::default(), Default::default())
+                .unwrap();
+        assert!(matches!(own.raw(), SymbolicCholeskyRaw::Supernodal(_)));
+        assert_eq!(chol.factor_nnz(), own.len_val());
+        assert_eq!(chol.side, Side::Lower);
     }
 
     #[test]
