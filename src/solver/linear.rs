@@ -32,10 +32,11 @@ use crate::work::{count, Op};
 /// Why a factorisation failed.
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
 pub enum FactorError {
-    /// A pivot was not positive: the matrix is not (numerically) positive definite.
+    /// A pivot was not positive: the matrix is not (numerically) positive
+    /// definite. The column is faer's, in the factorisation's order.
     #[error("matrix is not positive definite (non-positive pivot at column {0})")]
     NotPositiveDefinite(usize),
-    /// An `LDL^T` pivot was exactly zero (singular matrix).
+    /// An `LDL^T` pivot was exactly zero (singular matrix); column as above.
     #[error("matrix is singular (zero pivot at column {0})")]
     ZeroPivot(usize),
     /// faer reported an internal error (e.g. out of memory).
@@ -171,7 +172,7 @@ impl SparseCholesky {
                 Ok(())
             }
             Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
-                Err(FactorError::NotPositiveDefinite(self.forward[index]))
+                Err(FactorError::NotPositiveDefinite(index))
             }
         }
     }
@@ -205,7 +206,7 @@ impl SparseCholesky {
                 Ok(())
             }
             Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) => {
-                Err(FactorError::ZeroPivot(self.forward[index]))
+                Err(FactorError::ZeroPivot(index))
             }
         }
     }
@@ -492,5 +493,14 @@ mod tests {
             chol.factorize(&values),
             Err(FactorError::NotPositiveDefinite(_))
         ));
+        // Supernodal too, where the first pivot to fail can be anywhere.
+        for shift in [-0.05, -8.0] {
+            let (pattern, values) = laplacian_2d(150, shift);
+            let mut chol = SparseCholesky::analyze(&pattern, Par::Seq).unwrap();
+            assert!(matches!(
+                chol.factorize(&values),
+                Err(FactorError::NotPositiveDefinite(_))
+            ));
+        }
     }
 }
