@@ -6,8 +6,8 @@
 use serde::Serialize;
 
 use super::fit::{
-    fit_power_law, interval_gate, joint_bootstrap, loggable, ols_line, percentile_interval,
-    BootSeries, PowerLawFit, Resampled,
+    fit_power_law, joint_bootstrap, loggable, ols_line, slope_interval, BootSeries, PowerLawFit,
+    Resampled,
 };
 use super::scan::{residual_stress_points, Confinement, Quantity, Scan};
 use super::{ReportOptions, SampleRecord};
@@ -90,11 +90,7 @@ fn block_interval(
         n_blocks: keys.len(),
     };
     let draws = joint_bootstrap(&items, std::slice::from_ref(&series), &opts.bootstrap);
-    let mut slopes: Vec<f64> = draws[0][0].iter().map(|d| d.slope).collect();
-    if interval_gate(slopes.len(), opts.bootstrap.resamples).is_some() {
-        return None;
-    }
-    percentile_interval(&mut slopes).map(|(lo, hi)| [lo, hi])
+    slope_interval(&draws[0][0], opts.bootstrap.resamples).map(|(lo, hi)| [lo, hi])
 }
 
 /// The residual stress at each distinct recorded confinement (a fixed

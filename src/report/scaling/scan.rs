@@ -19,8 +19,8 @@
 use serde::Serialize;
 
 use super::fit::{
-    assemble_fit, interval_gate, joint_bootstrap, ols_line, percentile_interval, BootSeries, Draw,
-    FailureKind, FitFailure, Resampled,
+    assemble_fit, joint_bootstrap, ols_line, slope_interval, BootSeries, Draw, FailureKind,
+    FitFailure, Resampled,
 };
 use super::{ReportOptions, SampleRecord};
 
@@ -667,12 +667,10 @@ pub fn run_scan(used: &[&SampleRecord], opts: &ReportOptions) -> Scan {
             };
             let mut row = scan_row(q, &at, &series[qi], &draws[qi][k], opts);
             if row.exponent.is_some() {
-                let mut slopes: Vec<f64> = block_draws[qi][k].iter().map(|d| d.slope).collect();
-                row.block_bootstrap_valid = slopes.len();
-                if interval_gate(slopes.len(), opts.bootstrap.resamples).is_none() {
-                    (row.block_ci95_low, row.block_ci95_high) =
-                        percentile_interval(&mut slopes).unzip();
-                }
+                let block = &block_draws[qi][k];
+                row.block_bootstrap_valid = block.len();
+                (row.block_ci95_low, row.block_ci95_high) =
+                    slope_interval(block, opts.bootstrap.resamples).unzip();
             }
             rows.push(row);
         }

@@ -369,6 +369,16 @@ pub(crate) fn interval_gate(valid: usize, requested: usize) -> Option<String> {
     }
 }
 
+/// The 95 % percentile interval of the draws' slopes, or `None` when too
+/// few of the `requested` resamples were valid (see [`interval_gate`]).
+pub(crate) fn slope_interval(draws: &[Draw], requested: usize) -> Option<(f64, f64)> {
+    if interval_gate(draws.len(), requested).is_some() {
+        return None;
+    }
+    let mut slopes: Vec<f64> = draws.iter().map(|d| d.slope).collect();
+    percentile_interval(&mut slopes)
+}
+
 /// 2.5 % and 97.5 % quantiles (sorts `v`; linear interpolation between
 /// order statistics). `None` for an empty or non-finite set.
 pub(crate) fn percentile_interval(v: &mut [f64]) -> Option<(f64, f64)> {
