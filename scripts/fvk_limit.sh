@@ -24,8 +24,11 @@ if [ $# -eq 0 ]; then
     8.0831178129 9.29466625425 10.687809181775 12.289765117025
 fi
 
-field() { # JSON KEY
-  python3 -c 'import json,sys; print(json.loads(sys.stdin.readline())[sys.argv[1]])' "$2" <<<"$1"
+field() { # JSON KEY[.KEY...]
+  python3 -c 'import json,sys
+v = json.loads(sys.stdin.readline())
+for k in sys.argv[1].split("."): v = v[k]
+print(v)' "$2" <<<"$1"
 }
 
 onset() { # H T NODES -> "mesh_alpha_c strip_alpha_c resolved_nodes strip_phase mesh_lambda strip_lambda"
@@ -36,7 +39,7 @@ onset() { # H T NODES -> "mesh_alpha_c strip_alpha_c resolved_nodes strip_phase 
     --observe onset --json)
   strip=$($ribbon onset --h-over-w "$1" --tension "$2" --json | head -n 1)
   echo "$(field "$mesh" alpha_c) $(field "$strip" alpha_c) \
-$(python3 -c 'import json,sys; print(json.loads(sys.stdin.read())["params"]["nodes"])' <<<"$mesh") \
+$(field "$mesh" params.nodes) \
 $(field "$strip" phase) $(field "$mesh" lambda_over_l_onset) $(field "$strip" lambda_over_l)"
 }
 
