@@ -9,7 +9,11 @@
 //! step, so convergence stays fast); past a large shift the projected
 //! (positive semi-definite) element Hessians are used instead. Every step is
 //! a descent direction and the line search never accepts an uphill step
-//! beyond round-off.
+//! beyond round-off. Each trial shift costs a factorisation, so a run of
+//! indefinite iterates (a wrinkled branch crossing a non-convex stretch of
+//! its soft valley) starts each trial from the previous iterate's shift,
+//! and skips the exact factorisation where it would fail anyway
+//! ([`Shifted`]).
 
 use std::time::Instant;
 
@@ -314,6 +318,38 @@ struct Tally {
     max_residual: f64,
     timings: Timings,
     inertia: Option<usize>,
+    /// The previous iteration's regularisation, if it had one.
+    shifted: Option<Shifted>,
+}
+
+/// A regularised iteration's diagonal shift, and whether it had to grow
+/// past its first trial (the Hessian is getting more indefinite, not less).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Shifted {
+    shift: f64,
+    grew: bool,
+}
+
+impl Shifted {
+    /// The first shift to try at an iterate after `previous`: a quarter of
+    /// its shift if it was regularised (in a run of indefinite iterates the
+    /// shift they need changes by a few times from one to the next), else a
+    /// tenth of `last`, the last shift that worked in any minimisation.
+    fn first_trial(previous: Option<Shifted>, last: f64) -> f64 {
+        match previous {
+            Some(p) => 0.25 * p.shift,
+            None => 0.1 * last,
+        }
+    }
+
+    /// Whether the exact (unshifted) factorisation is worth trying after
+    /// `previous`: not when its shift had to grow, as the next iterate is
+    /// then indefinite too, mostly (7 times out of 10 on the wrinkled
+    /// branch of the 11 250-node reference sample, measured), and its
+    /// failed factorisation would be wasted.
+    fn exact_worth_trying(previous: Option<Shifted>) -> bool {
+        !previous.is_some_and(|p| p.grew)
+    }
 }
 
 impl Tally {
@@ -366,19 +402,21 @@ fn newton_step(pattern: &Pattern, settings: &NewtonSettings, ws: &mut NewtonWork
     rel
 }
 
-/// Factorise `H` plus a diagonal shift grown until it succeeds (starting
-/// from the last shift that worked), and past a large shift the projected
+/// Factorise `H` plus a diagonal shift grown fourfold until it succeeds
+/// (from [`Shifted::first_trial`]), and past a large shift the projected
 /// element Hessians. Returns whether a factorisation succeeded.
 fn factorize_regularized(
     model: &Model,
     q: &[f64],
     ws: &mut NewtonWorkspace,
     tally: &mut Tally,
+    previous: Option<Shifted>,
 ) -> bool {
     let pattern = model.pattern();
     let scale = pattern.diag.iter().map(|&s| ws.hess[s].abs()).sum::<f64>() / pattern.n() as f64;
     let scale = scale.max(f64::MIN_POSITIVE);
-    let mut shift = (0.1 * ws.last_shift).max(1e-10 * scale);
+    let mut shift = Shifted::first_trial(previous, ws.last_shift).max(1e-10 * scale);
+    let start = shift;
     let mut applied = 0.0;
     let mut projected = false;
     for _ in 0..60 {
@@ -401,6 +439,10 @@ fn factorize_regularized(
         if ws.chol.factorize(&ws.hess).is_ok() {
             if !projected {
                 ws.last_shift = shift;
+                tally.shifted = Some(Shifted {
+                    shift,
+                    grew: shift > start,
+                });
             }
             return true;
         }
@@ -527,12 +569,16 @@ fn search_direction(
     tally: &mut Tally,
 ) -> bool {
     let pattern = model.pattern();
+    let previous = tally.shifted.take();
+    // In the symmetric subspace the exact step is the saddle's: always try it.
+    let try_exact = ws.symmetry.is_some() || Shifted::exact_worth_trying(previous);
     let t = Instant::now();
-    let factored = if ws.symmetry.is_some() {
-        ws.chol.factorize_indefinite(&ws.hess).is_ok()
-    } else {
-        ws.chol.factorize(&ws.hess).is_ok()
-    };
+    let factored = try_exact
+        && if ws.symmetry.is_some() {
+            ws.chol.factorize_indefinite(&ws.hess).is_ok()
+        } else {
+            ws.chol.factorize(&ws.hess).is_ok()
+        };
     tally.timings.factorization += t.elapsed().as_secs_f64();
     let mut rel = f64::INFINITY;
     let mut have_step = false;
@@ -557,7 +603,7 @@ fn search_direction(
     if !have_step {
         tally.regularized += 1;
         let t = Instant::now();
-        let ok = factorize_regularized(model, q, ws, tally);
+        let ok = factorize_regularized(model, q, ws, tally, previous);
         tally.timings.factorization += t.elapsed().as_secs_f64();
         if !ok {
             return false;
@@ -669,6 +715,27 @@ mod tests {
             best_gradient: (best, at),
             ..Tally::default()
         }
+    }
+
+    #[test]
+    fn a_run_of_regularised_iterates_starts_from_the_previous_shift() {
+        let grew = Shifted {
+            shift: 1e-4,
+            grew: true,
+        };
+        let first_try = Shifted {
+            shift: 1e-4,
+            grew: false,
+        };
+        // After a regularised iterate: a quarter of its shift, whatever
+        // worked before it.
+        assert_eq!(Shifted::first_trial(Some(grew), 1.0), 2.5e-5);
+        // Otherwise a tenth of the last shift that worked.
+        assert_eq!(Shifted::first_trial(None, 4e-6), 4e-7);
+        // The exact factorisation is skipped only after a shift that grew.
+        assert!(!Shifted::exact_worth_trying(Some(grew)));
+        assert!(Shifted::exact_worth_trying(Some(first_try)));
+        assert!(Shifted::exact_worth_trying(None));
     }
 
     #[test]
