@@ -11,9 +11,9 @@
 //! a descent direction and the line search never accepts an uphill step
 //! beyond round-off. Each trial shift costs a factorisation, so a run of
 //! indefinite iterates (a wrinkled branch crossing a non-convex stretch of
-//! its soft valley) starts each trial from the previous iterate's shift,
-//! and skips the exact factorisation where it would fail anyway
-//! ([`Shifted`]).
+//! its soft valley) starts its trials from a quarter of the previous
+//! iterate's shift, and skips the exact factorisation where it would fail
+//! anyway ([`Shifted`]).
 
 use std::time::Instant;
 
@@ -560,7 +560,9 @@ fn stop_before_step(
 
 /// Factorise and solve into `ws.step`: the exact Hessian (Cholesky; in the
 /// symmetric subspace `L D L^T`, which also takes an indefinite one), else
-/// the regularised Hessian. Returns whether a factorisation succeeded.
+/// the regularised Hessian. In the full space the exact attempt is skipped
+/// after an iterate whose shift had to grow ([`Shifted::exact_worth_trying`]).
+/// Returns whether a factorisation succeeded.
 fn search_direction(
     model: &Model,
     q: &[f64],
