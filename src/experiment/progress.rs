@@ -191,6 +191,73 @@ pub(crate) struct WrinkledLeg {
     pub(crate) tangent: Option<Vec<f64>>,
     /// The last accepted state.
     pub(crate) q_w: Vec<f64>,
+    /// The nearest attempt that failed, while it may be a fold.
+    #[serde(default)]
+    pub(crate) failed: Option<FailedTarget>,
+}
+
+/// A wrinkled-branch attempt that failed, remembered so that after the
+/// closer retry is accepted the next attempt bisects towards it instead of
+/// retrying it: past a fold no attempt converges. Forgotten only once the
+/// branch is past it (a snap). In the traces of the 22 500-node bench
+/// sample and of h/W 0.005, W 5.08 cm, T 0.004 (five folds) every failed
+/// attempt lay past a fold: retried from the nearer state, each failed
+/// again (11-16 Newton iterations each). Were a failure only a poor start,
+/// the bisection would reach it in `log2(distance / floor)` short steps.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(crate) struct FailedTarget {
+    pub(crate) alpha: f64,
+    /// Steps accepted since it failed.
+    pub(crate) accepted_since: u8,
+}
+
+/// Where the next wrinkled-branch attempt goes ([`FailedTarget::aim`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Aim {
+    pub(crate) target: f64,
+    /// The bracket below a failed target is resolved to twice the floor
+    /// of retries: the attempt at it is the snap.
+    pub(crate) snap: bool,
+}
+
+impl FailedTarget {
+    /// Where to aim from `alpha` instead of `target`: at most the midpoint
+    /// towards the failed target right after the failure (the closer
+    /// retry), and after an accepted step while half the distance is above
+    /// the `floor` of retries; below that, the failed target itself, as
+    /// the snap (a retry there would fail again).
+    pub(crate) fn aim(this: Option<Self>, alpha: f64, target: f64, floor: f64) -> Aim {
+        let free = Aim {
+            target,
+            snap: false,
+        };
+        let Some(f) = this else {
+            return free;
+        };
+        let midpoint = 0.5 * (alpha + f.alpha);
+        if f.accepted_since == 0 || midpoint - alpha > floor {
+            Aim {
+                target: target.min(midpoint),
+                snap: false,
+            }
+        } else if target >= f.alpha {
+            Aim {
+                target: f.alpha,
+                snap: true,
+            }
+        } else {
+            free
+        }
+    }
+
+    /// What is remembered after a step to `target` was accepted.
+    pub(crate) fn after_accepted(this: Option<Self>, target: f64) -> Option<Self> {
+        let f = this?;
+        (target < f.alpha).then_some(FailedTarget {
+            alpha: f.alpha,
+            accepted_since: f.accepted_since.saturating_add(1),
+        })
+    }
 }
 
 /// What the amplitude onset of a dynamic sample established.
@@ -277,6 +344,94 @@ impl SampleProgress {
                     && w.tangent.as_ref().is_none_or(ok)
             }
             Stage::Dynamic(d) => ok(&d.q) && ok(&d.v),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FailedTarget;
+
+    const FLOOR: f64 = 0.03;
+
+    fn failed(alpha: f64, accepted_since: u8) -> Option<FailedTarget> {
+        Some(FailedTarget {
+            alpha,
+            accepted_since,
+        })
+    }
+
+    fn aim(f: Option<FailedTarget>, alpha: f64, target: f64) -> (f64, bool) {
+        let a = FailedTarget::aim(f, alpha, target, FLOOR);
+        (a.target, a.snap)
+    }
+
+    #[test]
+    fn a_failed_target_is_bisected_towards_then_snapped_to_at_the_floor() {
+        assert_eq!(aim(None, 45.0, 50.0), (50.0, false));
+        // The closer retry, and after one accepted step: halfway.
+        assert_eq!(aim(failed(50.0, 0), 45.0, 60.0), (47.5, false));
+        assert_eq!(aim(failed(50.0, 1), 47.5, 60.0), (48.75, false));
+        // A nearer target stays.
+        assert_eq!(aim(failed(50.0, 1), 47.5, 48.0), (48.0, false));
+        // Half the distance at or below the floor: the snap to the failed
+        // target, unless a stop comes first.
+        assert_eq!(aim(failed(50.0, 1), 49.95, 60.0), (50.0, true));
+        assert_eq!(aim(failed(50.0, 1), 49.95, 49.97), (49.97, false));
+        // Right after a failure the retry is halfway however close.
+        assert_eq!(aim(failed(50.0, 0), 49.95, 60.0), (49.975, false));
+    }
+
+    #[test]
+    fn a_failed_target_is_forgotten_once_passed() {
+        let once = FailedTarget::after_accepted(failed(50.0, 0), 47.5);
+        assert_eq!(once, failed(50.0, 1));
+        assert_eq!(FailedTarget::after_accepted(once, 48.75), failed(50.0, 2));
+        assert_eq!(FailedTarget::after_accepted(failed(50.0, 0), 50.0), None);
+        assert_eq!(FailedTarget::after_accepted(None, 50.0), None);
+    }
+
+    /// Stepping towards a branch that folds at `fold` (every attempt
+    /// beyond it fails): each failure retries halfway, each accepted retry
+    /// bisects towards the failure. Returns the attempted targets before
+    /// the snap, and the snap's start and target.
+    fn attempts_at_a_fold(fold: f64, mut alpha: f64, mut target: f64) -> (Vec<f64>, f64, f64) {
+        let mut remembered = None;
+        let mut tried = Vec::new();
+        loop {
+            tried.push(target);
+            if target > fold {
+                remembered = failed(target, 0);
+            } else {
+                remembered = FailedTarget::after_accepted(remembered, target);
+                alpha = target;
+            }
+            let next = FailedTarget::aim(remembered, alpha, 60.0, FLOOR);
+            target = next.target;
+            if next.snap || target - alpha <= FLOOR {
+                return (tried, alpha, target);
+            }
+        }
+    }
+
+    #[test]
+    fn at_a_fold_no_target_is_tried_twice_and_the_snap_starts_within_two_floors() {
+        for fold in [45.43, 45.2, 49.99, 40.07] {
+            let (tried, start, snap) = attempts_at_a_fold(fold, 40.0, 50.0);
+            let mut distinct = tried.clone();
+            distinct.sort_by(f64::total_cmp);
+            distinct.dedup();
+            assert_eq!(
+                distinct.len(),
+                tried.len(),
+                "a target was retried: {tried:?}"
+            );
+            // The snap (the one attempt with its larger budget) starts below
+            // the fold and aims past it, within twice the floor.
+            assert!(start <= fold && fold < snap && snap - start <= 2.0 * FLOOR);
+            // Bisection of the 10 between the stops down to the floor:
+            // about log2(10 / 0.03) = 8.4 attempts.
+            assert!(tried.len() <= 10, "{} attempts: {tried:?}", tried.len());
         }
     }
 }

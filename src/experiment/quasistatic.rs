@@ -43,7 +43,9 @@ use std::time::Instant;
 
 use super::error::SampleError;
 use super::params::{Observe, SampleParams};
-use super::progress::{Bound, HelicoidLeg, Onset, Prediction, SampleProgress, Stage, WrinkledLeg};
+use super::progress::{
+    Bound, FailedTarget, HelicoidLeg, Onset, Prediction, SampleProgress, Stage, WrinkledLeg,
+};
 use super::result::{SampleResult, StepRecord, StressPoint};
 use super::stepper::{Checkpoints, Stability, Stepper};
 use super::wrinkles::{self, Phase};
@@ -387,6 +389,7 @@ fn switch_branch(
         previous: None,
         tangent: None,
         q_w,
+        failed: None,
     })
 }
 
@@ -437,20 +440,23 @@ fn wrinkled(
             .find(|&s| s > alpha + 1e-12)
             .unwrap_or(leg.alpha_end);
         let fast = leg.reading.is_some();
+        // A failed attempt is retried closer (half the step, or a stop
+        // halfway) down to a floor, then bisected towards; at the floor,
+        // the branch folds there: snap, with a larger budget.
+        let floor = 1e-3 * alpha_c;
         let target = if fast {
             next_stop
         } else {
             (alpha + leg.step).min(next_stop)
         };
-        // A failed attempt is retried closer (half the step, or a stop
-        // halfway) down to a floor; at the floor, the branch folds there:
-        // snap, with a larger budget.
-        let floor = 1e-3 * alpha_c;
-        let can_retry = if fast {
-            target - alpha > floor
-        } else {
-            leg.step > floor
-        };
+        let aim = FailedTarget::aim(leg.failed, alpha, target, floor);
+        let target = aim.target;
+        let can_retry = !aim.snap
+            && if fast {
+                target - alpha > floor
+            } else {
+                leg.step > floor
+            };
         let cap = if can_retry {
             r.settings.max_iterations.min(MAX_BRANCH_ITERATIONS + 1)
         } else {
@@ -463,6 +469,10 @@ fn wrinkled(
             Ok(x) if x.1.iterations <= MAX_BRANCH_ITERATIONS || !can_retry => x,
             Err(e) if !can_retry => return Err(e),
             _ => {
+                leg.failed = Some(FailedTarget {
+                    alpha: target,
+                    accepted_since: 0,
+                });
                 if fast {
                     // Too far for one step: put an intermediate stop halfway.
                     let mid = 0.5 * (alpha + target);
@@ -476,6 +486,7 @@ fn wrinkled(
             }
         };
         let iterations = accept(r, &mut leg, target, solved, t0, on_step)?;
+        leg.failed = FailedTarget::after_accepted(leg.failed, target);
         // Aim at about six Newton iterations per step.
         if iterations <= 6 {
             leg.step = (leg.step * 1.6).min(max_step);
