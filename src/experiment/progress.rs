@@ -202,8 +202,11 @@ pub(crate) struct WrinkledLeg {
 /// branch is past it (a snap). In the traces of the 22 500-node bench
 /// sample and of h/W 0.005, W 5.08 cm, T 0.004 (five folds) every failed
 /// attempt lay past a fold: retried from the nearer state, each failed
-/// again (11-16 Newton iterations each). Were a failure only a poor start,
-/// the bisection would reach it in `log2(distance / floor)` short steps.
+/// again (11-16 Newton iterations each). Where a failure was only a poor
+/// start, the bisection creeps up to it in `log2(distance / floor)` short
+/// steps: on the strongly curved global-phase branch of h/W 0.02, T 0.0065
+/// 80 equilibria instead of 49, for about the same work (661 factorisations
+/// against 675: the old retries often failed again at the iteration cap).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(crate) struct FailedTarget {
     pub(crate) alpha: f64,
