@@ -210,8 +210,8 @@ pub(crate) struct WrinkledLeg {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(crate) struct FailedTarget {
     pub(crate) alpha: f64,
-    /// Steps accepted since it failed.
-    pub(crate) accepted_since: u8,
+    /// Whether a closer step was accepted since it failed.
+    pub(crate) closer_accepted: bool,
 }
 
 /// Where the next wrinkled-branch attempt goes ([`FailedTarget::aim`]).
@@ -238,7 +238,7 @@ impl FailedTarget {
             return free;
         };
         let midpoint = 0.5 * (alpha + f.alpha);
-        if f.accepted_since == 0 || midpoint - alpha > floor {
+        if !f.closer_accepted || midpoint - alpha > floor {
             Aim {
                 target: target.min(midpoint),
                 snap: false,
@@ -258,7 +258,7 @@ impl FailedTarget {
         let f = this?;
         (target < f.alpha).then_some(FailedTarget {
             alpha: f.alpha,
-            accepted_since: f.accepted_since.saturating_add(1),
+            closer_accepted: true,
         })
     }
 }
@@ -357,10 +357,10 @@ mod tests {
 
     const FLOOR: f64 = 0.03;
 
-    fn failed(alpha: f64, accepted_since: u8) -> Option<FailedTarget> {
+    fn failed(alpha: f64, closer_accepted: bool) -> Option<FailedTarget> {
         Some(FailedTarget {
             alpha,
-            accepted_since,
+            closer_accepted,
         })
     }
 
@@ -373,24 +373,30 @@ mod tests {
     fn a_failed_target_is_bisected_towards_then_snapped_to_at_the_floor() {
         assert_eq!(aim(None, 45.0, 50.0), (50.0, false));
         // The closer retry, and after one accepted step: halfway.
-        assert_eq!(aim(failed(50.0, 0), 45.0, 60.0), (47.5, false));
-        assert_eq!(aim(failed(50.0, 1), 47.5, 60.0), (48.75, false));
+        assert_eq!(aim(failed(50.0, false), 45.0, 60.0), (47.5, false));
+        assert_eq!(aim(failed(50.0, true), 47.5, 60.0), (48.75, false));
         // A nearer target stays.
-        assert_eq!(aim(failed(50.0, 1), 47.5, 48.0), (48.0, false));
+        assert_eq!(aim(failed(50.0, true), 47.5, 48.0), (48.0, false));
         // Half the distance at or below the floor: the snap to the failed
         // target, unless a stop comes first.
-        assert_eq!(aim(failed(50.0, 1), 49.95, 60.0), (50.0, true));
-        assert_eq!(aim(failed(50.0, 1), 49.95, 49.97), (49.97, false));
+        assert_eq!(aim(failed(50.0, true), 49.95, 60.0), (50.0, true));
+        assert_eq!(aim(failed(50.0, true), 49.95, 49.97), (49.97, false));
         // Right after a failure the retry is halfway however close.
-        assert_eq!(aim(failed(50.0, 0), 49.95, 60.0), (49.975, false));
+        assert_eq!(aim(failed(50.0, false), 49.95, 60.0), (49.975, false));
     }
 
     #[test]
     fn a_failed_target_is_forgotten_once_passed() {
-        let once = FailedTarget::after_accepted(failed(50.0, 0), 47.5);
-        assert_eq!(once, failed(50.0, 1));
-        assert_eq!(FailedTarget::after_accepted(once, 48.75), failed(50.0, 2));
-        assert_eq!(FailedTarget::after_accepted(failed(50.0, 0), 50.0), None);
+        let once = FailedTarget::after_accepted(failed(50.0, false), 47.5);
+        assert_eq!(once, failed(50.0, true));
+        assert_eq!(
+            FailedTarget::after_accepted(once, 48.75),
+            failed(50.0, true)
+        );
+        assert_eq!(
+            FailedTarget::after_accepted(failed(50.0, false), 50.0),
+            None
+        );
         assert_eq!(FailedTarget::after_accepted(None, 50.0), None);
     }
 
@@ -404,7 +410,7 @@ mod tests {
         loop {
             tried.push(target);
             if target > fold {
-                remembered = failed(target, 0);
+                remembered = failed(target, false);
             } else {
                 remembered = FailedTarget::after_accepted(remembered, target);
                 alpha = target;

@@ -471,7 +471,7 @@ fn wrinkled(
             _ => {
                 leg.failed = Some(FailedTarget {
                     alpha: target,
-                    accepted_since: 0,
+                    closer_accepted: false,
                 });
                 if fast {
                     // Too far for one step: put an intermediate stop halfway.
