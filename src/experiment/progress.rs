@@ -194,6 +194,10 @@ pub(crate) struct WrinkledLeg {
     /// The nearest attempt that failed, while it may be a fold.
     #[serde(default)]
     pub(crate) failed: Option<FailedTarget>,
+    /// From the reading on, the largest step towards the next stop, once a
+    /// step straight to it has failed (`None`: straight to the stops).
+    #[serde(default)]
+    pub(crate) fast_step: Option<f64>,
 }
 
 /// A wrinkled-branch attempt that failed, remembered so that after the
@@ -204,9 +208,12 @@ pub(crate) struct WrinkledLeg {
 /// attempt lay past a fold: retried from the nearer state, each failed
 /// again (11-16 Newton iterations each). Where a failure was only a poor
 /// start, the bisection creeps up to it in `log2(distance / floor)` short
-/// steps: on the strongly curved global-phase branch of h/W 0.02, T 0.0065
-/// 80 equilibria instead of 49, for about the same work (661 factorisations
-/// against 675: the old retries often failed again at the iteration cap).
+/// steps (on the strongly curved global-phase branch of h/W 0.02, T 0.0065:
+/// 80 equilibria instead of 49). So only a failure that wandered is
+/// remembered (`quasistatic::poor_start`), and the steps after a failed
+/// jump to a stop are under the step control (`WrinkledLeg::fast_step`):
+/// on that branch 56 equilibria and 574 factorisations instead of 80 and
+/// 661, the same stresses to 1e-5.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(crate) struct FailedTarget {
     pub(crate) alpha: f64,

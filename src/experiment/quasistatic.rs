@@ -23,7 +23,8 @@
 //! 5. Wrinkled branch: adaptive steps from `min(alpha_step, 0.02 alpha_c)`
 //!    until the wavelength is read (first state with 5x the amplitude
 //!    threshold); then one step to each stress confinement left (tangent
-//!    predictor, halved on a slow or stagnating solve), and no further:
+//!    predictor, halved on a slow or stagnating solve, and from such a
+//!    failure on under the step control until the next snap), and no further:
 //!    the branch up to `max(1.25 alpha_c, the largest stress confinement)`
 //!    is followed only while the reading is still missing.
 //!
@@ -390,6 +391,7 @@ fn switch_branch(
         tangent: None,
         q_w,
         failed: None,
+        fast_step: None,
     })
 }
 
@@ -441,11 +443,13 @@ fn wrinkled(
             .unwrap_or(leg.alpha_end);
         let fast = leg.reading.is_some();
         // A failed attempt is retried closer (half the step, or a stop
-        // halfway) down to a floor, then bisected towards; at the floor,
-        // the branch folds there: snap, with a larger budget.
+        // halfway) down to a floor; one that may be a fold is then
+        // bisected towards, and at the floor the branch folds there:
+        // snap, with a larger budget.
         let floor = 1e-3 * alpha_c;
         let target = if fast {
-            next_stop
+            leg.fast_step
+                .map_or(next_stop, |s| (alpha + s).min(next_stop))
         } else {
             (alpha + leg.step).min(next_stop)
         };
@@ -468,33 +472,68 @@ fn wrinkled(
         let solved = match attempt {
             Ok(x) if x.1.iterations <= MAX_BRANCH_ITERATIONS || !can_retry => x,
             Err(e) if !can_retry => return Err(e),
-            _ => {
-                leg.failed = Some(FailedTarget {
-                    alpha: target,
-                    closer_accepted: false,
-                });
-                if fast {
-                    // Too far for one step: put an intermediate stop halfway.
-                    let mid = 0.5 * (alpha + target);
-                    let at = leg.stops.partition_point(|&s| s < mid);
-                    leg.stops.insert(at, mid);
-                } else {
-                    leg.step *= 0.5;
-                }
+            failure => {
+                retry_closer(&mut leg, target, fast, poor_start(&failure));
                 r.ribbon.set_twist(r.theta(alpha));
                 continue;
             }
         };
         let iterations = accept(r, &mut leg, target, solved, t0, on_step)?;
         leg.failed = FailedTarget::after_accepted(leg.failed, target);
+        if aim.snap {
+            // Past a fold the branch is a new one: straight to the stops again.
+            leg.fast_step = None;
+        }
         // Aim at about six Newton iterations per step.
         if iterations <= 6 {
             leg.step = (leg.step * 1.6).min(max_step);
+            leg.fast_step = leg.fast_step.map(|s| s * 1.6);
         } else if iterations > 10 {
             leg.step *= 0.7;
+            leg.fast_step = leg.fast_step.map(|s| s * 0.7);
         }
     }
     Ok(leg)
+}
+
+/// After the attempt from `leg.alpha` at `target` failed: remember it
+/// unless it was a `poor_start`, and shorten the next step (`fast`: a
+/// stop halfway, and the step control from here on; else half the step).
+fn retry_closer(leg: &mut WrinkledLeg, target: f64, fast: bool, poor_start: bool) {
+    let alpha = leg.alpha;
+    if !poor_start {
+        leg.failed = Some(FailedTarget {
+            alpha: target,
+            closer_accepted: false,
+        });
+    }
+    if fast {
+        leg.fast_step = Some(0.5 * (target - alpha));
+        let mid = 0.5 * (alpha + target);
+        let at = leg.stops.partition_point(|&s| s < mid);
+        leg.stops.insert(at, mid);
+    } else {
+        leg.step *= 0.5;
+    }
+}
+
+/// Whether a failed wrinkled-branch attempt was only a poor start: its
+/// Newton run was still halving the gradient when the iteration cap came
+/// (or converged past [`MAX_BRANCH_ITERATIONS`]). Past a fold an attempt
+/// wanders instead, and stops [`Termination::Stagnated`]: all 22 failed
+/// attempts in the traces of the 22 500-node bench sample and of h/W
+/// 0.005, W 5.08 cm, T 0.004 (six folds between them) did. On the
+/// global-phase branch of h/W 0.02, T 0.0065, which has no fold (each
+/// failed target was reached later, in 2-3 iterations), 6 of 15 failures
+/// were still halving. Only a fold suspect is remembered and bisected
+/// towards ([`FailedTarget`]); a poor start is retried closer under the
+/// step control, which may reach it in one longer step.
+fn poor_start(failure: &Result<(Vec<f64>, NewtonReport), SampleError>) -> bool {
+    match failure {
+        Ok(_) => true,
+        Err(SampleError::Solve { termination, .. }) => *termination == Termination::MaxIterations,
+        Err(_) => false,
+    }
 }
 
 /// One attempt at the wrinkled branch's next state at `target` (at most
@@ -596,4 +635,87 @@ fn accept(
     leg.previous = Some((alpha, std::mem::replace(&mut leg.q_w, qn)));
     leg.alpha = target;
     Ok(report.iterations)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A wrinkled leg at `alpha` with its wavelength read (the fast mode).
+    fn leg(alpha: f64) -> WrinkledLeg {
+        WrinkledLeg {
+            onset: Onset {
+                alpha_c: 44.0,
+                bracket: [43.99, 44.0],
+                solves: 0,
+                sigma_c_over_t: -0.7,
+                lambda: None,
+                phase: Phase::Longitudinal,
+                centre_fraction: 0.5,
+                second: 0.0,
+            },
+            alpha,
+            alpha_end: 66.0,
+            stops: vec![55.0, 60.0, 66.0],
+            step: 0.8,
+            all_stable: true,
+            amplitude_trace: Vec::new(),
+            reading: Some((alpha, 0.1, None)),
+            last_reading: None,
+            previous: None,
+            tangent: None,
+            q_w: Vec::new(),
+            failed: None,
+            fast_step: None,
+        }
+    }
+
+    fn failure(termination: Termination) -> Result<(Vec<f64>, NewtonReport), SampleError> {
+        Err(SampleError::Solve {
+            step: 3,
+            alpha: 55.0,
+            eta: 0.3,
+            termination,
+            iterations: 21,
+            gradient_norm: 1e-6,
+        })
+    }
+
+    #[test]
+    fn only_a_wandering_attempt_is_a_fold_suspect() {
+        assert!(poor_start(&failure(Termination::MaxIterations)));
+        assert!(!poor_start(&failure(Termination::Stagnated)));
+        assert!(!poor_start(&failure(Termination::Stalled)));
+        assert!(!poor_start(&Err(SampleError::Resume("x".into()))));
+    }
+
+    #[test]
+    fn a_failed_jump_to_a_stop_is_retried_halfway_and_remembered_only_if_it_wandered() {
+        // Stagnated (a fold suspect): remembered, a stop halfway, and the
+        // fast mode's steps controlled from half the failed distance.
+        let mut fold = leg(50.0);
+        retry_closer(&mut fold, 55.0, true, false);
+        assert_eq!(
+            fold.failed,
+            Some(FailedTarget {
+                alpha: 55.0,
+                closer_accepted: false
+            })
+        );
+        assert_eq!(fold.stops, vec![52.5, 55.0, 60.0, 66.0]);
+        assert_eq!(fold.fast_step, Some(2.5));
+        // Still halving at the cap (a poor start): the same retry, nothing
+        // remembered, so no bisection towards 55 follows.
+        let mut poor = leg(50.0);
+        retry_closer(&mut poor, 55.0, true, true);
+        assert_eq!(poor.failed, None);
+        assert_eq!(poor.stops, fold.stops);
+        assert_eq!(poor.fast_step, Some(2.5));
+        // Before the reading: half the step, no stop, no fast step.
+        let mut slow = leg(50.0);
+        slow.reading = None;
+        retry_closer(&mut slow, 50.8, false, true);
+        assert_eq!((slow.step, slow.fast_step), (0.4, None));
+        assert_eq!(slow.stops, vec![55.0, 60.0, 66.0]);
+    }
 }
