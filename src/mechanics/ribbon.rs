@@ -481,6 +481,24 @@ impl Ribbon {
         Some(Reflection::new(partner, sign))
     }
 
+    /// `d/d(dtheta)` of [`Ribbon::rotate_by`] at `dtheta = 0`: how the
+    /// unknowns move as every cross-section of `q` starts to turn, at
+    /// `y / L` radians per radian (the rod unknown stays). The turning part
+    /// of a branch tangent, which a predictor turns exactly instead.
+    pub fn turning_rate(&self, q: &[f64]) -> Vec<f64> {
+        let l = self.length();
+        let v: Vec<Vector3<f64>> = self
+            .model
+            .positions(q)
+            .iter()
+            .map(|p| {
+                let w = p.y / l;
+                Vector3::new(-w * p.z, 0.0, w * p.x)
+            })
+            .collect();
+        self.model.unknowns_from_positions(&v, &[(self.rod, 0.0)])
+    }
+
     /// Predictor for a twist increment: turn every cross-section of the
     /// state `q` about the long axis by `dtheta * y / L`.
     pub fn rotate_by(&self, q: &[f64], dtheta: f64) -> Vec<f64> {
@@ -497,5 +515,30 @@ impl Ribbon {
             .collect();
         self.model
             .unknowns_from_positions(&x, &[(self.rod, q[self.rod])])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{BendModel, StretchModel};
+    use crate::validate::derivatives::perturbed_ribbon;
+
+    #[test]
+    fn turning_rate_is_the_derivative_of_rotate_by() {
+        let (ribbon, q) =
+            perturbed_ribbon(600, StretchModel::Springs, BendModel::Hinge, 3).unwrap();
+        let rate = ribbon.turning_rate(&q);
+        // Central difference: error ~ eps^2 |x| / 6 ~ 1e-10 of the
+        // positions (0.2 m), round-off ~ 1e-16 |x| / eps.
+        let eps = 1e-4;
+        let up = ribbon.rotate_by(&q, eps);
+        let down = ribbon.rotate_by(&q, -eps);
+        let scale = rate.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(scale > 1e-3, "the ribbon turns: {scale}");
+        for (i, r) in rate.iter().enumerate() {
+            let fd = (up[i] - down[i]) / (2.0 * eps);
+            assert!((fd - r).abs() <= 1e-8 * scale, "unknown {i}: {r} vs {fd}");
+        }
+        assert_eq!(rate[ribbon.rod], 0.0);
     }
 }
