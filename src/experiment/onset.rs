@@ -103,12 +103,6 @@ pub(crate) fn evaluate(
     })
 }
 
-/// The tangent predictor from `e` to `alpha`.
-fn predict(e: &Evaluated, alpha: f64) -> Vec<f64> {
-    let d = alpha - e.alpha;
-    e.q.iter().zip(&e.tangent).map(|(a, b)| a + d * b).collect()
-}
-
 /// The refinement (stage 2), then the critical mode (stage 3).
 /// `Err(Other)` when even the untwisted ribbon is unstable.
 pub(crate) fn refine(
@@ -143,14 +137,15 @@ pub(crate) fn refine(
             &leg.hi
         };
         let previous = from.alpha;
-        // The tangent predictor is the better start for short steps, the
-        // turned state for long ones (the helicoid is nonlinear in the
-        // twist): take whichever is nearer equilibrium.
+        // The co-rotating tangent predictor is the better start for short
+        // steps, the turned state for long ones (the helicoid is nonlinear
+        // in the twist): take whichever is nearer equilibrium.
         let turned = r
             .ribbon
             .rotate_by(&from.q, r.theta(a_new) - r.theta(from.alpha));
+        let predicted = r.co_rotating_prediction(&from.q, &from.tangent, from.alpha, a_new);
         r.ribbon.set_twist(r.theta(a_new));
-        let start = r.better_start(predict(from, a_new), turned);
+        let start = r.better_start(predicted, turned);
         let (q, report) = r.solve_at_twist(a_new, start)?;
         let negative = r.negative_eigenvalues()?;
         // The lowest eigenvalue extrapolated here, and a fraction of the

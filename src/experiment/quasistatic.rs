@@ -557,7 +557,10 @@ fn attempt_step(
             .rotate_by(&leg.q_w, r.theta(target) - r.ribbon.theta);
         r.ribbon.set_twist(r.theta(target));
         let start = match &leg.tangent {
-            Some(t) => r.better_start(co_rotating_prediction(r, leg, t, target), turned),
+            Some(t) => {
+                let predicted = r.co_rotating_prediction(&leg.q_w, t, alpha, target);
+                r.better_start(predicted, turned)
+            }
             None => turned,
         };
         return r.solve_capped(target, start, cap, stagnation);
@@ -578,37 +581,6 @@ fn attempt_step(
     };
     // The predictor already carries the new twist.
     r.solve_capped(target, predicted, cap, stagnation)
-}
-
-/// The tangent predictor from `leg`'s state to `target`, in the frame
-/// that turns with the twist: the state plus its tangent less the tangent's
-/// turning part ([`Ribbon::turning_rate`](crate::mechanics::ribbon::Ribbon::turning_rate)),
-/// then turned exactly to the new twist. The plain tangent `q + d q'` turns
-/// the cross-sections along a chord, poor for the 0.6 rad of a step from
-/// `alpha` 40 to 50 at T 0.002: on the steps to the stress confinements of
-/// the 11 250-node bench sample its largest gradient component was 9 to 20
-/// times the turned state's, and the co-rotating one's below the plain
-/// tangent's on every step traced (about 40, in four samples).
-fn co_rotating_prediction(
-    r: &Stepper,
-    leg: &WrinkledLeg,
-    tangent: &[f64],
-    target: f64,
-) -> Vec<f64> {
-    let alpha = leg.alpha;
-    let theta = r.theta(alpha);
-    // theta ~ sqrt(alpha): d theta / d alpha = theta / (2 alpha).
-    let turning_per_alpha = theta / (2.0 * alpha);
-    let turning = r.ribbon.turning_rate(&leg.q_w);
-    let d = target - alpha;
-    let moved: Vec<f64> = leg
-        .q_w
-        .iter()
-        .zip(tangent)
-        .zip(&turning)
-        .map(|((q, t), w)| q + d * (t - turning_per_alpha * w))
-        .collect();
-    r.ribbon.rotate_by(&moved, r.theta(target) - theta)
 }
 
 /// Record the accepted wrinkled state `qn` at `target` (its solve

@@ -295,6 +295,42 @@ impl<'a> Stepper<'a> {
         Ok((q, report))
     }
 
+    /// The tangent predictor from the equilibrium `q` at `alpha` (its
+    /// branch tangent `tangent`) to `target`, in the frame that turns with
+    /// the twist: `q` plus the tangent less its turning part
+    /// ([`Ribbon::turning_rate`]), then turned exactly to the new twist.
+    /// The plain tangent `q + d q'` turns the cross-sections along a chord,
+    /// poor for the 0.6 rad of a step from `alpha` 40 to 50 at T 0.002: on
+    /// the wrinkled branch of the 11 250-node bench sample its largest
+    /// gradient component was 9 to 20 times the turned state's on the steps
+    /// to the stress confinements, and the co-rotating one's was below the
+    /// plain tangent's on every step traced (about 40, in four samples).
+    pub(crate) fn co_rotating_prediction(
+        &self,
+        q: &[f64],
+        tangent: &[f64],
+        alpha: f64,
+        target: f64,
+    ) -> Vec<f64> {
+        let theta = self.theta(alpha);
+        // theta ~ sqrt(alpha): d theta / d alpha = theta / (2 alpha)
+        // (no equilibrium has a tangent at alpha = 0).
+        let turning_per_alpha = if alpha > 0.0 {
+            theta / (2.0 * alpha)
+        } else {
+            0.0
+        };
+        let turning = self.ribbon.turning_rate(q);
+        let d = target - alpha;
+        let moved: Vec<f64> = q
+            .iter()
+            .zip(tangent)
+            .zip(&turning)
+            .map(|((x, t), w)| x + d * (t - turning_per_alpha * w))
+            .collect();
+        self.ribbon.rotate_by(&moved, self.theta(target) - theta)
+    }
+
     /// Of two starts at the current twist, the one with the smaller largest
     /// gradient component (two gradient assemblies, a small fraction of the
     /// Newton iterations a poor start costs).
