@@ -794,6 +794,33 @@ mod tests {
     }
 
     #[test]
+    fn co_rotating_prediction_is_the_tangent_to_first_order_and_nearer_equilibrium_far_out() {
+        let p = thin_ribbon();
+        let (mut r, _) = Stepper::new(&p).unwrap();
+        let alpha = 20.0;
+        let q = branch_point(&mut r, alpha);
+        let tangent = r.tangent(&q).unwrap();
+        let plain =
+            |d: f64| -> Vec<f64> { q.iter().zip(&tangent).map(|(a, b)| a + d * b).collect() };
+        let apart = |d: f64| {
+            let co = r.co_rotating_prediction(&q, &tangent, alpha, alpha + d);
+            let diff: Vec<f64> = co.iter().zip(plain(d)).map(|(a, b)| a - b).collect();
+            max_abs(&diff)
+        };
+        // Both are q + d q' + O(d^2): halving the step quarters the gap.
+        let ratio = apart(1.0) / apart(0.5);
+        assert!((3.5..4.5).contains(&ratio), "gap ratio {ratio}");
+        // A long step (the twist grows by 0.95 rad): the chord of the
+        // rotation leaves the plain tangent farther from equilibrium.
+        let target = 32.0;
+        let co = r.co_rotating_prediction(&q, &tangent, alpha, target);
+        r.ribbon.set_twist(r.theta(target));
+        let g = |x: &[f64]| max_abs(&r.ribbon.model.gradient(x));
+        let (g_co, g_plain) = (g(&co), g(&plain(target - alpha)));
+        assert!(g_co < 0.1 * g_plain, "co-rotating {g_co}, plain {g_plain}");
+    }
+
+    #[test]
     fn tangent_matches_the_difference_of_neighbouring_equilibria() {
         let p = thin_ribbon();
         let (mut r, _) = Stepper::new(&p).unwrap();
