@@ -304,7 +304,8 @@ impl<'a> Stepper<'a> {
     /// the wrinkled branch of the 11 250-node bench sample its largest
     /// gradient component was 9 to 20 times the turned state's on the steps
     /// to the stress confinements, and the co-rotating one's was below the
-    /// plain tangent's on every step traced (about 40, in four samples).
+    /// plain tangent's on all 70 steps traced (that sample's 3 and the 67 of
+    /// the global-phase h/W 0.02, T 0.0065).
     pub(crate) fn co_rotating_prediction(
         &self,
         q: &[f64],
