@@ -137,15 +137,9 @@ pub(crate) fn refine(
             &leg.hi
         };
         let previous = from.alpha;
-        // The co-rotating tangent predictor is the better start for short
-        // steps, the turned state for long ones (the helicoid is nonlinear
-        // in the twist): take whichever is nearer equilibrium.
-        let turned = r
-            .ribbon
-            .rotate_by(&from.q, r.theta(a_new) - r.theta(from.alpha));
-        let predicted = r.co_rotating_prediction(&from.q, &from.tangent, from.alpha, a_new);
-        r.ribbon.set_twist(r.theta(a_new));
-        let start = r.better_start(predicted, turned);
+        // The helicoid is nonlinear in the twist: the co-rotating tangent
+        // predictor or the turned state, whichever is nearer equilibrium.
+        let start = r.start_towards(&from.q, Some(&from.tangent), from.alpha, a_new);
         let (q, report) = r.solve_at_twist(a_new, start)?;
         let negative = r.negative_eigenvalues()?;
         // The lowest eigenvalue extrapolated here, and a fraction of the

@@ -552,17 +552,7 @@ fn attempt_step(
 ) -> Result<(Vec<f64>, NewtonReport), SampleError> {
     let alpha = leg.alpha;
     if fast {
-        let turned = r
-            .ribbon
-            .rotate_by(&leg.q_w, r.theta(target) - r.ribbon.theta);
-        r.ribbon.set_twist(r.theta(target));
-        let start = match &leg.tangent {
-            Some(t) => {
-                let predicted = r.co_rotating_prediction(&leg.q_w, t, alpha, target);
-                r.better_start(predicted, turned)
-            }
-            None => turned,
-        };
+        let start = r.start_towards(&leg.q_w, leg.tangent.as_deref(), alpha, target);
         return r.solve_capped(target, start, cap, stagnation);
     }
     // Secant predictor: extrapolate the last two accepted states linearly

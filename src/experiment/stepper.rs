@@ -332,6 +332,31 @@ impl<'a> Stepper<'a> {
         self.ribbon.rotate_by(&moved, self.theta(target) - theta)
     }
 
+    /// Set the twist of `target` and return the start for its solve from
+    /// the equilibrium `q` at `alpha`: `q` turned to the new twist, or,
+    /// given the branch tangent, whichever of that and
+    /// [`Stepper::co_rotating_prediction`] is nearer equilibrium (the
+    /// prediction wins short steps, the turned state some long ones).
+    pub(crate) fn start_towards(
+        &mut self,
+        q: &[f64],
+        tangent: Option<&[f64]>,
+        alpha: f64,
+        target: f64,
+    ) -> Vec<f64> {
+        let turned = self
+            .ribbon
+            .rotate_by(q, self.theta(target) - self.theta(alpha));
+        self.ribbon.set_twist(self.theta(target));
+        match tangent {
+            Some(t) => {
+                let predicted = self.co_rotating_prediction(q, t, alpha, target);
+                self.better_start(predicted, turned)
+            }
+            None => turned,
+        }
+    }
+
     /// Of two starts at the current twist, the one with the smaller largest
     /// gradient component (two gradient assemblies, a small fraction of the
     /// Newton iterations a poor start costs).
