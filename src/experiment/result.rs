@@ -95,7 +95,9 @@ pub struct StressPoint {
 /// Where the time went, in seconds.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SampleTimings {
-    /// Mesh generation and calibration.
+    /// Mesh generation and calibration (near zero for a sample whose mesh
+    /// an earlier sample of the same process built: `setup::sample_ribbon`),
+    /// and the analysis of the Hessian's pattern.
     pub setup_s: f64,
     /// Newton solves for equilibria.
     pub equilibrium_s: f64,

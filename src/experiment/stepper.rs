@@ -10,7 +10,7 @@ use super::observer::Shared;
 use super::params::SampleParams;
 use super::progress::{Reading, SampleProgress, Stage};
 use super::result::{Branch, SampleResult, SampleTimings, StepRecord, StressPoint};
-use super::setup::{calibrated_ribbon, newton_settings, sample_mesh, Calibration};
+use super::setup::{newton_settings, sample_ribbon, Calibration};
 use super::wrinkles;
 use crate::mechanics::ribbon::Ribbon;
 use crate::mechanics::symmetry::Reflection;
@@ -169,8 +169,7 @@ impl<'a> Stepper<'a> {
         p.validate()?;
         let start = Instant::now();
         let work_start = WorkCounts::now();
-        let mesh = sample_mesh(p)?;
-        let (ribbon, calibration) = calibrated_ribbon(p, mesh)?;
+        let (ribbon, calibration) = sample_ribbon(p)?;
         let ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq)
             .map_err(|e| SampleError::Calibration(e.to_string()))?;
 
