@@ -84,6 +84,11 @@ impl MeshSetup {
 /// Meshes kept for the next samples of this process (most recent last).
 const SHARED_MESHES: usize = 4;
 
+/// Meshes above this many nodes are not kept: a few hundred megabytes each
+/// near the 2 000 000-node limit, and their setup is a small part of such
+/// a sample anyway.
+const SHARED_MAX_NODES: usize = 200_000;
+
 static SHARED: Mutex<Vec<(MeshKey, Arc<MeshSetup>)>> = Mutex::new(Vec::new());
 
 /// The mesh and calibrations of `p`: a shared one if this process built
@@ -96,6 +101,9 @@ fn shared_setup(p: &SampleParams) -> Result<Arc<MeshSetup>, SampleError> {
         return Ok(Arc::clone(s));
     }
     let built = Arc::new(MeshSetup::measure(p, sample_mesh(p)?)?);
+    if p.nodes > SHARED_MAX_NODES {
+        return Ok(built);
+    }
     let mut shared = lock();
     if !shared.iter().any(|(k, _)| *k == key) {
         if shared.len() == SHARED_MESHES {
@@ -110,7 +118,12 @@ fn shared_setup(p: &SampleParams) -> Result<Arc<MeshSetup>, SampleError> {
 /// shared with earlier samples of this process that had the same ones.
 pub fn sample_ribbon(p: &SampleParams) -> Result<(Ribbon, Calibration), SampleError> {
     let setup = shared_setup(p)?;
-    Ok(ribbon_on(p, &setup.mesh, setup.stretch_raw, setup.bend))
+    Ok(ribbon_on(
+        p,
+        setup.mesh.clone(),
+        setup.stretch_raw,
+        setup.bend,
+    ))
 }
 
 /// The scaled mesh of a sample (`W = 1`). The rods grip strips one row
@@ -146,14 +159,18 @@ pub fn calibrated_ribbon(
     p: &SampleParams,
     mesh: Mesh,
 ) -> Result<(Ribbon, Calibration), SampleError> {
-    let setup = MeshSetup::measure(p, mesh)?;
-    Ok(ribbon_on(p, &setup.mesh, setup.stretch_raw, setup.bend))
+    let MeshSetup {
+        mesh,
+        stretch_raw,
+        bend,
+    } = MeshSetup::measure(p, mesh)?;
+    Ok(ribbon_on(p, mesh, stretch_raw, bend))
 }
 
 /// The ribbon of `p` on `mesh`, with the calibrations measured on it.
 fn ribbon_on(
     p: &SampleParams,
-    mesh: &Mesh,
+    mesh: Mesh,
     stretch_raw: StretchCalibration,
     bend: BendCalibration,
 ) -> (Ribbon, Calibration) {
@@ -169,7 +186,7 @@ fn ribbon_on(
         bending: p.bend,
     };
     (
-        Ribbon::new(mesh.clone(), p.stretch, elasticity, p.tension),
+        Ribbon::new(mesh, p.stretch, elasticity, p.tension),
         Calibration {
             stretch_raw,
             spring_scale,
