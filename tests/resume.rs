@@ -130,8 +130,9 @@ fn a_stopped_sample_resumes_from_its_last_checkpoint_to_the_uninterrupted_result
     // Only the steps after the checkpoint are computed (and reported) again.
     assert_eq!(reported, (from..n).collect::<Vec<_>>());
     assert_eq!(physics(&resumed), physics(&reference));
-    // The counts add the runs: the same equilibria, and a second setup.
-    assert_eq!(resumed.counts.equilibria, reference.counts.equilibria + 1);
+    // The counts add the runs: the same equilibria (the setup, shared
+    // between samples of a process, is not counted).
+    assert_eq!(resumed.counts.equilibria, reference.counts.equilibria);
     // The restored steps are the very records of the stopped run, wall
     // times included (a recomputed step would have its own).
     for (a, w) in resumed.steps[..from].iter().zip(&stopped_walls) {

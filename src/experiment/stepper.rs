@@ -104,8 +104,9 @@ pub(crate) struct Stepper<'a> {
     pub(crate) mode: Option<Vec<f64>>,
     /// The last positive Lanczos shift (first shift tried next time).
     pub(crate) last_shift: f64,
-    /// This thread's counters when the stepper was made, and the work of
-    /// earlier runs of the sample (restored from a checkpoint).
+    /// This thread's counters once the ribbon was built (the setup is not
+    /// counted), and the work of earlier runs of the sample (restored from
+    /// a checkpoint).
     work_start: WorkCounts,
     work_before: WorkCounts,
     /// What the workspace's factorisation is of, since the last solve.
@@ -168,8 +169,12 @@ impl<'a> Stepper<'a> {
     pub(crate) fn new(p: &'a SampleParams) -> Result<(Self, Calibration), SampleError> {
         p.validate()?;
         let start = Instant::now();
-        let work_start = WorkCounts::now();
         let (ribbon, calibration) = sample_ribbon(p)?;
+        // Counted from here: the mesh and its calibration may be shared with
+        // an earlier sample, and a sample's counts must not depend on which
+        // samples its process ran before it (or a resumed one's would not
+        // add up to an uninterrupted one's).
+        let work_start = WorkCounts::now();
         let ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq)
             .map_err(|e| SampleError::Calibration(e.to_string()))?;
 
