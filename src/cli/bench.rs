@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use clap::{Args, Subcommand};
 
-use crate::experiment::setup::{calibrated_ribbon, newton_settings, sample_mesh};
+use crate::experiment::setup::{calibrated_ribbon, newton_settings, sample_mesh, sample_ribbon};
 use crate::experiment::SampleParams;
 use crate::report::scaling::fit::median;
 use crate::solver::linear::SparseCholesky;
@@ -213,10 +213,10 @@ fn sample(a: &SampleBenchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Median time of a numeric factorisation of the sample's Hessian.
+/// Median time of a numeric factorisation of the sample's Hessian (on the
+/// mesh the sample just built, shared through `setup::sample_ribbon`).
 fn median_factorization(p: &SampleParams, repeat: usize) -> anyhow::Result<f64> {
-    let mesh = sample_mesh(p)?;
-    let (ribbon, _) = calibrated_ribbon(p, mesh)?;
+    let (ribbon, _) = sample_ribbon(p)?;
     let mut q = ribbon.helicoid();
     let mut ws = NewtonWorkspace::new(&ribbon.model, faer::Par::Seq)?;
     let report = minimize(&ribbon.model, &mut q, &newton_settings(&ribbon), &mut ws);
