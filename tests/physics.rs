@@ -15,6 +15,43 @@ fn assembled_and_kernel_derivatives_match_finite_differences() {
 }
 
 #[test]
+fn assembly_is_the_same_to_the_bit_on_one_thread_and_on_two() {
+    // One thread scatters each element as it is evaluated; more evaluate
+    // chunks in parallel first. Both must add the same terms in the same
+    // order, for every kind of element.
+    use ribbon::mechanics::BendModel;
+    use ribbon::validate::derivatives::perturbed_ribbon;
+    for (stretch, bend) in [
+        (StretchModel::Springs, BendModel::Hinge),
+        (StretchModel::Cst, BendModel::Shell),
+    ] {
+        let (r, q) = perturbed_ribbon(3000, stretch, bend, 7).unwrap();
+        let m = &r.model;
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let (mut g, mut h) = (vec![0.0; m.n_unknowns], vec![0.0; m.pattern().nnz()]);
+                let e = m.assemble(&q, false, &mut g, &mut h);
+                let mut g_only = vec![0.0; m.n_unknowns];
+                let e_only = m.gradient_into(&q, &mut g_only);
+                (e, g, h, e_only, g_only)
+            })
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one.0, two.0, "{stretch:?} {bend:?}: energy");
+        assert_eq!(one.1, two.1, "{stretch:?} {bend:?}: gradient");
+        assert_eq!(one.2, two.2, "{stretch:?} {bend:?}: hessian");
+        assert_eq!(one.3, two.3, "{stretch:?} {bend:?}: energy (gradient-only)");
+        assert_eq!(one.4, two.4, "{stretch:?} {bend:?}: gradient-only form");
+        // And the Hessian was filled: no unknown's diagonal entry is zero.
+        assert!(m.pattern().diag.iter().all(|&s| one.2[s] != 0.0));
+    }
+}
+
+#[test]
 fn cst_is_exact_and_springs_lie_between_their_reuss_and_voigt_bounds() {
     for kind in [MeshKind::Random, MeshKind::Structured] {
         let mesh = validate::reference_mesh(2000, kind, 3).unwrap();

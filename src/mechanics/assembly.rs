@@ -7,11 +7,12 @@
 //! fixed across the width and out of plane and follow their rod along `y`;
 //! the calibration strips use the same machinery with other choices.
 
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::{SVector, Vector3};
 use rayon::prelude::*;
 
 use super::cst::{self, PlaneStress, TriangleRest};
 use super::kernel::LocalDerivatives;
+use super::scatter::{ScatterTable, NONE};
 use super::shell::{self, ShellRest};
 use super::{hinge, spring};
 
@@ -111,7 +112,8 @@ impl Pattern {
         self.row_idx.len()
     }
 
-    fn slot(&self, row: usize, col: usize) -> usize {
+    /// Slot of the stored entry `(row, col)`, `row >= col`.
+    pub(super) fn slot(&self, row: usize, col: usize) -> usize {
         let range = self.col_ptr[col]..self.col_ptr[col + 1];
         let rows = &self.row_idx[range.clone()];
         range.start
@@ -134,16 +136,6 @@ impl Pattern {
         }
     }
 }
-
-/// Where each local coordinate of an element goes: global unknown and
-/// weight, and for each local pair the Hessian slot (or `NONE`).
-#[derive(Debug, Clone)]
-struct Scatter {
-    dofs: Vec<(u32, f64)>,
-    slots: Vec<u32>,
-}
-
-const NONE: u32 = u32::MAX;
 
 /// Elements per chunk of [`ordered_sum`].
 const SUM_CHUNK: usize = 1024;
@@ -184,10 +176,10 @@ pub struct Model {
     /// Generalised forces on unknowns: the load potential is `-sum f q`.
     pub loads: Vec<(usize, f64)>,
     pattern: Pattern,
-    spring_scatter: Vec<Scatter>,
-    triangle_scatter: Vec<Scatter>,
-    hinge_scatter: Vec<Scatter>,
-    shell_scatter: Vec<Scatter>,
+    spring_scatter: ScatterTable<6>,
+    triangle_scatter: ScatterTable<9>,
+    hinge_scatter: ScatterTable<12>,
+    shell_scatter: ScatterTable<18>,
 }
 
 /// How the nodes' coordinates follow the unknowns.
@@ -279,23 +271,10 @@ impl Model {
             row_idx,
             diag,
         };
-        let scatter = |d: Vec<(u32, f64)>| -> Scatter {
-            let mut slots = Vec::with_capacity(d.len() * d.len());
-            for &(r, _) in &d {
-                for &(c, _) in &d {
-                    slots.push(if r != NONE && c != NONE && r >= c {
-                        pattern.slot(r as usize, c as usize) as u32
-                    } else {
-                        NONE
-                    });
-                }
-            }
-            Scatter { dofs: d, slots }
-        };
-        let spring_scatter = spring_dofs.into_iter().map(scatter).collect();
-        let triangle_scatter = triangle_dofs.into_iter().map(scatter).collect();
-        let hinge_scatter = hinge_dofs.into_iter().map(scatter).collect();
-        let shell_scatter = shell_dofs.into_iter().map(scatter).collect();
+        let spring_scatter = ScatterTable::new(&spring_dofs, &pattern);
+        let triangle_scatter = ScatterTable::new(&triangle_dofs, &pattern);
+        let hinge_scatter = ScatterTable::new(&hinge_dofs, &pattern);
+        let shell_scatter = ScatterTable::new(&shell_dofs, &pattern);
         Model {
             dofs,
             n_unknowns,
@@ -488,23 +467,35 @@ impl Model {
 /// small enough to keep the local buffers in cache.
 const CHUNK: usize = 1024;
 
-/// Evaluate one kind of element in parallel chunks and scatter serially
-/// (deterministic summation order, no atomics).
+/// Evaluate one kind of element and scatter its derivatives in element
+/// order (deterministic summation, no atomics). On one thread (a campaign's
+/// workers) each element is scattered as it is evaluated; on more, chunks
+/// are evaluated in parallel into a buffer and scattered serially. Both
+/// give the same sums to the bit.
 fn assemble_kind<E: Sync, const N: usize>(
     elements: &[E],
-    scatter: &[Scatter],
+    table: &ScatterTable<N>,
     grad: &mut [f64],
     hess: &mut [f64],
     kernel: impl Fn(&E) -> LocalDerivatives<N> + Sync,
 ) -> f64 {
+    debug_assert_eq!(elements.len(), table.len());
     let mut energy = 0.0;
+    if rayon::current_num_threads() == 1 {
+        for (e, element) in elements.iter().enumerate() {
+            let local = kernel(element);
+            energy += local.energy;
+            table.add(e, &local.gradient, &local.hessian, grad, hess);
+        }
+        return energy;
+    }
     let mut buffer: Vec<LocalDerivatives<N>> = Vec::with_capacity(CHUNK);
-    for (chunk, sc) in elements.chunks(CHUNK).zip(scatter.chunks(CHUNK)) {
+    for (c, chunk) in elements.chunks(CHUNK).enumerate() {
         buffer.clear();
         chunk.par_iter().map(&kernel).collect_into_vec(&mut buffer);
-        for (local, s) in buffer.iter().zip(sc) {
+        for (i, local) in buffer.iter().enumerate() {
             energy += local.energy;
-            scatter_one::<N>(&local.gradient, &local.hessian, s, grad, hess);
+            table.add(c * CHUNK + i, &local.gradient, &local.hessian, grad, hess);
         }
     }
     energy
@@ -513,47 +504,28 @@ fn assemble_kind<E: Sync, const N: usize>(
 /// [`assemble_kind`] for the gradient alone.
 fn gradient_kind<E: Sync, const N: usize>(
     elements: &[E],
-    scatter: &[Scatter],
+    table: &ScatterTable<N>,
     grad: &mut [f64],
     kernel: impl Fn(&E) -> (f64, SVector<f64, N>) + Sync,
 ) -> f64 {
+    debug_assert_eq!(elements.len(), table.len());
     let mut energy = 0.0;
+    if rayon::current_num_threads() == 1 {
+        for (e, element) in elements.iter().enumerate() {
+            let (en, g) = kernel(element);
+            energy += en;
+            table.add_gradient(e, &g, grad);
+        }
+        return energy;
+    }
     let mut buffer: Vec<(f64, SVector<f64, N>)> = Vec::with_capacity(CHUNK);
-    for (chunk, sc) in elements.chunks(CHUNK).zip(scatter.chunks(CHUNK)) {
+    for (c, chunk) in elements.chunks(CHUNK).enumerate() {
         buffer.clear();
         chunk.par_iter().map(&kernel).collect_into_vec(&mut buffer);
-        for ((e, g), s) in buffer.iter().zip(sc) {
-            energy += e;
-            for (l, &(i, w)) in s.dofs.iter().enumerate() {
-                if i != NONE {
-                    grad[i as usize] += w * g[l];
-                }
-            }
+        for (i, (en, g)) in buffer.iter().enumerate() {
+            energy += en;
+            table.add_gradient(c * CHUNK + i, g, grad);
         }
     }
     energy
-}
-
-#[inline]
-fn scatter_one<const N: usize>(
-    g: &SVector<f64, N>,
-    h: &SMatrix<f64, N, N>,
-    s: &Scatter,
-    grad: &mut [f64],
-    hess: &mut [f64],
-) {
-    for (l, &(i, w)) in s.dofs.iter().enumerate() {
-        if i != NONE {
-            grad[i as usize] += w * g[l];
-        }
-    }
-    for l1 in 0..N {
-        let (_, w1) = s.dofs[l1];
-        for l2 in 0..N {
-            let slot = s.slots[l1 * N + l2];
-            if slot != NONE {
-                hess[slot as usize] += w1 * s.dofs[l2].1 * h[(l1, l2)];
-            }
-        }
-    }
 }

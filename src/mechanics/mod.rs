@@ -9,6 +9,7 @@ pub mod cst;
 pub mod hinge;
 pub mod kernel;
 pub mod ribbon;
+mod scatter;
 pub mod shell;
 pub mod spring;
 pub mod symmetry;
