@@ -74,6 +74,14 @@ pub fn gradient(x: [&Vector3<f64>; 4], k: f64) -> (f64, SVector<f64, 12>) {
 
 /// Angle, its gradient and its Hessian with respect to `[a, b, c, d]`.
 pub fn angle_derivatives(x: [&Vector3<f64>; 4]) -> (f64, SVector<f64, 12>, SMatrix<f64, 12, 12>) {
+    let (theta, grad, j) = angle_jacobian(x);
+    (theta, grad, (j + j.transpose()) * 0.5)
+}
+
+/// Angle, its gradient, and the Jacobian of that gradient as the chain
+/// rule gives it (symmetric up to round-off; its symmetric part is the
+/// Hessian).
+fn angle_jacobian(x: [&Vector3<f64>; 4]) -> (f64, SVector<f64, 12>, SMatrix<f64, 12, 12>) {
     let (a, b, c, d) = (x[0], x[1], x[2], x[3]);
     let e = b - a;
     let u = c - a;
@@ -133,19 +141,18 @@ pub fn angle_derivatives(x: [&Vector3<f64>; 4]) -> (f64, SVector<f64, 12>, SMatr
     grad.fixed_rows_mut::<3>(6).copy_from(&gc);
     grad.fixed_rows_mut::<3>(9).copy_from(&gd);
 
-    let mut h = SMatrix::<f64, 12, 12>::zeros();
+    let mut j = SMatrix::<f64, 12, 12>::zeros();
     for col in 0..4 {
         let ja = -jc[col] * (1.0 - tc) + gc * dtc[col].transpose() - jd[col] * (1.0 - td)
             + gd * dtd[col].transpose();
         let jb =
             -jc[col] * tc - gc * dtc[col].transpose() - jd[col] * td - gd * dtd[col].transpose();
-        h.fixed_view_mut::<3, 3>(0, 3 * col).copy_from(&ja);
-        h.fixed_view_mut::<3, 3>(3, 3 * col).copy_from(&jb);
-        h.fixed_view_mut::<3, 3>(6, 3 * col).copy_from(&jc[col]);
-        h.fixed_view_mut::<3, 3>(9, 3 * col).copy_from(&jd[col]);
+        j.fixed_view_mut::<3, 3>(0, 3 * col).copy_from(&ja);
+        j.fixed_view_mut::<3, 3>(3, 3 * col).copy_from(&jb);
+        j.fixed_view_mut::<3, 3>(6, 3 * col).copy_from(&jc[col]);
+        j.fixed_view_mut::<3, 3>(9, 3 * col).copy_from(&jd[col]);
     }
-    let h = (h + h.transpose()) * 0.5;
-    (theta, grad, h)
+    (theta, grad, j)
 }
 
 /// Energy, gradient and Hessian of `k theta^2`.
@@ -153,17 +160,32 @@ pub fn angle_derivatives(x: [&Vector3<f64>; 4]) -> (f64, SVector<f64, 12>, SMatr
 /// With `project`, the curvature term `theta * d2theta` is dropped, leaving
 /// the positive semi-definite Gauss–Newton part `2 k grad theta grad theta^T`
 /// (used by the projected-Newton fallback).
+///
+/// Each entry is computed once for both triangles, as
+/// `(g_a g_b + theta (J_ab + J_ba) / 2) 2k`: the same operations, in the
+/// same order, as forming `angle_derivatives`'s Hessian and then
+/// `(g g^T + theta H) 2k` matrix by matrix, so the values are the same to
+/// the bit, at a fraction of the passes over 12 x 12 matrices (assembly
+/// is a third of a Newton iteration, and hinges most of it).
 pub fn derivatives(x: [&Vector3<f64>; 4], k: f64, project: bool) -> LocalDerivatives<12> {
-    let (theta, g, h) = angle_derivatives(x);
-    let gg = g * g.transpose();
-    let hessian = if project {
-        gg * (2.0 * k)
-    } else {
-        (gg + h * theta) * (2.0 * k)
-    };
+    let (theta, g, j) = angle_jacobian(x);
+    let two_k = 2.0 * k;
+    let mut hessian = SMatrix::<f64, 12, 12>::zeros();
+    for col in 0..12 {
+        for row in col..12 {
+            let gg = g[row] * g[col];
+            let value = if project {
+                gg * two_k
+            } else {
+                (gg + (j[(row, col)] + j[(col, row)]) * 0.5 * theta) * two_k
+            };
+            hessian[(row, col)] = value;
+            hessian[(col, row)] = value;
+        }
+    }
     LocalDerivatives {
         energy: k * theta * theta,
-        gradient: g * (2.0 * k * theta),
+        gradient: g * (two_k * theta),
         hessian,
     }
 }
@@ -284,6 +306,33 @@ mod tests {
             let (energy_only, grad_only) = gradient([&n[0], &n[1], &n[2], &n[3]], k);
             assert!((full.gradient - grad_only).abs().max() <= 1e-13 * full.gradient.abs().max());
             assert!((full.energy - energy_only).abs() <= 1e-14 * full.energy.abs());
+        }
+    }
+
+    /// The energy's Hessian as the matrix formula gives it, from
+    /// `angle_derivatives`: `(g g^T + theta H) 2k`.
+    fn hessian_by_matrices(x: [&Vector3<f64>; 4], k: f64, project: bool) -> SMatrix<f64, 12, 12> {
+        let (theta, g, h) = angle_derivatives(x);
+        let gg = g * g.transpose();
+        if project {
+            gg * (2.0 * k)
+        } else {
+            (gg + h * theta) * (2.0 * k)
+        }
+    }
+
+    #[test]
+    fn entrywise_hessian_is_the_matrix_formula_to_the_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        for _ in 0..200 {
+            let x = random_hinge(&mut rng);
+            let n = nodes(&x);
+            let k = rng.random_range(0.1..3.0);
+            for project in [false, true] {
+                let d = derivatives([&n[0], &n[1], &n[2], &n[3]], k, project);
+                let reference = hessian_by_matrices([&n[0], &n[1], &n[2], &n[3]], k, project);
+                assert_eq!(d.hessian, reference, "project {project}");
+            }
         }
     }
 
