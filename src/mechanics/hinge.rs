@@ -161,12 +161,12 @@ fn angle_jacobian(x: [&Vector3<f64>; 4]) -> (f64, SVector<f64, 12>, SMatrix<f64,
 /// the positive semi-definite Gauss–Newton part `2 k grad theta grad theta^T`
 /// (used by the projected-Newton fallback).
 ///
-/// Each entry is computed once for both triangles, as
+/// Each entry is computed once for both halves of the symmetric matrix, as
 /// `(g_a g_b + theta (J_ab + J_ba) / 2) 2k`: the same operations, in the
 /// same order, as forming `angle_derivatives`'s Hessian and then
 /// `(g g^T + theta H) 2k` matrix by matrix, so the values are the same to
-/// the bit, at a fraction of the passes over 12 x 12 matrices (assembly
-/// is a third of a Newton iteration, and hinges most of it).
+/// the bit, without five passes over 12 x 12 matrices (the hinges were
+/// half of a Hessian assembly, which cost about half a factorisation).
 pub fn derivatives(x: [&Vector3<f64>; 4], k: f64, project: bool) -> LocalDerivatives<12> {
     let (theta, g, j) = angle_jacobian(x);
     let two_k = 2.0 * k;
