@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use super::cst::{self, PlaneStress, TriangleRest};
 use super::kernel::LocalDerivatives;
-use super::scatter::{ScatterTable, NONE};
+use super::scatter::{stored_pairs, ScatterTable, NONE};
 use super::shell::{self, ShellRest};
 use super::{hinge, spring};
 
@@ -246,12 +246,8 @@ impl Model {
         let mut columns: Vec<Vec<usize>> = (0..n_unknowns).map(|i| vec![i]).collect();
         let all = spring_dofs.iter().chain(&triangle_dofs);
         for d in all.chain(&hinge_dofs).chain(&shell_dofs) {
-            for &(r, _) in d {
-                for &(c, _) in d {
-                    if r != NONE && c != NONE && r >= c {
-                        columns[c as usize].push(r as usize);
-                    }
-                }
+            for (_, _, row, col) in stored_pairs(d) {
+                columns[col].push(row);
             }
         }
         let mut col_ptr = Vec::with_capacity(n_unknowns + 1);
@@ -467,11 +463,33 @@ impl Model {
 /// small enough to keep the local buffers in cache.
 const CHUNK: usize = 1024;
 
-/// Evaluate one kind of element and scatter its derivatives in element
-/// order (deterministic summation, no atomics). On one thread (a campaign's
-/// workers) each element is scattered as it is evaluated; on more, chunks
-/// are evaluated in parallel into a buffer and scattered serially. Both
-/// give the same sums to the bit.
+/// Evaluate `kernel` on every element and hand each result to `sink` in
+/// element order, so that sums are deterministic without atomics. On one
+/// thread (a campaign's workers) each element goes to `sink` as it is
+/// evaluated; on more, chunks are evaluated in parallel into a buffer and
+/// handed on serially. Both add the same terms in the same order.
+fn in_element_order<E: Sync, T: Send>(
+    elements: &[E],
+    kernel: impl Fn(&E) -> T + Sync,
+    mut sink: impl FnMut(usize, &T),
+) {
+    if rayon::current_num_threads() == 1 {
+        for (e, element) in elements.iter().enumerate() {
+            sink(e, &kernel(element));
+        }
+        return;
+    }
+    let mut buffer: Vec<T> = Vec::with_capacity(CHUNK);
+    for (c, chunk) in elements.chunks(CHUNK).enumerate() {
+        buffer.clear();
+        chunk.par_iter().map(&kernel).collect_into_vec(&mut buffer);
+        for (i, out) in buffer.iter().enumerate() {
+            sink(c * CHUNK + i, out);
+        }
+    }
+}
+
+/// Evaluate one kind of element and scatter its derivatives; returns its energy.
 fn assemble_kind<E: Sync, const N: usize>(
     elements: &[E],
     table: &ScatterTable<N>,
@@ -481,23 +499,10 @@ fn assemble_kind<E: Sync, const N: usize>(
 ) -> f64 {
     debug_assert_eq!(elements.len(), table.len());
     let mut energy = 0.0;
-    if rayon::current_num_threads() == 1 {
-        for (e, element) in elements.iter().enumerate() {
-            let local = kernel(element);
-            energy += local.energy;
-            table.add(e, &local.gradient, &local.hessian, grad, hess);
-        }
-        return energy;
-    }
-    let mut buffer: Vec<LocalDerivatives<N>> = Vec::with_capacity(CHUNK);
-    for (c, chunk) in elements.chunks(CHUNK).enumerate() {
-        buffer.clear();
-        chunk.par_iter().map(&kernel).collect_into_vec(&mut buffer);
-        for (i, local) in buffer.iter().enumerate() {
-            energy += local.energy;
-            table.add(c * CHUNK + i, &local.gradient, &local.hessian, grad, hess);
-        }
-    }
+    in_element_order(elements, kernel, |e, local| {
+        energy += local.energy;
+        table.add(e, &local.gradient, &local.hessian, grad, hess);
+    });
     energy
 }
 
@@ -510,22 +515,9 @@ fn gradient_kind<E: Sync, const N: usize>(
 ) -> f64 {
     debug_assert_eq!(elements.len(), table.len());
     let mut energy = 0.0;
-    if rayon::current_num_threads() == 1 {
-        for (e, element) in elements.iter().enumerate() {
-            let (en, g) = kernel(element);
-            energy += en;
-            table.add_gradient(e, &g, grad);
-        }
-        return energy;
-    }
-    let mut buffer: Vec<(f64, SVector<f64, N>)> = Vec::with_capacity(CHUNK);
-    for (c, chunk) in elements.chunks(CHUNK).enumerate() {
-        buffer.clear();
-        chunk.par_iter().map(&kernel).collect_into_vec(&mut buffer);
-        for (i, (en, g)) in buffer.iter().enumerate() {
-            energy += en;
-            table.add_gradient(c * CHUNK + i, g, grad);
-        }
-    }
+    in_element_order(elements, kernel, |e, (en, g)| {
+        energy += en;
+        table.add_gradient(e, g, grad);
+    });
     energy
 }

@@ -15,6 +15,21 @@ use super::assembly::Pattern;
 /// Marks a local coordinate that is not an unknown (held fixed).
 pub(super) const NONE: u32 = u32::MAX;
 
+/// The local pairs `(l1, l2)` of an element with local coordinates `d`
+/// whose Hessian term is stored, with their global `(row, col)`: both
+/// coordinates unknowns, `row >= col` (the lower triangle), in row-major
+/// local order. The pattern and the scatter tables are both built from it.
+pub(super) fn stored_pairs(
+    d: &[(u32, f64)],
+) -> impl Iterator<Item = (usize, usize, usize, usize)> + '_ {
+    d.iter().enumerate().flat_map(move |(l1, &(r, _))| {
+        d.iter()
+            .enumerate()
+            .filter(move |&(_, &(c, _))| r != NONE && c != NONE && r >= c)
+            .map(move |(l2, &(c, _))| (l1, l2, r as usize, c as usize))
+    })
+}
+
 /// One stored Hessian entry of an element: its slot in the pattern and
 /// the local pair `(l1, l2)` whose value it receives.
 #[derive(Debug, Clone, Copy)]
@@ -52,17 +67,11 @@ impl<const N: usize> ScatterTable<N> {
                 d.len()
             );
             dofs.extend_from_slice(d);
-            for (l1, &(r, _)) in d.iter().enumerate() {
-                for (l2, &(c, _)) in d.iter().enumerate() {
-                    if r != NONE && c != NONE && r >= c {
-                        entries.push(Entry {
-                            slot: pattern.slot(r as usize, c as usize) as u32,
-                            l1: l1 as u16,
-                            l2: l2 as u16,
-                        });
-                    }
-                }
-            }
+            entries.extend(stored_pairs(d).map(|(l1, l2, row, col)| Entry {
+                slot: pattern.slot(row, col) as u32,
+                l1: l1 as u16,
+                l2: l2 as u16,
+            }));
             start.push(entries.len());
         }
         ScatterTable {
