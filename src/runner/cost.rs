@@ -81,15 +81,18 @@ pub const COST_MODEL: CostModel = CostModel {
     continuum_s: CONTINUUM_S,
 };
 
-/// See [`CostModel::hinge`]. Fitted (`fixed_s`, `c`, `exponent` through
-/// the three mesh sizes' mean per-sample wall, 2 workers, machine
+/// See [`CostModel::hinge`]. The exponent and fixed part were fitted
+/// (through the three mesh sizes' mean per-sample wall, 2 workers, machine
 /// otherwise idle, simulation code of a801aa3) to `sweeps/demo.toml` (3027
-/// nodes, 18 full hinge samples over two runs, mean 2.5 s) and
-/// `sweeps/paper.toml` with its onset ratios (one run of 18 min 01 s:
-/// 11171 nodes, 64 samples, 13.9 s; 22587 nodes, 32 samples, 38.0 s).
+/// nodes) and `sweeps/paper.toml` with its onset ratios (11 171 and 22 587
+/// nodes). The protocol has since become cheaper; `c` is rescaled (from
+/// 1.652e-5) so the paper campaign's samples' time is the mean of four
+/// runs with the numerics of 4cfa110..f14c25d: 27.3, 22.4, 28.5 and 32.6
+/// min (11.3 s a sample at 11 171 nodes, 29.4 s at 22 587), on days whose
+/// speed differed by 1.4x.
 const HINGE_LAW: SampleLaw = SampleLaw {
     fixed_s: 0.5,
-    c: 1.652e-5,
+    c: 1.29e-5,
     exponent: 1.46,
 };
 
@@ -212,9 +215,9 @@ mod tests {
     }
 
     /// The demo measured (10 samples of 3027 nodes, 2 workers, machine
-    /// otherwise idle, a801aa3: 24.0 and 22.7 s of samples, 12.2 and 11.4 s
-    /// of wall, in two runs): the
-    /// estimate within the 30 % the plan promises.
+    /// otherwise idle, f14c25d: 17.1 and 16.4 s of samples, 9.2 and 8.8 s
+    /// of wall, in two runs): the estimate within the 30 % the plan
+    /// promises.
     #[test]
     fn the_demo_is_priced_within_thirty_per_cent_of_its_measured_run() {
         let sweep = crate::sweep::parse(
@@ -228,8 +231,8 @@ mod tests {
             .map(|j| COST_MODEL.seconds(&j.params))
             .sum();
         assert!(
-            (cpu / 23.4 - 1.0).abs() <= 0.3,
-            "estimate {cpu} s against 23.4 s"
+            (cpu / 16.75 - 1.0).abs() <= 0.3,
+            "estimate {cpu} s against 16.75 s"
         );
     }
 
