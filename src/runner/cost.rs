@@ -89,7 +89,7 @@ pub const COST_MODEL: CostModel = CostModel {
 /// 1.652e-5) so the paper campaign's samples' time is the mean of four
 /// runs with the numerics of 4cfa110..f14c25d: 27.3, 22.4, 28.5 and 32.6
 /// min (11.3 s a sample at 11 171 nodes, 29.4 s at 22 587), on days whose
-/// speed differed by 1.4x.
+/// speed differed by 1.5x.
 const HINGE_LAW: SampleLaw = SampleLaw {
     fixed_s: 0.5,
     c: 1.29e-5,
